@@ -1,0 +1,61 @@
+"""symcontrol: correct-by-construction control through symbolic models.
+
+The pipeline follows Zamani, Pola, Mazo and Tabuada, "Symbolic models for
+nonlinear control systems without stability assumptions" (IEEE TAC 2012):
+
+    ControlSystem -> DeltaFCBound / GrowthBound -> Grid + Quantization
+        -> SymbolicModel -> specification -> synthesize() -> ConcreteController
+        -> simulate() -> plotting
+"""
+
+from .abstraction import GrowthBoundConstruction, PaperConstruction, SymbolicModel, build_symbolic_model
+from .bounds import DeltaFCBound, FalsificationReport, falsify
+from .errors import (
+    BoundError,
+    ControllerDomainError,
+    InvalidSetError,
+    ModelSizeError,
+    QuantizationError,
+    SpecificationError,
+    SymcontrolError,
+)
+from .grid import Grid
+from .growth import AbsoluteMargin, GrowthBound, NoMargin, StepDoublingMargin, ToleranceMargin
+from .quantization import Quantization
+from .sets import Box, BoxUnion, lattice_points, min_width
+from .system import RK4, ClosedForm, ControlSystem, SampledSystem, SolveIVP
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "AbsoluteMargin",
+    "Box",
+    "BoxUnion",
+    "BoundError",
+    "ClosedForm",
+    "ControlSystem",
+    "ControllerDomainError",
+    "DeltaFCBound",
+    "FalsificationReport",
+    "Grid",
+    "GrowthBound",
+    "GrowthBoundConstruction",
+    "InvalidSetError",
+    "ModelSizeError",
+    "NoMargin",
+    "PaperConstruction",
+    "Quantization",
+    "QuantizationError",
+    "RK4",
+    "SampledSystem",
+    "SolveIVP",
+    "SpecificationError",
+    "StepDoublingMargin",
+    "SymbolicModel",
+    "SymcontrolError",
+    "ToleranceMargin",
+    "build_symbolic_model",
+    "falsify",
+    "lattice_points",
+    "min_width",
+]

@@ -1,0 +1,425 @@
+"""Incremental forward completeness: the functions beta and gamma (Definition 2.2).
+
+A control system is delta-FC when, for all states x, x', inputs v, v' and times
+t in [0, tau],
+
+    |xi_{x v}(t) - xi_{x' v'}(t)| <= beta(|x - x'|, t) + gamma(|v - v'|_inf, t)      (2.1)
+
+in the infinity norm. :class:`DeltaFCBound` holds beta and gamma and offers the
+derivations of the paper:
+
+* :meth:`DeltaFCBound.linear` -- Section 2.3 for ``x' = A x + B u``;
+* :meth:`DeltaFCBound.from_lyapunov` -- Theorem 2.5 from a delta-FC Lyapunov function;
+* :meth:`DeltaFCBound.lipschitz` -- a Gronwall bound from global Lipschitz constants.
+
+A claimed bound can be tested with :func:`falsify`, which searches for pairs of
+trajectories violating (2.1).
+
+Examples
+--------
+>>> import numpy as np
+>>> from symcontrol import DeltaFCBound
+>>> b = DeltaFCBound.linear(np.array([[0.0, 1.0], [0.0, 0.0]]), np.array([[0.0], [1.0]]))
+>>> round(float(b.beta(1.0, 2.0)), 12)   # ||e^{At}|| = 1 + t
+3.0
+>>> round(float(b.gamma(1.0, 2.0)), 6)   # integral of max(s, 1) over [0, 2]
+2.5
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .errors import BoundError
+from .sets import SetLike, as_union
+from .system import ClosedForm, ControlSystem, Integrator, SolveIVP
+
+__all__ = ["DeltaFCBound", "FalsificationReport", "falsify"]
+
+ScalarBound = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+
+class DeltaFCBound:
+    """The pair (beta, gamma) of inequality (2.1).
+
+    Parameters
+    ----------
+    beta
+        ``beta(r, t)``, class K_inf in ``r`` for each ``t``; vectorized over arrays.
+    gamma
+        ``gamma(r, t)``, or ``None`` when the bound is only claimed for identical
+        inputs (enough for finitely many input curves, Remark 4.2).
+    description
+        Human-readable formula, shown in reports.
+    """
+
+    def __init__(self, beta: ScalarBound, gamma: ScalarBound | None = None, *, description: str = "") -> None:
+        self._beta = beta
+        self._gamma = gamma
+        self.description = description or "user-supplied beta/gamma"
+
+    def beta(self, r, t) -> np.ndarray:
+        """``beta(r, t)``."""
+        return np.asarray(self._beta(np.asarray(r, dtype=float), np.asarray(t, dtype=float)), dtype=float)
+
+    def gamma(self, r, t) -> np.ndarray:
+        """``gamma(r, t)``; raises :class:`BoundError` when the bound has none."""
+        if self._gamma is None:
+            raise BoundError(
+                f"the bound {self.description!r} has no gamma: it only covers identical inputs "
+                "(Remark 4.2). Use finitely many input curves or give gamma."
+            )
+        return np.asarray(self._gamma(np.asarray(r, dtype=float), np.asarray(t, dtype=float)), dtype=float)
+
+    @property
+    def has_gamma(self) -> bool:
+        return self._gamma is not None
+
+    def __call__(self, r_state, r_input, t) -> np.ndarray:
+        """Right-hand side of (2.1): ``beta(r_state, t) + gamma(r_input, t)``."""
+        total = self.beta(r_state, t)
+        if np.any(np.asarray(r_input) != 0):
+            total = total + self.gamma(r_input, t)
+        return total
+
+    def __repr__(self) -> str:
+        return f"DeltaFCBound({self.description})"
+
+    # -- derivations --------------------------------------------------------------------
+    @classmethod
+    def linear(cls, A: np.ndarray, B: np.ndarray) -> "DeltaFCBound":
+        """Section 2.3: ``beta(r,t) = ||e^{At}|| r`` and ``gamma(r,t) = (int_0^t ||e^{As}B|| ds) r``.
+
+        Infinity norms. The integral is computed by adaptive quadrature and its
+        error estimate is added, so gamma is not under-estimated by the quadrature.
+        """
+        from scipy.integrate import quad
+        from scipy.linalg import expm
+
+        A = np.atleast_2d(np.asarray(A, dtype=float))
+        B = np.asarray(B, dtype=float)
+        if B.ndim == 1:
+            B = B[:, None]
+        n = A.shape[0]
+        if A.shape != (n, n) or B.shape[0] != n:
+            raise BoundError(f"linear bound needs A of shape (n, n) and B of shape (n, m); got {A.shape}, {B.shape}")
+
+        def inf_norm(M: np.ndarray) -> float:
+            return float(np.abs(M).sum(axis=1).max())
+
+        def beta_coeff(t: float) -> float:
+            return inf_norm(expm(A * t))
+
+        def gamma_coeff(t: float) -> float:
+            if t <= 0:
+                return 0.0
+            value, error = quad(lambda s: inf_norm(expm(A * s) @ B), 0.0, t, limit=200, epsabs=1e-13, epsrel=1e-11)
+            return value + abs(error)
+
+        return cls(
+            _per_time(beta_coeff),
+            _per_time(gamma_coeff),
+            description="linear: beta=||e^{At}|| r, gamma=(int_0^t ||e^{As}B|| ds) r",
+        )
+
+    @classmethod
+    def from_lyapunov(
+        cls,
+        alpha_lower: Callable[[np.ndarray], np.ndarray],
+        alpha_upper: Callable[[np.ndarray], np.ndarray],
+        sigma: Callable[[np.ndarray], np.ndarray],
+        kappa: float,
+        *,
+        alpha_lower_inverse: Callable[[np.ndarray], np.ndarray] | None = None,
+    ) -> "DeltaFCBound":
+        """Theorem 2.5 from a delta-FC Lyapunov function V (Definition 2.4).
+
+        ``beta(r,t) = alpha_lo^{-1}(2 e^{kappa t} alpha_up(r))`` and
+        ``gamma(r,t) = alpha_lo^{-1}(2 (e^{kappa t} - 1)/kappa sigma(r))``
+        (``2 t sigma(r)`` when ``kappa = 0``). Without ``alpha_lower_inverse`` the
+        inverse is computed by bisection and rounded up.
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> b = DeltaFCBound.from_lyapunov(np.square, np.square, np.square, 1.0)
+        >>> round(float(b.beta(1.0, np.log(2.0))), 9)   # sqrt(2 * 2 * 1)
+        2.0
+        """
+        kappa = float(kappa)
+        inverse = alpha_lower_inverse or _monotone_inverse(alpha_lower)
+
+        def beta(r, t):
+            return inverse(2.0 * np.exp(kappa * t) * alpha_upper(r))
+
+        def gamma(r, t):
+            factor = 2.0 * t if kappa == 0.0 else 2.0 * np.expm1(kappa * t) / kappa
+            return inverse(factor * sigma(r))
+
+        return cls(beta, gamma, description=f"delta-FC Lyapunov function (Theorem 2.5), kappa={kappa}")
+
+    @classmethod
+    def lipschitz(cls, L: float, L_input: float | None = None) -> "DeltaFCBound":
+        """Gronwall: ``beta(r,t) = e^{L t} r``, ``gamma(r,t) = L_u (e^{L t} - 1)/L r``.
+
+        Valid when ``|f(x,u) - f(y,u)| <= L |x - y|`` and ``|f(x,u) - f(x,v)| <= L_u |u - v|``
+        hold globally (infinity norms).
+        """
+        L = float(L)
+        if L < 0:
+            raise BoundError(f"a Lipschitz constant must be >= 0, got L={L}")
+
+        def beta(r, t):
+            return np.exp(L * t) * r
+
+        gamma = None
+        if L_input is not None:
+            Lu = float(L_input)
+
+            def gamma(r, t):
+                factor = t if L == 0.0 else np.expm1(L * t) / L
+                return Lu * factor * r
+
+        return cls(beta, gamma, description=f"Lipschitz/Gronwall, L={L}, L_u={L_input}")
+
+
+def _per_time(coeff: Callable[[float], float]) -> ScalarBound:
+    cache: dict[float, float] = {}
+
+    def bound(r, t):
+        r = np.asarray(r, dtype=float)
+        t = np.asarray(t, dtype=float)
+        r_b, t_b = np.broadcast_arrays(r, t)
+        values = np.empty(t_b.shape)
+        for idx, tv in np.ndenumerate(t_b):
+            key = float(tv)
+            if key not in cache:
+                cache[key] = coeff(key)
+            values[idx] = cache[key]
+        return values * r_b
+
+    return bound
+
+
+def _monotone_inverse(func: Callable[[np.ndarray], np.ndarray]) -> Callable[[np.ndarray], np.ndarray]:
+    """Inverse of a class K_inf function by bisection, rounded up (never below the inverse)."""
+
+    def inverse(y):
+        y = np.asarray(y, dtype=float)
+        lo = np.zeros_like(y)
+        hi = np.ones_like(y)
+        for _ in range(200):
+            small = func(hi) < y
+            if not np.any(small):
+                break
+            hi = np.where(small, hi * 2.0, hi)
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            below = func(mid) < y
+            lo = np.where(below, mid, lo)
+            hi = np.where(below, hi, mid)
+        return hi
+
+    return inverse
+
+
+# -- falsification ---------------------------------------------------------------------------------
+
+
+@dataclass
+class FalsificationReport:
+    """Outcome of :func:`falsify`.
+
+    ``max_violation`` is the largest ``lhs - rhs`` of (2.1) found (negative when
+    every sample satisfied it); ``max_ratio`` the largest ``lhs / rhs``. ``worst``
+    holds the witness: states, inputs, time, both sides.
+    """
+
+    violated: bool
+    max_violation: float
+    max_ratio: float
+    worst: dict = field(default_factory=dict)
+    n_evaluations: int = 0
+    tolerance: float = 0.0
+
+    def __str__(self) -> str:
+        verdict = "VIOLATED" if self.violated else "no violation found"
+        w = self.worst
+        return (
+            f"{verdict}: max lhs-rhs = {self.max_violation:.3e}, max lhs/rhs = {self.max_ratio:.9f} "
+            f"after {self.n_evaluations} evaluations; worst at t={w.get('t')}, "
+            f"|x-x'|={w.get('r_state')}, |u-u'|={w.get('r_input')}"
+        )
+
+
+def falsify(
+    system: ControlSystem,
+    bound: DeltaFCBound,
+    region: SetLike,
+    t_max: float,
+    *,
+    inputs: np.ndarray | None = None,
+    n_samples: int = 20000,
+    r_max: float = 0.5,
+    n_refine: int = 6,
+    integrator: Integrator | None = None,
+    tolerance: float = 1e-9,
+    seed: int = 0,
+) -> FalsificationReport:
+    """Search for pairs of trajectories that violate inequality (2.1).
+
+    Samples pairs ``(x, x')`` in ``region`` with ``|x - x'|`` log-uniform in
+    ``[r_max * 1e-4, r_max]`` (half of them on corners of the ball), constant
+    inputs from ``U`` (vertices of U included) or from the finite set ``inputs``,
+    and times in ``(0, t_max]``; then refines the most violating samples by
+    bounded quasi-Newton ascent of ``lhs / rhs``. When ``bound`` has no gamma only
+    identical inputs are compared.
+
+    Parameters
+    ----------
+    region
+        Box the initial states are drawn from.
+    inputs
+        Finite input set (Remark 4.2), shape ``(M, m)``; ``None`` samples ``U``.
+    tolerance
+        Relative slack below which a violation is attributed to rounding.
+    integrator
+        How trajectories are computed; defaults to the closed form when the system
+        has one, else :class:`~symcontrol.system.SolveIVP`.
+
+    Returns
+    -------
+    FalsificationReport
+    """
+    rng = np.random.default_rng(seed)
+    integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
+    box = as_union(region).boxes[0]
+    x_lo, x_hi = box.bounds_in(system.state_dim)
+    if not (np.all(np.isfinite(x_lo)) and np.all(np.isfinite(x_hi))):
+        raise BoundError(f"falsify needs a bounded region, got {box!r}")
+    n, m = system.state_dim, system.input_dim
+    same_input = not bound.has_gamma
+    if inputs is None:
+        if system.input_set is None:
+            raise BoundError("falsify needs inputs=... or a system with an input_set")
+        u_lo, u_hi = system.input_set.bounding_box(m)
+    else:
+        inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
+
+    def draw_inputs(count: int) -> np.ndarray:
+        if inputs is not None:
+            return inputs[rng.integers(len(inputs), size=count)]
+        u = system.sample_inputs(count, rng)
+        vertex = rng.random(count) < 0.25
+        corners = np.where(rng.random((count, m)) < 0.5, u_lo, u_hi)
+        u[vertex] = corners[vertex]
+        return u
+
+    x = rng.uniform(x_lo, x_hi, size=(n_samples, n))
+    direction = rng.uniform(-1, 1, size=(n_samples, n))
+    corner = rng.random(n_samples) < 0.5
+    direction[corner] = np.sign(direction[corner])
+    direction /= np.abs(direction).max(axis=1, keepdims=True)
+    r = r_max * 10 ** rng.uniform(-4, 0, size=n_samples)
+    x2 = x + r[:, None] * direction
+    u = draw_inputs(n_samples)
+    if same_input:
+        u2 = u.copy()
+    else:
+        u2 = draw_inputs(n_samples)
+        keep = rng.random(n_samples) < 0.5
+        u2[keep] = u[keep]
+    t = t_max * np.where(rng.random(n_samples) < 0.5, rng.random(n_samples), 10 ** rng.uniform(-3, 0, n_samples))
+    t = np.maximum(t, t_max * 1e-6)
+
+    lhs, rhs = _both_sides(system, bound, integ, x, x2, u, u2, t)
+    ratio = lhs / rhs
+    evaluations = n_samples
+    best = int(np.argmax(ratio))
+    best_state = (x[best], x2[best], u[best], u2[best], float(t[best]), float(lhs[best]), float(rhs[best]))
+
+    if inputs is None and n_refine > 0:
+        order = np.argsort(-ratio)[:n_refine]
+        for i in order:
+            refined, count = _refine(system, bound, integ, x[i], x2[i], u[i], u2[i], t[i],
+                                     (x_lo, x_hi), (u_lo, u_hi), t_max, same_input)
+            evaluations += count
+            if refined[5] / refined[6] > best_state[5] / best_state[6]:
+                best_state = refined
+
+    bx, bx2, bu, bu2, bt, blhs, brhs = best_state
+    violation = blhs - brhs
+    worst = {
+        "x": bx.tolist(), "x_prime": bx2.tolist(), "u": bu.tolist(), "u_prime": bu2.tolist(), "t": bt,
+        "r_state": float(np.abs(bx - bx2).max()), "r_input": float(np.abs(bu - bu2).max()),
+        "lhs": blhs, "rhs": brhs,
+    }
+    return FalsificationReport(
+        violated=bool(violation > tolerance * max(brhs, 1e-300)),
+        max_violation=float(violation),
+        max_ratio=float(blhs / brhs),
+        worst=worst,
+        n_evaluations=evaluations,
+        tolerance=tolerance,
+    )
+
+
+def _both_sides(system, bound, integ, x, x2, u, u2, t):
+    """lhs and rhs of (2.1) for each sample (time may differ per sample)."""
+    lhs = np.empty(len(x))
+    for tv in np.unique(t):
+        sel = t == tv
+        a = integ.flow(system, x[sel], u[sel], float(tv))
+        b = integ.flow(system, x2[sel], u2[sel], float(tv))
+        lhs[sel] = np.abs(a - b).max(axis=1)
+    r_state = np.abs(x - x2).max(axis=1)
+    r_input = np.abs(u - u2).max(axis=1)
+    rhs = bound.beta(r_state, t)
+    if bound.has_gamma:
+        rhs = rhs + bound.gamma(r_input, t)
+    return lhs, np.maximum(rhs, 1e-300)
+
+
+def _refine(system, bound, integ, x, x2, u, u2, t, x_bounds, u_bounds, t_max, same_input):
+    """Bounded quasi-Newton ascent of lhs/rhs from one sample."""
+    from scipy.optimize import minimize
+
+    n, m = len(x), len(u)
+    d = x2 - x
+    r = float(np.abs(d).max())
+    direction = d / r
+    params0 = np.concatenate([x, direction, [np.log(r)], u, (u2 - u), [t]])
+    lo = np.concatenate([x_bounds[0], -np.ones(n), [np.log(r) - 3], u_bounds[0], -(u_bounds[1] - u_bounds[0]), [t_max * 1e-6]])
+    hi = np.concatenate([x_bounds[1], np.ones(n), [np.log(r) + 3], u_bounds[1], (u_bounds[1] - u_bounds[0]), [t_max]])
+    if same_input:
+        lo[2 * n + 1 + m : 2 * n + 1 + 2 * m] = 0.0
+        hi[2 * n + 1 + m : 2 * n + 1 + 2 * m] = 0.0
+    params0 = np.clip(params0, lo, hi)
+    count = 0
+
+    def unpack(p):
+        xa = p[:n]
+        dirv = p[n : 2 * n]
+        scale = np.abs(dirv).max()
+        if scale == 0:
+            scale = 1.0
+        xb = xa + np.exp(p[2 * n]) * dirv / scale
+        ua = p[2 * n + 1 : 2 * n + 1 + m]
+        ub = np.clip(ua + p[2 * n + 1 + m : 2 * n + 1 + 2 * m], u_bounds[0], u_bounds[1])
+        return xa, xb, ua, ub, float(p[-1])
+
+    def objective(p):
+        nonlocal count
+        count += 1
+        xa, xb, ua, ub, tt = unpack(p)
+        lhs, rhs = _both_sides(system, bound, integ, xa[None], xb[None], ua[None], ub[None], np.array([tt]))
+        return -float(lhs[0] / rhs[0])
+
+    result = minimize(objective, params0, method="L-BFGS-B", bounds=list(zip(lo, hi)),
+                      options={"maxiter": 200, "eps": 1e-9})
+    xa, xb, ua, ub, tt = unpack(result.x)
+    lhs, rhs = _both_sides(system, bound, integ, xa[None], xb[None], ua[None], ub[None], np.array([tt]))
+    return (xa, xb, ua, ub, tt, float(lhs[0]), float(rhs[0])), count

@@ -1,0 +1,127 @@
+"""Refinement: the concrete controller for the real system.
+
+Every abstract state ``x_q`` stands for its closed cell ``B_{eta/2}(x_q)``
+(infinity norm). Every ``tau`` the concrete controller measures the real state
+``x``, takes the cells that contain it (one, or several when ``x`` lies on a
+face), keeps the winning ones, picks the one of least value and applies that
+abstract state's input, held constant for ``tau``. The relation it maintains is
+``|x - x_q| <= eta/2``.
+
+Why this is sound, for both constructions:
+
+* paper's S_qD (Theorem 4.1): with ``|x - x_q| <= eta/2 <= theta`` the successor
+  ``x'`` of the real system is within ``beta(theta, tau)`` of ``xi_{x_q,u}(tau)``
+  (delta-FC, identical inputs), so every grid point within ``eta`` of ``x'`` -- in
+  particular every cell containing ``x'`` -- is a successor of ``(x_q, u)`` in S_qD;
+* cell abstraction: ``x'`` lies in the growth-bound box, hence in one of the
+  covering cells ``A``. With the exact cover, ``x'`` may lie on a face shared by
+  ``A`` and a cell ``B`` that is not a successor. Picking the winning cell of
+  least value among those containing ``x'`` is still correct: ``A`` is winning
+  with value below the current one (reach) or in the invariant set (stay), so
+  the chosen cell is winning and its value is at most ``A``'s. The closed loop
+  therefore keeps the value decreasing (reach) or the state in the winning set
+  (stay), whichever cell is chosen.
+
+Examples
+--------
+>>> import numpy as np
+>>> from symcontrol import Box, Grid, SymbolicModel
+>>> from symcontrol.spec import Reach
+>>> from symcontrol.synthesis import synthesize
+>>> g = Grid(Box([0], [4]), 1.0)
+>>> idx = np.arange(5)[:, None, None]
+>>> res = synthesize(SymbolicModel.from_boxes(g, np.array([[1.0]]), idx + 1, idx + 1), Reach(Box([4], [4])))
+>>> ctrl = res.concrete_controller()
+>>> ctrl(np.array([2.2])).tolist()
+[1.0]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ControllerDomainError
+
+__all__ = ["Decision", "ConcreteController"]
+
+
+@dataclass(frozen=True)
+class Decision:
+    """What the concrete controller decided at one sampling instant."""
+
+    abstract_state: int
+    value: int
+    input_index: int
+    input: np.ndarray | None
+    in_target: bool
+
+
+class ConcreteController:
+    """The refined controller of a :class:`~symcontrol.synthesis.SynthesisResult`."""
+
+    def __init__(self, result) -> None:
+        self.result = result
+        self.model = result.model
+        self.grid = result.model.grid
+        target = result.cells.target
+        self._target = np.zeros(self.grid.n_cells, dtype=bool) if target is None else target
+
+    def decide(self, x) -> Decision:
+        """Pick the abstract state for the measured state ``x`` and its input.
+
+        Raises
+        ------
+        ControllerDomainError
+            If no winning abstract state's cell contains ``x``.
+        """
+        x = np.asarray(x, dtype=float)
+        cells = self.result.winning_cells_containing(x)
+        if cells.size == 0:
+            raise ControllerDomainError(
+                f"state {x.tolist()} is not in the cell of any winning abstract state"
+            )
+        values = self.result.value[cells]
+        best = cells[np.argmin(values)]
+        j = int(self.result.control[best])
+        u = None if j < 0 else self.model.inputs[j].copy()
+        return Decision(int(best), int(self.result.value[best]), j, u, bool(self._target[best]))
+
+    def __call__(self, x) -> np.ndarray:
+        """The input to apply at ``x`` for the next ``tau``.
+
+        Raises
+        ------
+        ControllerDomainError
+            If ``x`` is not related to a winning state, or its state needs no input
+            (a target state of a reach specification: the specification is met).
+        """
+        decision = self.decide(x)
+        if decision.input is None:
+            raise ControllerDomainError(
+                f"state {np.asarray(x).tolist()} is in a target cell; the reach specification needs no input there"
+            )
+        return decision.input
+
+    def admissible_inputs(self, abstract_state: int) -> np.ndarray:
+        """All inputs that keep the winning guarantee at an abstract state (computed, not stored).
+
+        For reach-avoid these are the inputs whose successors all have a smaller
+        value; for safety and reach-and-stay, those whose successors all win with a
+        value no larger than the state's (strictly smaller outside the stay sets).
+        """
+        res = self.result
+        if not res.winning[abstract_state]:
+            return np.empty(0, dtype=np.int64)
+        v = res.value[abstract_state]
+        stays = bool(res.stay[abstract_state])
+        keep = []
+        for j in self.model.enabled_inputs(abstract_state):
+            succ = self.model.successors(abstract_state, j)
+            if not res.winning[succ].all():
+                continue
+            vs = res.value[succ]
+            if (vs <= v).all() if stays else (vs < v).all():
+                keep.append(j)
+        return np.asarray(keep, dtype=np.int64)

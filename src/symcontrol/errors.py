@@ -1,0 +1,47 @@
+"""Exceptions raised by symcontrol.
+
+Every error derives from :class:`SymcontrolError` and from the matching
+built-in exception, so ``except ValueError`` keeps working for callers that do
+not know about symcontrol. Messages name the offending value and the rule it
+breaks (the paper's condition, where there is one).
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "SymcontrolError",
+    "InvalidSetError",
+    "QuantizationError",
+    "BoundError",
+    "SpecificationError",
+    "ModelSizeError",
+    "ControllerDomainError",
+]
+
+
+class SymcontrolError(Exception):
+    """Base class of every error raised by symcontrol."""
+
+
+class InvalidSetError(SymcontrolError, ValueError):
+    """A box or union of boxes is malformed (empty, wrong dimension, NaN bounds)."""
+
+
+class QuantizationError(SymcontrolError, ValueError):
+    """Quantization parameters break a condition of Theorem 4.1 or of S_qD."""
+
+
+class BoundError(SymcontrolError, ValueError):
+    """A delta-FC bound or growth bound is malformed or cannot serve the request."""
+
+
+class SpecificationError(SymcontrolError, ValueError):
+    """A specification is malformed or cannot be honoured by the chosen model."""
+
+
+class ModelSizeError(SymcontrolError, MemoryError):
+    """A symbolic model would not fit the memory limit it was given."""
+
+
+class ControllerDomainError(SymcontrolError, LookupError):
+    """A concrete state is not related to any winning abstract state."""

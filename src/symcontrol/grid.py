@@ -1,0 +1,323 @@
+"""The uniform grid ``[D]_eta``: abstract states as grid points and as cells.
+
+A :class:`Grid` is the lattice ``[R^n]_eta`` (points ``k * eta``, Section 2.1)
+restricted to the bounding box of a domain ``D = D_1 u ... u D_M``. Grid points
+outside D (possible when D is a union) are kept in the index space but masked
+out by :attr:`Grid.domain_mask`; they are never states of the symbolic model.
+
+Every grid point ``x_q`` also stands for its closed *cell*
+``B_{eta/2}(x_q)`` (infinity norm). Both constructions of symcontrol refine
+controllers through the relation "the concrete state lies in the cell of the
+abstract state" (see :mod:`symcontrol.controller`), so specifications are
+turned into cells with the relations offered here:
+
+* ``inside``:   the closed cell is contained in the set (inner approximation);
+* ``touching``: the closed cell meets the set (outer approximation);
+* ``centre``:   the grid point itself lies in the set.
+
+Flat indices are C-ordered over :attr:`Grid.shape` (last dimension fastest).
+
+Examples
+--------
+>>> from symcontrol import Box, Grid
+>>> g = Grid(Box([0, 0], [1, 1]), 0.5)
+>>> g.shape, g.n_cells
+((3, 3), 9)
+>>> g.point(4).tolist()
+[0.5, 0.5]
+>>> int(g.cell_mask(Box([0, 0], [0.75, 0.75]), "inside").sum())
+1
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal, Sequence
+
+import numpy as np
+
+from .errors import InvalidSetError, ModelSizeError
+from .sets import LATTICE_TOL, Box, BoxUnion, SetLike, as_union, lattice_range
+
+__all__ = ["Grid", "CellRelation"]
+
+CellRelation = Literal["inside", "touching", "centre", "scots-inside", "scots-touching"]
+
+#: Slack SCOTS v0.2 examples add to obstacle bounds beside eta/2.
+SCOTS_OBSTACLE_SLACK = 1e-10
+
+
+class Grid:
+    """Uniform grid of spacing ``eta`` over the bounding box of a domain D.
+
+    Parameters
+    ----------
+    domain
+        The compact set D (a box or a union of full-dimensional boxes).
+    eta
+        State quantization, scalar (the paper) or one value per dimension.
+    scots_rounding
+        Determine the first and last grid points with SCOTS v0.2's formula
+        (``llround(|lb|/eta +- 0.5)``) instead of ``ceil``/``floor`` with
+        :data:`~symcontrol.sets.LATTICE_TOL`. The two agree unless a bound of D
+        is an exact positive multiple of eta.
+
+    Notes
+    -----
+    Coordinates are computed as ``first + i * eta`` with ``first = k_first * eta``
+    (as SCOTS does), so the grids of both profiles agree bit for bit.
+    """
+
+    def __init__(
+        self,
+        domain: SetLike,
+        eta: float | Sequence[float],
+        *,
+        scots_rounding: bool = False,
+    ) -> None:
+        union = as_union(domain)
+        ndim = max(max(b.constrained_dims) for b in union) + 1
+        for b in union:
+            if sorted(b.constrained_dims) != list(range(ndim)):
+                raise InvalidSetError(f"the domain D must constrain all {ndim} dimensions; {b!r} does not")
+        eta_arr = np.broadcast_to(np.asarray(eta, dtype=float), (ndim,)).astype(float)
+        if np.any(~np.isfinite(eta_arr)) or np.any(eta_arr <= 0):
+            raise InvalidSetError(f"the state quantization eta must be positive, got {eta_arr.tolist()}")
+        lo, hi = union.bounding_box(ndim)
+        first_index = np.empty(ndim, dtype=np.int64)
+        last_index = np.empty(ndim, dtype=np.int64)
+        for d in range(ndim):
+            if scots_rounding:
+                first_index[d], last_index[d] = _scots_range(lo[d], hi[d], eta_arr[d])
+            else:
+                first_index[d], last_index[d] = lattice_range(lo[d], hi[d], eta_arr[d])
+            if last_index[d] < first_index[d]:
+                raise InvalidSetError(
+                    f"no multiple of eta={eta_arr[d]} lies in [{lo[d]}, {hi[d]}] (dimension {d}): "
+                    "[D]_eta would be empty"
+                )
+        self._domain = union
+        self._eta = eta_arr
+        self._eta.setflags(write=False)
+        self._first_index = first_index
+        self._first_index.setflags(write=False)
+        self._shape = tuple(int(v) for v in last_index - first_index + 1)
+        self._scots_rounding = scots_rounding
+        self._first = first_index * eta_arr
+        self._first.setflags(write=False)
+        strides = np.ones(ndim, dtype=np.int64)
+        for d in range(ndim - 2, -1, -1):
+            strides[d] = strides[d + 1] * self._shape[d + 1]
+        self._strides = strides
+        self._strides.setflags(write=False)
+        if math.prod(self._shape) >= 2**62:
+            raise ModelSizeError(f"grid of shape {self._shape} has too many points to index")
+        self._domain_mask: np.ndarray | None = None
+        if union.n_boxes > 1:
+            mask = self.cell_mask(union, "centre")
+            self._domain_mask = None if mask.all() else mask
+
+    # -- basic geometry -------------------------------------------------------------
+    @property
+    def ndim(self) -> int:
+        return len(self._shape)
+
+    @property
+    def eta(self) -> np.ndarray:
+        """Spacing per dimension."""
+        return self._eta
+
+    @property
+    def shape(self) -> tuple[int, ...]:
+        return self._shape
+
+    @property
+    def n_cells(self) -> int:
+        """Number of grid points of the bounding box (states outside D included)."""
+        return math.prod(self._shape)
+
+    @property
+    def n_states(self) -> int:
+        """Number of grid points in D: ``|[D]_eta|``."""
+        if self._domain_mask is None:
+            return self.n_cells
+        return int(self._domain_mask.sum())
+
+    @property
+    def first_index(self) -> np.ndarray:
+        """Lattice index ``k`` of the first grid point in each dimension (point = ``k * eta``)."""
+        return self._first_index
+
+    @property
+    def first(self) -> np.ndarray:
+        """Coordinates of the first grid point (SCOTS's ``lower_left``)."""
+        return self._first
+
+    @property
+    def last(self) -> np.ndarray:
+        """Coordinates of the last grid point (SCOTS's ``upper_right``)."""
+        return self._first + (np.asarray(self._shape) - 1) * self._eta
+
+    @property
+    def strides(self) -> np.ndarray:
+        """Flat-index strides (C order)."""
+        return self._strides
+
+    @property
+    def domain(self) -> BoxUnion:
+        return self._domain
+
+    @property
+    def domain_mask(self) -> np.ndarray | None:
+        """Boolean array over :attr:`shape` of the grid points in D, or ``None`` when all are."""
+        return self._domain_mask
+
+    @property
+    def scots_rounding(self) -> bool:
+        return self._scots_rounding
+
+    def axis(self, dim: int) -> np.ndarray:
+        """Coordinates of the grid points along one dimension."""
+        return self._first[dim] + np.arange(self._shape[dim]) * self._eta[dim]
+
+    def lattice_axis(self, dim: int) -> np.ndarray:
+        """Lattice indices ``k`` (point = ``k * eta``) along one dimension."""
+        return self._first_index[dim] + np.arange(self._shape[dim])
+
+    # -- index conversions ------------------------------------------------------------
+    def multi_index(self, flat: int | np.ndarray) -> np.ndarray:
+        """Multi-indices, shape ``(..., n)``, of flat indices."""
+        flat_arr = np.asarray(flat, dtype=np.int64)
+        return np.stack(np.unravel_index(flat_arr, self._shape), axis=-1)
+
+    def flat_index(self, multi: Sequence[int] | np.ndarray) -> np.ndarray:
+        """Flat indices of multi-indices (shape ``(..., n)``)."""
+        m = np.asarray(multi, dtype=np.int64)
+        return m @ self._strides
+
+    def point(self, flat: int | np.ndarray) -> np.ndarray:
+        """Coordinates of grid points given by flat index."""
+        return self._first + self.multi_index(flat) * self._eta
+
+    def points_of_multi(self, multi: np.ndarray) -> np.ndarray:
+        return self._first + np.asarray(multi) * self._eta
+
+    def all_points(self) -> np.ndarray:
+        """Coordinates of every grid point of the bounding box, shape ``(n_cells, n)``."""
+        return self.point(np.arange(self.n_cells))
+
+    def in_domain(self, flat: np.ndarray) -> np.ndarray:
+        flat = np.asarray(flat, dtype=np.int64)
+        if self._domain_mask is None:
+            return np.ones(flat.shape, dtype=bool)
+        return self._domain_mask.ravel()[flat]
+
+    def containing_cells(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
+        """Flat indices of the grid cells (closed, radius eta/2) that contain ``x``.
+
+        Usually one cell; two or more when ``x`` lies on a face. A face within
+        :data:`~symcontrol.sets.LATTICE_TOL` spacings counts as touched. Cells
+        outside D are left out; the result is empty when ``x`` is outside the grid.
+        """
+        xv = np.asarray(x, dtype=float)
+        if xv.shape != (self.ndim,):
+            raise InvalidSetError(f"expected a state of dimension {self.ndim}, got shape {xv.shape}")
+        t = (xv - self._first) / self._eta
+        lo = np.ceil(t - 0.5 - LATTICE_TOL).astype(np.int64)
+        hi = np.floor(t + 0.5 + LATTICE_TOL).astype(np.int64)
+        lo = np.maximum(lo, 0)
+        hi = np.minimum(hi, np.asarray(self._shape) - 1)
+        if np.any(lo > hi):
+            return np.empty(0, dtype=np.int64)
+        axes = [np.arange(a, b + 1) for a, b in zip(lo, hi)]
+        mesh = np.meshgrid(*axes, indexing="ij")
+        multi = np.stack([m.ravel() for m in mesh], axis=1)
+        flat = self.flat_index(multi)
+        return flat[self.in_domain(flat)]
+
+    # -- sets to cells -------------------------------------------------------------------
+    def cell_mask(self, region: SetLike, relation: CellRelation) -> np.ndarray:
+        """Boolean array over :attr:`shape`: which cells stand in ``relation`` to ``region``.
+
+        ``inside`` is exact for unions too: a cell covered only jointly by several
+        boxes counts as inside.
+        """
+        union = as_union(region)
+        mask = np.zeros(self._shape, dtype=bool)
+        for b in union:
+            mask |= self._box_mask(b, relation)
+        if relation == "inside" and union.n_boxes > 1:
+            self._add_jointly_covered(union, mask)
+        return mask
+
+    def _box_mask(self, box: Box, relation: CellRelation) -> np.ndarray:
+        lo, hi = box.bounds_in(self.ndim)
+        axis_masks = []
+        for d in range(self.ndim):
+            axis_masks.append(self._axis_mask(d, lo[d], hi[d], relation))
+        mask = axis_masks[0]
+        for d in range(1, self.ndim):
+            mask = np.logical_and.outer(mask, axis_masks[d])
+        return mask.reshape(self._shape)
+
+    def _axis_mask(self, d: int, lo: float, hi: float, relation: CellRelation) -> np.ndarray:
+        if relation in ("scots-inside", "scots-touching"):
+            # SCOTS v0.2 examples compare floating coordinates directly.
+            x = self.axis(d)
+            half = self._eta[d] / 2.0
+            if relation == "scots-inside":
+                return (lo <= x - half) & (x + half <= hi)
+            slack = half + SCOTS_OBSTACLE_SLACK
+            return ((lo - slack) <= x) & (x <= (hi + slack))
+        k = self.lattice_axis(d).astype(float)
+        lo_u = lo / self._eta[d]
+        hi_u = hi / self._eta[d]
+        if relation == "inside":
+            return (k - 0.5 >= lo_u - LATTICE_TOL) & (k + 0.5 <= hi_u + LATTICE_TOL)
+        if relation == "touching":
+            return (k + 0.5 >= lo_u - LATTICE_TOL) & (k - 0.5 <= hi_u + LATTICE_TOL)
+        if relation == "centre":
+            return (k >= lo_u - LATTICE_TOL) & (k <= hi_u + LATTICE_TOL)
+        raise InvalidSetError(f"unknown cell relation {relation!r}")
+
+    def _add_jointly_covered(self, union: BoxUnion, mask: np.ndarray) -> None:
+        """Mark cells that no single box contains but the union does (exact inner test)."""
+        touched = np.zeros(self._shape, dtype=np.int32)
+        for b in union:
+            touched += self._box_mask(b, "touching")
+        candidates = np.flatnonzero((touched >= 2) & ~mask)
+        if candidates.size == 0:
+            return
+        bounds = [b.bounds_in(self.ndim) for b in union]
+        flat_mask = mask.reshape(-1)
+        for flat in candidates:
+            k = self._first_index + self.multi_index(flat)
+            pieces = []
+            for d in range(self.ndim):
+                a, c = k[d] - 0.5, k[d] + 0.5
+                cuts = {a, c}
+                for lo, hi in bounds:
+                    for v in (lo[d] / self._eta[d], hi[d] / self._eta[d]):
+                        if a < v < c:
+                            cuts.add(v)
+                edges = np.array(sorted(cuts))
+                pieces.append((edges[:-1] + edges[1:]) / 2.0)
+            mids = np.stack([m.ravel() for m in np.meshgrid(*pieces, indexing="ij")], axis=1)
+            flat_mask[flat] = bool(union.contains(mids * self._eta).all())
+
+    def __repr__(self) -> str:
+        return f"Grid(shape={self._shape}, eta={self._eta.tolist()}, first={self._first.tolist()})"
+
+
+def _scots_range(lower: float, upper: float, eta: float) -> tuple[int, int]:
+    """First and last lattice index as SCOTS v0.2's UniformGrid computes them."""
+    sign_l = 1 if lower > 0 else (-1 if lower < 0 else 0)
+    no_l = int(_llround(abs(lower) / eta + sign_l * 0.5))
+    sign_u = 1 if upper > 0 else (-1 if upper < 0 else 0)
+    no_u = int(_llround(abs(upper) / eta - sign_u * 0.5))
+    return sign_l * no_l, sign_u * no_u
+
+
+def _llround(value: float) -> int:
+    """C's llround: round half away from zero."""
+    return int(math.floor(value + 0.5)) if value >= 0 else -int(math.floor(-value + 0.5))

@@ -1,0 +1,217 @@
+"""Componentwise growth bounds and integration margins (cell abstractions).
+
+A growth bound maps the radius ``r0`` of a cell around ``x_c`` to a radius
+``r(u)`` such that every trajectory from the cell under the constant input
+``u`` ends, after ``tau``, within ``[xi_{x_c,u}(tau) - r(u), xi_{x_c,u}(tau) + r(u)]``
+(componentwise). Remark 4.3 of the paper allows any such over-approximation
+of ``Post_u(B_epsilon(x_q))`` in place of the ball of Section 4.
+
+* :class:`GrowthBound` wraps a user function ``r(r0, u, tau)``;
+* :meth:`GrowthBound.metzler` is the linear bound of SCOTS v0.2: with a Metzler
+  matrix ``L(u)`` bounding the Jacobian (``L_ii >= d f_i/d x_i``,
+  ``L_ij >= |d f_i/d x_j|``) and a disturbance bound ``w``,
+  ``r(tau) = e^{L tau} r0 + int_0^tau e^{L s} w ds``;
+* :meth:`GrowthBound.from_delta_fc` bridges the paper's scalar delta-FC bound:
+  ``r_i = beta(max r0, tau) + gamma(mu, tau)`` in every component.
+
+The nominal successor ``xi_{x_c,u}(tau)`` is computed by an integrator, and a
+growth-bound abstraction is only as sound as that computation:
+
+* :class:`~symcontrol.system.ClosedForm` flows are exact up to rounding, so
+  no margin is needed;
+* :class:`~symcontrol.system.RK4` has a truncation error; :class:`StepDoublingMargin`
+  estimates it per pair as ``safety * |RK4_n - RK4_2n|`` (Richardson: the error of
+  RK4_n is about ``16/15`` of that difference), which is an estimate, not a proof;
+* :class:`~symcontrol.system.SolveIVP` is as accurate as its tolerances;
+  :class:`AbsoluteMargin` adds a fixed amount.
+
+SCOTS adds no margin; its profile in symcontrol does the same.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Protocol
+
+import numpy as np
+
+from .bounds import DeltaFCBound
+from .errors import BoundError
+from .system import RK4, SampledSystem
+
+__all__ = [
+    "GrowthBound",
+    "IntegrationMargin",
+    "NoMargin",
+    "AbsoluteMargin",
+    "StepDoublingMargin",
+    "ToleranceMargin",
+    "default_margin",
+]
+
+RadiusFunction = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
+
+
+class GrowthBound:
+    """Growth bound ``r(r0, u, tau)``, vectorized over inputs.
+
+    Parameters
+    ----------
+    func
+        ``func(r0, inputs, tau)`` with ``r0`` of shape ``(n,)`` and ``inputs`` of
+        shape ``(M, m)``, returning radii of shape ``(M, n)``.
+    description
+        Shown in reports.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> gb = GrowthBound.metzler(np.array([[0.0, 1.0], [0.0, 0.0]]))
+    >>> gb(np.array([0.1, 0.1]), np.zeros((1, 1)), 1.0).round(12).tolist()
+    [[0.2, 0.1]]
+    """
+
+    def __init__(self, func: RadiusFunction, *, description: str = "") -> None:
+        self._func = func
+        self.description = description or "user-supplied growth bound"
+
+    def __call__(self, r0: np.ndarray, inputs: np.ndarray, tau: float) -> np.ndarray:
+        r0 = np.asarray(r0, dtype=float)
+        inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
+        radius = np.asarray(self._func(r0, inputs, float(tau)), dtype=float)
+        expected = (inputs.shape[0], r0.shape[0])
+        if radius.shape != expected:
+            try:
+                radius = np.broadcast_to(radius, expected).copy()
+            except ValueError:
+                raise BoundError(
+                    f"growth bound {self.description!r} returned shape {radius.shape}, expected {expected}"
+                ) from None
+        if np.any(~np.isfinite(radius)) or np.any(radius < r0 * 0):
+            raise BoundError(f"growth bound {self.description!r} returned a negative or non-finite radius")
+        return radius
+
+    def __repr__(self) -> str:
+        return f"GrowthBound({self.description})"
+
+    @classmethod
+    def metzler(
+        cls,
+        L: np.ndarray | Callable[[np.ndarray], np.ndarray],
+        w: np.ndarray | None = None,
+    ) -> "GrowthBound":
+        """Linear growth bound ``r(tau) = e^{L(u) tau} r0 + int_0^tau e^{L(u) s} w ds``.
+
+        ``L`` is a constant Metzler matrix or a function of one input returning one.
+        Both terms come from one matrix exponential of ``[[L, w], [0, 0]] tau``.
+        """
+        from scipy.linalg import expm
+
+        def radius(r0, inputs, tau):
+            n = r0.shape[0]
+            ww = np.zeros(n) if w is None else np.broadcast_to(np.asarray(w, dtype=float), (n,))
+            out = np.empty((inputs.shape[0], n))
+            cache: dict[bytes, np.ndarray] = {}
+            for j, u in enumerate(inputs):
+                Lu = np.asarray(L(u) if callable(L) else L, dtype=float)
+                if Lu.shape != (n, n):
+                    raise BoundError(f"Metzler matrix must have shape ({n}, {n}), got {Lu.shape}")
+                off = Lu - np.diag(np.diag(Lu))
+                if np.any(off < 0):
+                    raise BoundError(f"growth-bound matrix L must be Metzler (off-diagonal >= 0), got {Lu.tolist()}")
+                key = Lu.tobytes()
+                if key not in cache:
+                    aug = np.zeros((n + 1, n + 1))
+                    aug[:n, :n] = Lu
+                    aug[:n, n] = ww
+                    cache[key] = expm(aug * tau)
+                E = cache[key]
+                out[j] = E[:n, :n] @ r0 + E[:n, n]
+            return out
+
+        return cls(radius, description="Metzler linear growth bound")
+
+    @classmethod
+    def from_delta_fc(cls, bound: DeltaFCBound, *, mu: float | None = None) -> "GrowthBound":
+        """The paper's scalar bound as a growth bound: ``beta(|r0|, tau) + gamma(mu, tau)``.
+
+        ``mu=None`` means the abstraction uses the finitely many input curves of the
+        input grid (Remark 4.2), so gamma is not needed.
+        """
+
+        def radius(r0, inputs, tau):
+            value = float(bound.beta(np.max(r0), tau))
+            if mu is not None:
+                value += float(bound.gamma(mu, tau))
+            return np.full((inputs.shape[0], r0.shape[0]), value)
+
+        return cls(radius, description=f"from delta-FC bound ({bound.description})")
+
+
+class IntegrationMargin(Protocol):
+    """Extra radius covering the error of the computed nominal successor."""
+
+    def __call__(self, sampled: SampledSystem, x: np.ndarray, u: np.ndarray, xi: np.ndarray) -> np.ndarray:
+        """Margin per pair, shape ``(P, n)`` (or broadcastable to it)."""
+        ...
+
+
+@dataclass(frozen=True)
+class NoMargin:
+    """No margin: right for exact (closed-form) flows, and SCOTS's convention."""
+
+    def __call__(self, sampled, x, u, xi):
+        return np.zeros((1, xi.shape[-1]))
+
+
+@dataclass(frozen=True)
+class AbsoluteMargin:
+    """A fixed margin, scalar or per component."""
+
+    value: float | tuple[float, ...]
+
+    def __call__(self, sampled, x, u, xi):
+        value = np.asarray(self.value, dtype=float)
+        if np.any(value < 0):
+            raise BoundError(f"an integration margin must be >= 0, got {self.value}")
+        return np.broadcast_to(value, (1, xi.shape[-1])).copy()
+
+
+@dataclass(frozen=True)
+class StepDoublingMargin:
+    """``safety * |xi_RK4(n) - xi_RK4(2n)|`` per pair and component (an error estimate)."""
+
+    safety: float = 2.0
+
+    def __call__(self, sampled, x, u, xi):
+        integ = sampled.integrator
+        if not isinstance(integ, RK4):
+            raise BoundError(f"StepDoublingMargin needs an RK4 integrator, got {integ!r}")
+        finer = RK4(2 * integ.substeps).flow(sampled.system, x, u, sampled.tau)
+        return self.safety * np.abs(xi - finer)
+
+
+@dataclass(frozen=True)
+class ToleranceMargin:
+    """``factor * (rtol * |xi| + atol)`` from an adaptive integrator's tolerances."""
+
+    factor: float = 10.0
+
+    def __call__(self, sampled, x, u, xi):
+        integ = sampled.integrator
+        rtol = float(getattr(integ, "rtol"))
+        atol = float(getattr(integ, "atol"))
+        return self.factor * (rtol * np.abs(xi) + atol)
+
+
+def default_margin(sampled: SampledSystem) -> IntegrationMargin:
+    """The margin symcontrol adds unless told otherwise: none for exact (closed-form)
+    flows, :class:`StepDoublingMargin` for RK4, :class:`ToleranceMargin` for solve_ivp."""
+    integ = sampled.integrator
+    if getattr(integ, "exact", False):
+        return NoMargin()
+    if isinstance(integ, RK4):
+        return StepDoublingMargin()
+    if hasattr(integ, "rtol") and hasattr(integ, "atol"):
+        return ToleranceMargin()
+    raise BoundError(f"no default integration margin for {integ!r}; pass integration_margin=...")

@@ -1,0 +1,276 @@
+"""Post boxes: from nominal successors and radii to boxes of grid indices.
+
+One kernel serves the three covering rules of symcontrol:
+
+``RULE_LATTICE`` (the paper's S_qD, Section 4)
+    the grid points ``x'`` with ``|xi - x'| <= R``: indices
+    ``ceil((xi - R)/eta)`` .. ``floor((xi + R)/eta)``, inclusive up to
+    ``LATTICE_TOL`` so that rounding can only add points.
+``RULE_EXACT_COVER`` (cells, exact faces)
+    the fewest closed cells covering ``[xi - r, xi + r]``: lower index
+    ``floor(v)`` with ``v = (xi - r - x_c)/eta + 1/2`` and upper ``ceil(w)`` with
+    ``w = (xi + r - x_c)/eta - 1/2``, computed relative to the source cell's centre
+    ``x_c``. When ``v`` (or ``w``) is exactly an integer the face lies exactly on a
+    cell face and that cell is the last one needed; otherwise the value is pushed
+    outward by ``GUARD`` spacings so rounding can only add cells. A stationary
+    input (``xi == x_c``, ``r == eta/2``) thus yields exactly the source cell.
+``RULE_SCOTS`` (SCOTS v0.2, ``Abstraction::compute_gb``)
+    ``left = xi - r - z``, ``right = xi + r + z``; out of domain when
+    ``left <= lower_left - eta/2`` or ``right >= upper_right + eta/2``; indices
+    ``floor((left - lower_left + eta/2)/eta)`` and the same for ``right``.
+
+Translation-invariant coordinates are reconstructed from increments:
+``xi_d = x_d + inc_0 + inc_1 + ...`` in the integrator's own order.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+RULE_LATTICE = 0
+RULE_EXACT_COVER = 1
+RULE_SCOTS = 2
+
+#: Inclusive slack of RULE_LATTICE, in grid spacings (same value as sets.LATTICE_TOL).
+LATTICE_TOL = 1e-9
+#: Outward push of RULE_EXACT_COVER faces that do not fall exactly on a cell face.
+GUARD = 1e-9
+
+
+@njit(cache=True, inline="always")
+def _box_count(sat, sat_strides, lo, hi, n):
+    """Number of marked cells in the inclusive box [lo, hi] from a padded summed-area table."""
+    total = 0
+    for corner in range(1 << n):
+        idx = 0
+        sign = 1
+        for d in range(n):
+            if (corner >> d) & 1:
+                idx += (hi[d] + 1) * sat_strides[d]
+            else:
+                idx += lo[d] * sat_strides[d]
+                sign = -sign
+        total += sign * sat[idx]
+    return total
+
+
+@njit(cache=True, parallel=True)
+def compute_post_boxes(
+    states_multi,
+    rep_row,
+    active,
+    final,
+    inc,
+    inv_pos,
+    radius,
+    margin,
+    margin_rows,
+    first,
+    eta,
+    shape,
+    rule,
+    z,
+    domain_sat,
+    domain_sat_strides,
+    out,
+):
+    """Post box of every (state, input) pair of a chunk of states.
+
+    Parameters
+    ----------
+    states_multi : int64 (S, n)
+        Multi-indices of the chunk's states.
+    rep_row : int64 (S,)
+        Row of ``final``/``inc``/``margin`` holding each state's flow.
+    active : uint8 (S,)
+        0 for states without outgoing transitions (avoided, or outside D).
+    final : float64 (R, M, n)
+        Nominal successors (coordinates listed in ``inv_pos`` are ignored).
+    inc : float64 (R, M, K, n_inv)
+        Increments of the translation-invariant coordinates.
+    inv_pos : int64 (n,)
+        Position of each coordinate among the invariant ones, -1 if not invariant.
+    radius : float64 (M, n)
+        Half-width of the post box around the nominal successor, per input.
+    margin : float64 (R', M, n)
+        Extra half-width per pair (integration margin); ``margin_rows`` is 0 when a
+        single row is broadcast, else 1.
+    first, eta, shape
+        Grid geometry.
+    rule : int
+        RULE_LATTICE, RULE_EXACT_COVER or RULE_SCOTS.
+    z : float64 (n,)
+        SCOTS's measurement-error padding (RULE_SCOTS only).
+    domain_sat : int32 (flat), domain_sat_strides : int64 (n,)
+        Padded summed-area table of grid points outside D; empty when D fills the grid.
+    out : int32 (S, M, 2, n)
+        Output offsets.
+    """
+    S = states_multi.shape[0]
+    M = radius.shape[0]
+    n = states_multi.shape[1]
+    K = inc.shape[2]
+    check_domain = domain_sat.shape[0] > 0
+    for p in prange(S):
+        lo = np.empty(n, dtype=np.int64)
+        hi = np.empty(n, dtype=np.int64)
+        row = rep_row[p]
+        mrow = row * margin_rows
+        for j in range(M):
+            enabled = active[p] != 0
+            if enabled:
+                for d in range(n):
+                    i_d = states_multi[p, d]
+                    x_c = first[d] + i_d * eta[d]
+                    pos = inv_pos[d]
+                    if pos >= 0:
+                        xi = x_c
+                        for k in range(K):
+                            xi = xi + inc[row, j, k, pos]
+                    else:
+                        xi = final[row, j, d]
+                    r = radius[j, d] + margin[mrow, j, d]
+                    if not (math.isfinite(xi) and math.isfinite(r)):
+                        enabled = False
+                        break
+                    if rule == RULE_LATTICE:
+                        disp = xi - x_c
+                        lo[d] = i_d + np.int64(math.ceil((disp - r) / eta[d] - LATTICE_TOL))
+                        hi[d] = i_d + np.int64(math.floor((disp + r) / eta[d] + LATTICE_TOL))
+                    elif rule == RULE_EXACT_COVER:
+                        disp = xi - x_c
+                        v = (disp - r) / eta[d] + 0.5
+                        fv = math.floor(v)
+                        if fv != v:
+                            fv = math.floor(v - GUARD)
+                        w = (disp + r) / eta[d] - 0.5
+                        cw = math.ceil(w)
+                        if cw != w:
+                            cw = math.ceil(w + GUARD)
+                        lo[d] = i_d + np.int64(fv)
+                        hi[d] = i_d + np.int64(cw)
+                    else:
+                        half = eta[d] / 2.0
+                        left = xi - r - z[d]
+                        right = xi + r + z[d]
+                        upper = first[d] + (shape[d] - 1) * eta[d]
+                        if left <= first[d] - half or right >= upper + half:
+                            enabled = False
+                            break
+                        lo[d] = np.int64(math.floor((left - first[d] + half) / eta[d]))
+                        hi[d] = np.int64(math.floor((right - first[d] + half) / eta[d]))
+                    if lo[d] < 0 or hi[d] > shape[d] - 1 or lo[d] > hi[d]:
+                        enabled = False
+                        break
+            if enabled and check_domain:
+                if _box_count(domain_sat, domain_sat_strides, lo, hi, n) != 0:
+                    enabled = False
+            if enabled:
+                for d in range(n):
+                    out[p, j, 0, d] = lo[d] - states_multi[p, d]
+                    out[p, j, 1, d] = hi[d] - states_multi[p, d]
+            else:
+                out[p, j, 0, 0] = 1
+                out[p, j, 1, 0] = 0
+                for d in range(1, n):
+                    out[p, j, 0, d] = 0
+                    out[p, j, 1, d] = 0
+
+
+@njit(cache=True)
+def padded_sat(mask_flat, shape):
+    """Padded summed-area table of a 0/1 array over a grid of ``shape`` (C order).
+
+    Returns ``(sat, sat_strides)`` with ``sat`` of shape ``shape + 1`` flattened;
+    ``sat[i_0+1, ..., i_{n-1}+1]`` counts the marked cells in ``[0, i]``.
+    """
+    n = shape.shape[0]
+    ext = shape + 1
+    sat_strides = np.ones(n, dtype=np.int64)
+    for d in range(n - 2, -1, -1):
+        sat_strides[d] = sat_strides[d + 1] * ext[d + 1]
+    total = sat_strides[0] * ext[0]
+    sat = np.zeros(total, dtype=np.int32)
+    src_strides = np.ones(n, dtype=np.int64)
+    for d in range(n - 2, -1, -1):
+        src_strides[d] = src_strides[d + 1] * shape[d + 1]
+    count = src_strides[0] * shape[0]
+    for flat in range(count):
+        rem = flat
+        idx = 0
+        for d in range(n):
+            i_d = rem // src_strides[d]
+            rem -= i_d * src_strides[d]
+            idx += (i_d + 1) * sat_strides[d]
+        sat[idx] = mask_flat[flat]
+    for d in range(n):
+        _cumsum_axis(sat, ext, sat_strides, d)
+    return sat, sat_strides
+
+
+@njit(cache=True)
+def _cumsum_axis(sat, ext, strides, axis):
+    n = ext.shape[0]
+    total = strides[0] * ext[0]
+    lines = total // ext[axis]
+    step = strides[axis]
+    for line in range(lines):
+        # Decompose the line number over all axes except `axis`.
+        rem = line
+        base = 0
+        for d in range(n - 1, -1, -1):
+            if d == axis:
+                continue
+            i_d = rem % ext[d]
+            rem //= ext[d]
+            base += i_d * strides[d]
+        acc = 0
+        for k in range(ext[axis]):
+            acc += sat[base + k * step]
+            sat[base + k * step] = acc
+
+
+@njit(cache=True, parallel=True)
+def post_statistics(post):
+    """Enabled pairs, transitions and extreme offsets of a post array ``(S, M, 2, n)``.
+
+    Returns ``(n_enabled, n_transitions, lower, upper)`` where ``lower``/``upper``
+    are the componentwise least lower offset and largest upper offset over the
+    enabled pairs (zeros when none is enabled).
+    """
+    S = post.shape[0]
+    M = post.shape[1]
+    n = post.shape[3]
+    block = 4096
+    n_blocks = (S + block - 1) // block
+    enabled_b = np.zeros(n_blocks, dtype=np.int64)
+    trans_b = np.zeros(n_blocks, dtype=np.int64)
+    lower_b = np.full((n_blocks, n), np.iinfo(np.int64).max, dtype=np.int64)
+    upper_b = np.full((n_blocks, n), np.iinfo(np.int64).min, dtype=np.int64)
+    for b in prange(n_blocks):
+        for s in range(b * block, min(S, (b + 1) * block)):
+            for j in range(M):
+                if post[s, j, 0, 0] > post[s, j, 1, 0]:
+                    continue
+                enabled_b[b] += 1
+                count = 1
+                for d in range(n):
+                    lo = np.int64(post[s, j, 0, d])
+                    hi = np.int64(post[s, j, 1, d])
+                    count *= hi - lo + 1
+                    if lo < lower_b[b, d]:
+                        lower_b[b, d] = lo
+                    if hi > upper_b[b, d]:
+                        upper_b[b, d] = hi
+                trans_b[b] += count
+    lower = np.zeros(n, dtype=np.int64)
+    upper = np.zeros(n, dtype=np.int64)
+    n_enabled = enabled_b.sum()
+    if n_enabled > 0:
+        for d in range(n):
+            lower[d] = lower_b[:, d].min()
+            upper[d] = upper_b[:, d].max()
+    return n_enabled, trans_b.sum(), lower, upper

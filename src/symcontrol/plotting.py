@@ -1,0 +1,128 @@
+"""Figures: the workspace with the closed-loop path (Figure 1 of the paper), the
+input signals (Figure 2) and the winning set projected on two dimensions.
+
+Uses matplotlib's object-oriented API (no pyplot, no display needed).
+
+Examples
+--------
+>>> from symcontrol.plotting import save_figure  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .sets import SetLike, as_union
+
+__all__ = ["plot_workspace", "plot_inputs", "plot_winning_set", "save_figure"]
+
+
+def _figure(size=(6.4, 6.0)):
+    from matplotlib.figure import Figure
+
+    return Figure(figsize=size, layout="constrained")
+
+
+def _draw_boxes(ax, region: SetLike | None, dims: tuple[int, int], color: str, label: str, alpha: float) -> None:
+    from matplotlib.patches import Rectangle
+
+    if region is None:
+        return
+    first = True
+    for box in as_union(region):
+        lo, hi = box.bounds_in(max(max(box.constrained_dims) + 1, max(dims) + 1))
+        (x0, y0), (x1, y1) = lo[list(dims)], hi[list(dims)]
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor=color, edgecolor=color, alpha=alpha,
+                               label=label if first else None))
+        first = False
+
+
+def plot_workspace(
+    trajectory,
+    *,
+    obstacles: SetLike | None = None,
+    target: SetLike | None = None,
+    limits: Sequence[Sequence[float]] = ((0.0, 10.0), (0.0, 10.0)),
+    dims: tuple[int, int] = (0, 1),
+    title: str | None = None,
+):
+    """Figure 1: obstacles in blue, target in red, the closed-loop path and its sampling instants."""
+    fig = _figure()
+    ax = fig.add_subplot()
+    _draw_boxes(ax, obstacles, dims, "tab:blue", "obstacles", 0.85)
+    _draw_boxes(ax, target, dims, "tab:red", "target W", 0.85)
+    path = trajectory.dense_states[:, list(dims)]
+    pts = trajectory.states[:, list(dims)]
+    ax.plot(path[:, 0], path[:, 1], color="black", lw=1.2, label="closed loop")
+    ax.plot(pts[:, 0], pts[:, 1], ".", color="black", ms=3)
+    x0 = ", ".join(f"{v:g}" for v in np.round(trajectory.states[0], 3))
+    ax.plot(pts[0, 0], pts[0, 1], "o", color="tab:green", ms=7, label=f"x0 = ({x0})")
+    ax.set_xlim(*limits[0])
+    ax.set_ylim(*limits[1])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x")
+    ax.set_ylabel("y")
+    fig.legend(loc="outside lower center", ncols=4, fontsize=8, frameon=False)
+    ax.set_title(title or "Evolution of the vehicle", fontsize=10)
+    return fig
+
+
+def plot_inputs(trajectory, input_names: Sequence[str] = ("v0", "delta"), *, title: str | None = None):
+    """Figure 2: the piecewise-constant input signals against time."""
+    m = trajectory.inputs.shape[1]
+    fig = _figure((7.0, 2.2 * m + 0.6))
+    axes = fig.subplots(m, 1, sharex=True, squeeze=False)[:, 0]
+    t = trajectory.times
+    for i, ax in enumerate(axes):
+        if len(trajectory.inputs):
+            values = np.append(trajectory.inputs[:, i], trajectory.inputs[-1, i])
+            ax.step(t[: len(values)], values, where="post", color="tab:blue")
+        ax.set_ylabel(input_names[i] if i < len(input_names) else f"u{i}")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t")
+    axes[0].set_title(title or "Evolution of the input signals", fontsize=10)
+    return fig
+
+
+def plot_winning_set(
+    result,
+    *,
+    dims: tuple[int, int] = (0, 1),
+    obstacles: SetLike | None = None,
+    target: SetLike | None = None,
+    title: str | None = None,
+):
+    """The winning set projected on two dimensions: the share of the other
+    dimensions' grid points that are winning, per grid point of the projection."""
+    grid = result.model.grid
+    win = result.winning.reshape(grid.shape)
+    other = tuple(d for d in range(grid.ndim) if d not in dims)
+    share = win.mean(axis=other) if other else win.astype(float)
+    if dims[0] > dims[1]:
+        share = share.T
+    fig = _figure()
+    ax = fig.add_subplot()
+    ax0, ax1 = grid.axis(dims[0]), grid.axis(dims[1])
+    e0, e1 = grid.eta[dims[0]] / 2, grid.eta[dims[1]] / 2
+    image = ax.imshow(share.T, origin="lower", cmap="Greens", vmin=0, vmax=1, interpolation="nearest",
+                      extent=(ax0[0] - e0, ax0[-1] + e0, ax1[0] - e1, ax1[-1] + e1))
+    fig.colorbar(image, ax=ax, shrink=0.8, label="share of winning states")
+    _draw_boxes(ax, obstacles, dims, "tab:blue", "obstacles", 0.9)
+    _draw_boxes(ax, target, dims, "tab:red", "target", 0.9)
+    ax.set_aspect("equal")
+    ax.set_xlabel(f"x{dims[0]}" if dims != (0, 1) else "x")
+    ax.set_ylabel(f"x{dims[1]}" if dims != (0, 1) else "y")
+    ax.set_title(title or f"Winning set ({result.n_winning} abstract states)", fontsize=10)
+    return fig
+
+
+def save_figure(fig, stem: str | Path) -> list[Path]:
+    """Write ``stem.png`` and ``stem.svg``; returns both paths."""
+    stem = Path(stem)
+    paths = [stem.with_suffix(".png"), stem.with_suffix(".svg")]
+    fig.savefig(paths[0], dpi=150)
+    fig.savefig(paths[1])
+    return paths

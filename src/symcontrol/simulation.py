@@ -1,0 +1,190 @@
+"""Closed-loop simulation of the real system under a concrete controller.
+
+The plant is integrated accurately -- with the system's closed-form flow when it
+has one, else with ``solve_ivp`` at tight tolerances -- never with the integrator
+the abstraction used, so the simulation is an independent check of the
+guarantee. Inputs are held constant over each sampling period ``tau``.
+
+Examples
+--------
+>>> import numpy as np
+>>> from symcontrol import Box, ControlSystem, Grid, SymbolicModel
+>>> from symcontrol.spec import Reach
+>>> from symcontrol.synthesis import synthesize
+>>> from symcontrol.simulation import simulate
+>>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
+>>> g = Grid(Box([0], [4]), 1.0)
+>>> idx = np.arange(5)[:, None, None]
+>>> res = synthesize(SymbolicModel.from_boxes(g, np.array([[1.0]]), idx + 1, idx + 1), Reach(Box([4], [4])))
+>>> traj = simulate(sys, res.concrete_controller(), [0.0], tau=1.0, max_steps=10)
+>>> traj.states[:, 0].tolist(), traj.status
+([0.0, 1.0, 2.0, 3.0, 4.0], 'target-reached')
+"""
+
+from __future__ import annotations
+
+import csv
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .controller import ConcreteController
+from .errors import ControllerDomainError
+from .sets import SetLike, as_union
+from .system import ClosedForm, ControlSystem, Integrator, SolveIVP
+
+__all__ = ["Trajectory", "simulate"]
+
+
+@dataclass
+class Trajectory:
+    """A closed-loop run sampled every ``tau``.
+
+    Attributes
+    ----------
+    times, states
+        Sampling instants ``k tau`` and the real states there, ``(K+1,)`` and ``(K+1, n)``.
+    inputs
+        Input applied from each instant to the next, ``(K, m)``.
+    abstract_states, values
+        The abstract state the controller picked at each instant and its value
+        (-1 when it picked none, e.g. after leaving the winning set).
+    dense_times, dense_states
+        The path between instants, for plotting.
+    status
+        ``"target-reached"`` (a reach specification is met), ``"completed"`` (all
+        requested steps were taken), or ``"left-winning-set"``.
+    arrival_index
+        First instant at which the state lies in ``target`` (if one was given).
+    """
+
+    times: np.ndarray
+    states: np.ndarray
+    inputs: np.ndarray
+    abstract_states: np.ndarray
+    values: np.ndarray
+    dense_times: np.ndarray
+    dense_states: np.ndarray
+    status: str
+    arrival_index: int | None = None
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def n_steps(self) -> int:
+        return len(self.inputs)
+
+    def inside(self, region: SetLike) -> np.ndarray:
+        """Which sampling instants lie in ``region``."""
+        return as_union(region).contains(self.states)
+
+    def steps_in(self, region: SetLike, after: int) -> int:
+        """Number of sampling instants after index ``after`` that lie in ``region``."""
+        return int(self.inside(region)[after + 1 :].sum())
+
+    def collides(self, obstacles: SetLike, *, dense: bool = False) -> bool:
+        """Whether a sampling instant (or, with ``dense``, any plotted point) lies in an obstacle."""
+        points = self.dense_states if dense else self.states
+        return bool(as_union(obstacles).contains(points).any())
+
+    def write_csv(self, path: str | Path, state_names: Sequence[str], input_names: Sequence[str]) -> None:
+        """One row per sampling instant: ``t``, the state, the input applied from that instant
+        (empty on the last row)."""
+        with open(path, "w", newline="") as fh:
+            writer = csv.writer(fh)
+            writer.writerow(["t", *state_names, *input_names])
+            for k, (t, x) in enumerate(zip(self.times, self.states)):
+                u = self.inputs[k].tolist() if k < len(self.inputs) else [""] * len(input_names)
+                writer.writerow([repr(float(t)), *[repr(float(v)) for v in x], *[v if v == "" else repr(float(v)) for v in u]])
+
+
+def simulate(
+    system: ControlSystem,
+    controller: ConcreteController,
+    x0: Sequence[float],
+    *,
+    tau: float,
+    max_steps: int = 10_000,
+    target: SetLike | None = None,
+    steps_after_arrival: int | None = None,
+    integrator: Integrator | None = None,
+    dense_points: int = 10,
+) -> Trajectory:
+    """Run the real system in closed loop with a concrete controller.
+
+    Parameters
+    ----------
+    system
+        The real system (integrated accurately, see the module docstring).
+    controller
+        A :class:`~symcontrol.controller.ConcreteController`.
+    x0
+        Initial state.
+    tau
+        Sampling time.
+    max_steps
+        Upper bound on the number of sampling periods.
+    target
+        Continuous target; records the first arrival.
+    steps_after_arrival
+        With ``target``: stop this many periods after the first arrival.
+    integrator
+        Override the accurate integrator.
+    dense_points
+        Points per period in the dense path.
+    """
+    integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
+    target_union = None if target is None else as_union(target)
+    x = np.asarray(x0, dtype=float).copy()
+    times, states, inputs, abstract, values = [0.0], [x.copy()], [], [], []
+    dense_t, dense_x = [0.0], [x.copy()]
+    arrival = None
+    status = "completed"
+    fractions = np.linspace(0.0, 1.0, dense_points + 1)[1:]
+    for k in range(max_steps + 1):
+        if target_union is not None and arrival is None and bool(target_union.contains(x)):
+            arrival = k
+        if arrival is not None and steps_after_arrival is not None and k >= arrival + steps_after_arrival:
+            break
+        if k == max_steps:
+            break
+        try:
+            decision = controller.decide(x)
+        except ControllerDomainError:
+            status = "left-winning-set"
+            break
+        abstract.append(decision.abstract_state)
+        values.append(decision.value)
+        if decision.input is None:
+            status = "target-reached"
+            break
+        u = decision.input
+        path = _period(system, integ, x, u, tau, fractions)
+        dense_t.extend((k + fractions) * tau)
+        dense_x.extend(path)
+        x = path[-1].copy()
+        inputs.append(u.copy())
+        times.append((k + 1) * tau)
+        states.append(x.copy())
+    while len(abstract) < len(states):
+        abstract.append(-1)
+        values.append(-1)
+    return Trajectory(
+        times=np.asarray(times),
+        states=np.asarray(states),
+        inputs=np.asarray(inputs).reshape(-1, system.input_dim),
+        abstract_states=np.asarray(abstract, dtype=np.int64),
+        values=np.asarray(values, dtype=np.int64),
+        dense_times=np.asarray(dense_t),
+        dense_states=np.asarray(dense_x),
+        status=status,
+        arrival_index=arrival,
+    )
+
+
+def _period(system, integ, x, u, tau, fractions) -> np.ndarray:
+    """States at ``fractions * tau`` within one sampling period (last row: the instant ``tau``)."""
+    if isinstance(integ, SolveIVP):
+        return integ.trajectory(system, x[None, :], u[None, :], fractions * tau)[0]
+    return np.concatenate([integ.flow(system, x[None, :], u[None, :], float(f * tau)) for f in fractions])

@@ -1,0 +1,155 @@
+"""Specifications in continuous space, and what they mean on the grid.
+
+Targets, obstacles and safe sets are boxes (or unions, or cylinders over chosen
+dimensions) of the real state space. :meth:`Specification.cells` turns them
+into sets of abstract states for a chosen :class:`Semantics`:
+
+``Semantics.GUARANTEED`` (default)
+    The refined controller keeps the concrete state in the closed cell
+    ``B_{eta/2}(x_q)`` of its abstract state at every sampling instant (the
+    relation of :mod:`symcontrol.controller`). A cell counts as *target* only if
+    it lies inside the target, as *safe* only if it lies inside the safe set and
+    touches no obstacle. The guarantee then holds for the real system at the
+    sampling instants.
+``Semantics.EPSILON_CLOSE``
+    The paper's reading: the grid point itself must lie in the target / outside
+    the obstacles. The real system is only guaranteed to be within ``eta/2``
+    (at most ``epsilon``) of a run that meets the specification.
+``Semantics.SCOTS``
+    SCOTS v0.2's example conventions: target cells lie inside the target as
+    computed in floating point; a cell is unsafe when its centre lies in an
+    obstacle grown by ``eta/2 + 1e-10``. Equal to GUARANTEED up to 1e-10.
+
+Behaviour between sampling instants is not part of any guarantee: the
+abstractions of the paper relate states at the instants ``k tau`` only.
+
+Examples
+--------
+>>> from symcontrol import Box, Grid
+>>> from symcontrol.spec import ReachAvoid, Semantics
+>>> g = Grid(Box([0], [1]), 0.25)
+>>> cells = ReachAvoid(target=Box([0.6], [1.0])).cells(g, Semantics.GUARANTEED)
+>>> cells.target.tolist()
+[False, False, False, True, True]
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .grid import Grid
+from .sets import SetLike, as_union
+
+__all__ = [
+    "Semantics",
+    "CellSpec",
+    "Specification",
+    "Safety",
+    "Reach",
+    "ReachAvoid",
+    "ReachAndStay",
+]
+
+
+class Semantics(str, enum.Enum):
+    """How continuous sets are read on the grid (see the module docstring)."""
+
+    GUARANTEED = "guaranteed"
+    EPSILON_CLOSE = "epsilon-close"
+    SCOTS = "scots"
+
+
+_RELATIONS = {
+    Semantics.GUARANTEED: ("inside", "touching"),
+    Semantics.EPSILON_CLOSE: ("centre", "centre"),
+    Semantics.SCOTS: ("scots-inside", "scots-touching"),
+}
+
+
+@dataclass(frozen=True)
+class CellSpec:
+    """A specification on the grid: boolean arrays over the grid's cells (flattened)."""
+
+    kind: str
+    safe: np.ndarray
+    target: np.ndarray | None
+    semantics: Semantics
+
+
+@dataclass(frozen=True)
+class Specification:
+    """Base class: ``safe`` restricts the state space, ``obstacles`` are removed from it."""
+
+    safe: SetLike | None = field(default=None, kw_only=True)
+    obstacles: SetLike | None = field(default=None, kw_only=True)
+
+    kind = "safety"
+
+    def __post_init__(self) -> None:
+        for name in ("safe", "obstacles", "target"):
+            value = getattr(self, name, None)
+            if value is not None:
+                object.__setattr__(self, name, as_union(value))
+
+    @property
+    def target_set(self) -> SetLike | None:
+        return None
+
+    def cells(self, grid: Grid, semantics: Semantics | str = Semantics.GUARANTEED) -> CellSpec:
+        semantics = Semantics(semantics)
+        inner, outer = _RELATIONS[semantics]
+        safe = np.ones(grid.shape, dtype=bool) if grid.domain_mask is None else grid.domain_mask.copy()
+        if self.safe is not None:
+            safe &= grid.cell_mask(as_union(self.safe), inner)
+        if self.obstacles is not None:
+            safe &= ~grid.cell_mask(as_union(self.obstacles), outer)
+        target = None
+        if self.target_set is not None:
+            target = grid.cell_mask(as_union(self.target_set), inner)
+            if grid.domain_mask is not None:
+                target &= grid.domain_mask
+            target = target.reshape(-1)
+        return CellSpec(self.kind, safe.reshape(-1), target, semantics)
+
+
+@dataclass(frozen=True)
+class Safety(Specification):
+    """Always stay in ``safe`` and away from ``obstacles`` (invariance, a greatest fixed point)."""
+
+    kind = "safety"
+
+
+@dataclass(frozen=True)
+class _WithTarget(Specification):
+    target: SetLike
+
+    @property
+    def target_set(self) -> SetLike | None:
+        return self.target
+
+
+@dataclass(frozen=True)
+class Reach(_WithTarget):
+    """Eventually reach ``target`` (no safety constraint beyond the domain)."""
+
+    kind = "reach"
+
+
+@dataclass(frozen=True)
+class ReachAvoid(_WithTarget):
+    """Reach ``target`` while staying safe until then (a least fixed point)."""
+
+    kind = "reach-avoid"
+
+
+@dataclass(frozen=True)
+class ReachAndStay(_WithTarget):
+    """Stay safe always, and from some time on stay in ``target`` forever (``<>[] target``).
+
+    Solved by the nested fixed point ``mu X. nu Y. (T n Safe n Cpre(Y)) u (Safe n Cpre(X))``.
+    """
+
+    kind = "reach-and-stay"

@@ -1,0 +1,340 @@
+"""Controller synthesis on a symbolic model by fixed points.
+
+With ``Cpre(Z) = {x : exists u in U(x), Post_u(x) subset of Z}`` (the controllable
+predecessor; the controller picks u, the environment any successor):
+
+* safety (invariance):  ``nu Z. Safe n Cpre(Z)``;
+* reach-avoid:          ``mu X. (T n Safe) u (Safe n Cpre(X))`` -- reach is the case Safe = D;
+* reach-and-stay (``<>[] T`` while always safe):
+  ``mu X. nu Y. (T n Safe n Cpre(Y)) u (Safe n Cpre(X))``.
+
+The reach-and-stay fixed point is evaluated round by round: round r computes
+the largest set ``Z_r`` of not-yet-winning target states that can be kept in
+``Z_r u X_{r-1}`` (an inner greatest fixed point), then the attractor ``X_r`` of
+``X_{r-1} u Z_r``; it stops when a round adds nothing. This is the same least
+fixed point (checked against the textbook iteration in the tests), but each
+state is touched by few rounds. It differs from "reach the largest controlled
+invariant subset of T": a target state from which the environment may push the
+system out of T, but only into states that surely come back and stay, wins
+``<>[] T`` without being in any invariant subset of T.
+
+All solvers work on the post boxes: "Post_u(x) subset of Z" is a constant-time
+summed-area-table query, and each iteration re-tests only the states whose
+boxes can reach the cells that changed (:mod:`symcontrol.kernels.fixpoint`).
+
+Values: for reach-avoid, ``value[x]`` is the worst-case number of steps to the
+target (0 on the target); the controller's input makes it decrease strictly.
+For reach-and-stay, ``value`` is a rank that never increases along closed-loop
+runs and strictly decreases outside the sets ``Z_r`` (where it stays constant
+and the state stays in T). Losing states have value -1.
+
+Examples
+--------
+>>> import numpy as np
+>>> from symcontrol import Box, Grid, SymbolicModel
+>>> from symcontrol.spec import Reach
+>>> from symcontrol.synthesis import synthesize
+>>> g = Grid(Box([0], [4]), 1.0)                      # states 0..4, one input: move right
+>>> idx = np.arange(5)[:, None, None]
+>>> model = SymbolicModel.from_boxes(g, np.zeros((1, 1)), idx + 1, idx + 1)
+>>> synthesize(model, Reach(Box([4], [4]))).value.tolist()
+[4, 3, 2, 1, 0]
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+
+from .abstraction import SymbolicModel
+from .errors import SpecificationError
+from .kernels import fixpoint as _fp
+from .spec import CellSpec, Semantics, Specification
+
+__all__ = ["SynthesisResult", "synthesize"]
+
+log = logging.getLogger(__name__)
+
+Progress = Callable[[str, float, float | None], None]
+
+
+@dataclass
+class SynthesisResult:
+    """Outcome of :func:`synthesize`.
+
+    Attributes
+    ----------
+    status
+        ``"realizable"`` or ``"unrealizable"``. For reach specifications the target
+        cells win trivially, so the status counts only states outside the target:
+        it is ``"unrealizable"`` when nothing can be steered into the target.
+    winning
+        Boolean array over the grid's cells (flat): the winning states.
+    value
+        int32 array: steps to the target (reach-avoid), rank (reach-and-stay), 0
+        (safety); -1 on losing states.
+    control
+        int32 array: index into ``model.inputs`` of the input chosen at each winning
+        state; -1 where no input is needed (target states of reach specifications)
+        or the state is losing.
+    stay
+        Boolean array: winning states whose input keeps the value constant (all of
+        them for safety, the sets ``Z_r`` for reach-and-stay, none for reach).
+    statistics
+        Counts and timings (``iterations``, ``seconds``, ``n_winning``, ...).
+    message
+        Why the result is what it is, in words.
+    """
+
+    status: str
+    spec: Specification
+    cells: CellSpec
+    model: SymbolicModel
+    winning: np.ndarray
+    value: np.ndarray
+    control: np.ndarray
+    stay: np.ndarray
+    statistics: dict = field(default_factory=dict)
+    message: str = ""
+
+    @property
+    def realizable(self) -> bool:
+        return self.status == "realizable"
+
+    @property
+    def n_winning(self) -> int:
+        return int(self.winning.sum())
+
+    def winning_cells_containing(self, x) -> np.ndarray:
+        """Winning abstract states whose cells contain the concrete state ``x``."""
+        cells = self.model.grid.containing_cells(np.asarray(x, dtype=float))
+        return cells[self.winning[cells]]
+
+    def is_winning(self, x) -> bool:
+        """Whether the concrete state ``x`` is related to a winning abstract state."""
+        return self.winning_cells_containing(x).size > 0
+
+    def concrete_controller(self):
+        """The refined controller for the real system (:class:`~symcontrol.controller.ConcreteController`)."""
+        from .controller import ConcreteController
+
+        return ConcreteController(self)
+
+    def summary(self) -> dict:
+        return {"status": self.status, "spec": self.spec.kind, "semantics": self.cells.semantics.value,
+                **self.statistics, "message": self.message}
+
+
+def synthesize(
+    model: SymbolicModel,
+    spec: Specification,
+    *,
+    semantics: Semantics | str = Semantics.GUARANTEED,
+    progress: Progress | None = None,
+) -> SynthesisResult:
+    """Synthesize a controller for ``spec`` on ``model`` by fixed points.
+
+    Parameters
+    ----------
+    model
+        A symbolic model.
+    spec
+        :class:`~symcontrol.spec.Safety`, :class:`~symcontrol.spec.Reach`,
+        :class:`~symcontrol.spec.ReachAvoid` or :class:`~symcontrol.spec.ReachAndStay`.
+    semantics
+        How the specification's sets become abstract states (:mod:`symcontrol.spec`).
+    progress
+        Called as ``progress("synthesis", iteration, None)``.
+
+    Returns
+    -------
+    SynthesisResult
+        Never ``None``; an impossible specification has status ``"unrealizable"``.
+    """
+    start = time.perf_counter()
+    cells = spec.cells(model.grid, semantics)
+    solver = _Solver(model, progress)
+    safe = cells.safe & model.active if cells.kind == "safety" else cells.safe
+    if cells.kind == "safety":
+        winning, value, control, stay = solver.safety(cells.safe & model.active)
+    elif cells.kind in ("reach", "reach-avoid"):
+        winning, value, control, stay = solver.reach_avoid(cells.target & safe, safe & model.active)
+    elif cells.kind == "reach-and-stay":
+        winning, value, control, stay = solver.reach_and_stay(cells.target & safe, safe & model.active)
+    else:
+        raise SpecificationError(f"unsupported specification kind {cells.kind!r}")
+    seconds = time.perf_counter() - start
+    n_win = int(winning.sum())
+    n_target = None if cells.target is None else int((cells.target & safe).sum())
+    stats = {
+        "seconds": seconds,
+        "iterations": solver.iterations,
+        "rounds": solver.rounds,
+        "n_winning": n_win,
+        "n_target_cells": n_target,
+        "n_safe_cells": int(safe.sum()),
+        "max_value": int(value.max()) if n_win else -1,
+    }
+    n_steered = n_win if cells.target is None else n_win - int((winning & cells.target).sum())
+    stats["n_winning_outside_target"] = n_steered
+    if n_win == 0 or (cells.kind in ("reach", "reach-avoid") and n_steered == 0):
+        status = "unrealizable"
+        message = _explain_empty(cells, n_target)
+    else:
+        status = "realizable"
+        message = f"{n_win} winning abstract states"
+        if n_target is not None:
+            message += f" ({n_steered} outside the {n_target} target cells)"
+    log.info("synthesis %s: %s in %.3f s", spec.kind, message, seconds)
+    return SynthesisResult(status, spec, cells, model, winning, value, control, stay, stats, message)
+
+
+def _explain_empty(cells: CellSpec, n_target: int | None) -> str:
+    if n_target == 0:
+        return (f"no abstract state counts as target under {cells.semantics.value} semantics "
+                "(the target holds no safe cell of this grid)")
+    if cells.kind == "reach-and-stay":
+        return "no nonempty set of target states can be kept in the target (no controlled invariant part)"
+    if cells.kind == "safety":
+        return "no safe abstract state can be kept safe forever"
+    return ("no abstract state outside the target can be steered into it: every post box that would "
+            "enter the target also sticks out of it")
+
+
+class _Solver:
+    """Fixed points on a model's post boxes, frontier by frontier."""
+
+    def __init__(self, model: SymbolicModel, progress: Progress | None) -> None:
+        self.model = model
+        self.post = model.post
+        self.grid_shape = np.asarray(model.grid.shape, dtype=np.int64)
+        self.strides = np.asarray(model.grid.strides, dtype=np.int64)
+        self.n = model.grid.ndim
+        self.N = model.grid.n_cells
+        self.reach_lo = model.reach_lower
+        self.reach_hi = model.reach_upper
+        self.progress = progress
+        self.iterations = 0
+        self.rounds = 0
+
+    # -- building blocks ----------------------------------------------------------------------
+    def _region(self, cells: np.ndarray, grow_lo: np.ndarray, grow_hi: np.ndarray):
+        lo, hi = _fp.frontier_bounds(cells, self.strides, self.n)
+        lo = np.maximum(lo + grow_lo, 0)
+        hi = np.minimum(hi + grow_hi, self.grid_shape - 1)
+        return lo, hi - lo + 1
+
+    def _candidates(self, frontier: np.ndarray, flag: np.ndarray) -> np.ndarray:
+        """Flagged states whose post boxes can reach a frontier cell."""
+        origin, ext = self._region(frontier, -self.reach_hi, -self.reach_lo)
+        mark = _fp.dilate_frontier(frontier, self.strides, origin, ext, self.reach_lo, self.reach_hi)
+        return _fp.collect_marked(mark, self.strides, origin, ext, flag)
+
+    def _check(self, cands: np.ndarray, bad: np.ndarray, prefer: np.ndarray) -> np.ndarray:
+        """Per candidate, an input whose post box holds no bad cell, or -1."""
+        origin, ext = self._region(cands, self.reach_lo, self.reach_hi)
+        sat, sat_strides = _fp.region_sat(bad, self.strides, origin, ext)
+        out = np.empty(cands.shape[0], dtype=np.int32)
+        _fp.check_states(cands, self.post, self.strides, sat, sat_strides, origin, bad, prefer, out)
+        return out
+
+    def _tick(self) -> None:
+        self.iterations += 1
+        if self.progress is not None:
+            self.progress("synthesis", self.iterations, None)
+
+    def attractor(self, bad, eligible, value, control, frontier, start_value) -> int:
+        """Add eligible states whose boxes avoid ``bad`` until nothing changes.
+
+        ``bad`` marks the cells not (yet) winning; it, ``eligible``, ``value`` and
+        ``control`` are updated in place. Returns the last value assigned.
+        """
+        k = start_value
+        while frontier.size:
+            cands = self._candidates(frontier, eligible)
+            if cands.size == 0:
+                break
+            self._tick()
+            found = self._check(cands, bad, control)
+            new = cands[found >= 0]
+            if new.size == 0:
+                break
+            k += 1
+            bad[new] = 0
+            eligible[new] = 0
+            value[new] = k
+            control[new] = found[found >= 0]
+            frontier = new
+        return k
+
+    def invariant(self, member, bad, control) -> None:
+        """Greatest subset Z of ``member`` whose states have an input keeping them in
+        the cells where ``bad == 0``; ``member`` cells must start with ``bad == 0``.
+        Removed states get ``member = 0`` and ``bad = 1``; survivors keep a witness in
+        ``control``."""
+        cands = np.flatnonzero(member).astype(np.int64)
+        while cands.size:
+            self._tick()
+            found = self._check(cands, bad, control)
+            ok = found >= 0
+            control[cands[ok]] = found[ok]
+            removed = cands[~ok]
+            if removed.size == 0:
+                break
+            member[removed] = 0
+            bad[removed] = 1
+            control[removed] = -1
+            cands = self._candidates(removed, member)
+
+    # -- specifications -------------------------------------------------------------------------
+    def _arrays(self):
+        value = np.full(self.N, -1, dtype=np.int32)
+        control = np.full(self.N, -1, dtype=np.int32)
+        return value, control
+
+    def safety(self, safe: np.ndarray):
+        value, control = self._arrays()
+        member = safe.astype(np.uint8)
+        bad = (1 - member).astype(np.uint8)
+        self.invariant(member, bad, control)
+        self.rounds = 1
+        winning = member.astype(bool)
+        value[winning] = 0
+        return winning, value, control, winning.copy()
+
+    def reach_avoid(self, target: np.ndarray, eligible_mask: np.ndarray):
+        value, control = self._arrays()
+        win = target.copy()
+        bad = (~win).astype(np.uint8)
+        eligible = (eligible_mask & ~win).astype(np.uint8)
+        value[win] = 0
+        frontier = np.flatnonzero(win).astype(np.int64)
+        self.attractor(bad, eligible, value, control, frontier, 0)
+        self.rounds = 1
+        return bad == 0, value, control, np.zeros(self.N, dtype=bool)
+
+    def reach_and_stay(self, target: np.ndarray, eligible_mask: np.ndarray):
+        value, control = self._arrays()
+        bad = np.ones(self.N, dtype=np.uint8)
+        stays = np.zeros(self.N, dtype=bool)
+        in_target = (target & eligible_mask).astype(np.uint8)
+        base = 0
+        while True:
+            self.rounds += 1
+            member = in_target & bad  # target states not yet winning
+            if not member.any():
+                break
+            bad[member.astype(bool)] = 0
+            self.invariant(member, bad, control)
+            stay = np.flatnonzero(member).astype(np.int64)
+            if stay.size == 0:
+                break
+            value[stay] = base
+            stays[stay] = True
+            eligible = (eligible_mask & (bad == 1)).astype(np.uint8)
+            base = self.attractor(bad, eligible, value, control, stay, base) + 1
+        return bad == 0, value, control, stays

@@ -1,0 +1,5 @@
+"""Systems shipped with symcontrol."""
+
+from . import vehicle
+
+__all__ = ["vehicle"]
