@@ -273,10 +273,10 @@ def falsify(
 
     Samples pairs ``(x, x')`` in ``region`` with ``|x - x'|`` log-uniform in
     ``[r_max * 1e-4, r_max]`` (half of them on corners of the ball), constant
-    inputs from ``U`` (vertices of U included) or from the finite set ``inputs``,
-    and times in ``(0, t_max]``; then refines the most violating samples by
-    bounded quasi-Newton ascent of ``lhs / rhs``. When ``bound`` has no gamma only
-    identical inputs are compared.
+    inputs from ``U`` (a quarter of them vertices of U) or from the finite set
+    ``inputs``, and 64 times in ``(0, t_max]``; then refines the most violating
+    samples by bounded quasi-Newton ascent of ``lhs / rhs`` over states, inputs
+    and time. When ``bound`` has no gamma only identical inputs are compared.
 
     Parameters
     ----------
@@ -332,8 +332,9 @@ def falsify(
         u2 = draw_inputs(n_samples)
         keep = rng.random(n_samples) < 0.5
         u2[keep] = u[keep]
-    t = t_max * np.where(rng.random(n_samples) < 0.5, rng.random(n_samples), 10 ** rng.uniform(-3, 0, n_samples))
-    t = np.maximum(t, t_max * 1e-6)
+    # A fixed set of 64 times (half log-spaced towards 0, half uniform) keeps the flow calls few.
+    times = t_max * np.unique(np.concatenate([np.geomspace(1e-3, 1.0, 32), np.linspace(1.0 / 32, 1.0, 32)]))
+    t = times[rng.integers(len(times), size=n_samples)]
 
     lhs, rhs = _both_sides(system, bound, integ, x, x2, u, u2, t)
     ratio = lhs / rhs
@@ -341,11 +342,13 @@ def falsify(
     best = int(np.argmax(ratio))
     best_state = (x[best], x2[best], u[best], u2[best], float(t[best]), float(lhs[best]), float(rhs[best]))
 
-    if inputs is None and n_refine > 0:
+    if n_refine > 0:
         order = np.argsort(-ratio)[:n_refine]
         for i in order:
+            # A finite input set is not a continuum: refine states and time with the inputs fixed.
+            u_bounds = (u_lo, u_hi) if inputs is None else (u[i], u[i])
             refined, count = _refine(system, bound, integ, x[i], x2[i], u[i], u2[i], t[i],
-                                     (x_lo, x_hi), (u_lo, u_hi), t_max, same_input)
+                                     (x_lo, x_hi), u_bounds, t_max, same_input or inputs is not None)
             evaluations += count
             if refined[5] / refined[6] > best_state[5] / best_state[6]:
                 best_state = refined
@@ -391,12 +394,13 @@ def _refine(system, bound, integ, x, x2, u, u2, t, x_bounds, u_bounds, t_max, sa
     d = x2 - x
     r = float(np.abs(d).max())
     direction = d / r
+    fixed_inputs = bool(np.all(u_bounds[0] == u_bounds[1]))
     params0 = np.concatenate([x, direction, [np.log(r)], u, (u2 - u), [t]])
     lo = np.concatenate([x_bounds[0], -np.ones(n), [np.log(r) - 3], u_bounds[0], -(u_bounds[1] - u_bounds[0]), [t_max * 1e-6]])
     hi = np.concatenate([x_bounds[1], np.ones(n), [np.log(r) + 3], u_bounds[1], (u_bounds[1] - u_bounds[0]), [t_max]])
     if same_input:
-        lo[2 * n + 1 + m : 2 * n + 1 + 2 * m] = 0.0
-        hi[2 * n + 1 + m : 2 * n + 1 + 2 * m] = 0.0
+        lo[2 * n + 1 + m : 2 * n + 1 + 2 * m] = (u2 - u) if fixed_inputs else 0.0
+        hi[2 * n + 1 + m : 2 * n + 1 + 2 * m] = (u2 - u) if fixed_inputs else 0.0
     params0 = np.clip(params0, lo, hi)
     count = 0
 
@@ -408,7 +412,9 @@ def _refine(system, bound, integ, x, x2, u, u2, t, x_bounds, u_bounds, t_max, sa
             scale = 1.0
         xb = xa + np.exp(p[2 * n]) * dirv / scale
         ua = p[2 * n + 1 : 2 * n + 1 + m]
-        ub = np.clip(ua + p[2 * n + 1 + m : 2 * n + 1 + 2 * m], u_bounds[0], u_bounds[1])
+        ub = ua + p[2 * n + 1 + m : 2 * n + 1 + 2 * m]
+        if not fixed_inputs:
+            ub = np.clip(ub, u_bounds[0], u_bounds[1])
         return xa, xb, ua, ub, float(p[-1])
 
     def objective(p):

@@ -30,7 +30,8 @@ Examples
 >>> from symcontrol.synthesis import synthesize
 >>> g = Grid(Box([0], [4]), 1.0)
 >>> idx = np.arange(5)[:, None, None]
->>> res = synthesize(SymbolicModel.from_boxes(g, np.array([[1.0]]), idx + 1, idx + 1), Reach(Box([4], [4])))
+>>> res = synthesize(SymbolicModel.from_boxes(g, np.array([[1.0]]), idx + 1, idx + 1), Reach(Box([4], [4])),
+...                  semantics="epsilon-close")
 >>> ctrl = res.concrete_controller()
 >>> ctrl(np.array([2.2])).tolist()
 [1.0]

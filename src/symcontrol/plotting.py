@@ -1,11 +1,9 @@
 """Figures: the workspace with the closed-loop path (Figure 1 of the paper), the
 input signals (Figure 2) and the winning set projected on two dimensions.
 
-Uses matplotlib's object-oriented API (no pyplot, no display needed).
-
-Examples
---------
->>> from symcontrol.plotting import save_figure  # doctest: +SKIP
+Uses matplotlib's object-oriented API (no pyplot, no display needed); every
+function returns a :class:`matplotlib.figure.Figure` and :func:`save_figure`
+writes it as PNG and SVG.
 """
 
 from __future__ import annotations

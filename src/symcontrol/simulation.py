@@ -15,7 +15,8 @@ Examples
 >>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
 >>> g = Grid(Box([0], [4]), 1.0)
 >>> idx = np.arange(5)[:, None, None]
->>> res = synthesize(SymbolicModel.from_boxes(g, np.array([[1.0]]), idx + 1, idx + 1), Reach(Box([4], [4])))
+>>> res = synthesize(SymbolicModel.from_boxes(g, np.array([[1.0]]), idx + 1, idx + 1), Reach(Box([4], [4])),
+...                  semantics="epsilon-close")
 >>> traj = simulate(sys, res.concrete_controller(), [0.0], tau=1.0, max_steps=10)
 >>> traj.states[:, 0].tolist(), traj.status
 ([0.0, 1.0, 2.0, 3.0, 4.0], 'target-reached')

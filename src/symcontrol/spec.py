@@ -28,8 +28,10 @@ Examples
 >>> from symcontrol import Box, Grid
 >>> from symcontrol.spec import ReachAvoid, Semantics
 >>> g = Grid(Box([0], [1]), 0.25)
->>> cells = ReachAvoid(target=Box([0.6], [1.0])).cells(g, Semantics.GUARANTEED)
->>> cells.target.tolist()
+>>> spec = ReachAvoid(Box([0.6], [1.0]))
+>>> spec.cells(g, Semantics.GUARANTEED).target.tolist()      # cell [0.875, 1.125] sticks out
+[False, False, False, True, False]
+>>> spec.cells(g, Semantics.EPSILON_CLOSE).target.tolist()   # centres 0.75 and 1.0 are inside
 [False, False, False, True, True]
 """
 

@@ -37,7 +37,7 @@ Examples
 >>> g = Grid(Box([0], [4]), 1.0)                      # states 0..4, one input: move right
 >>> idx = np.arange(5)[:, None, None]
 >>> model = SymbolicModel.from_boxes(g, np.zeros((1, 1)), idx + 1, idx + 1)
->>> synthesize(model, Reach(Box([4], [4]))).value.tolist()
+>>> synthesize(model, Reach(Box([4], [4])), semantics="epsilon-close").value.tolist()
 [4, 3, 2, 1, 0]
 """
 
@@ -230,7 +230,8 @@ class _Solver:
 
     def _candidates(self, frontier: np.ndarray, flag: np.ndarray) -> np.ndarray:
         """Flagged states whose post boxes can reach a frontier cell."""
-        origin, ext = self._region(frontier, -self.reach_hi, -self.reach_lo)
+        # The region must hold the candidates and the frontier itself (offsets need not contain 0).
+        origin, ext = self._region(frontier, np.minimum(-self.reach_hi, 0), np.maximum(-self.reach_lo, 0))
         mark = _fp.dilate_frontier(frontier, self.strides, origin, ext, self.reach_lo, self.reach_hi)
         return _fp.collect_marked(mark, self.strides, origin, ext, flag)
 

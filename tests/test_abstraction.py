@@ -1,0 +1,203 @@
+"""Symbolic models: posts against their definitions and against accurate trajectories."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+import symcontrol as sc
+from symcontrol.systems import vehicle
+
+SMALL_D = sc.Box([0.0, 0.0, -1.0], [2.0, 2.0, 1.0])
+ACCURATE = sc.SolveIVP(rtol=1e-12, atol=1e-13)
+
+
+@pytest.fixture(scope="module")
+def small_paper_model():
+    q = sc.Quantization(tau=0.3, eta=0.2, mu=0.3, theta=0.2, epsilon=0.2)
+    return sc.SymbolicModel.paper(vehicle.system(), vehicle.delta_fc_bound(), q, SMALL_D)
+
+
+def brute_force_paper_post(model, s, j):
+    """Section 4: all lattice points x' with |xi - x'| <= beta(theta,tau) + eta; None when one is outside D."""
+    grid = model.grid
+    x = grid.point(s)
+    u = model.inputs[j]
+    xi = vehicle.flow(x[None], u[None], 0.3)[0]
+    R = model.construction.radius()
+    eta = grid.eta[0]
+    ks = [np.arange(np.floor((xi[d] - R) / eta) - 2, np.ceil((xi[d] + R) / eta) + 3) for d in range(3)]
+    points = np.array(list(itertools.product(*ks))) * eta
+    close = points[np.abs(points - xi).max(axis=1) <= R + 1e-9 * eta]
+    if not np.all((close >= np.array(SMALL_D.lower) - 1e-9) & (close <= np.array(SMALL_D.upper) + 1e-9)):
+        return None
+    return {tuple(np.round(p, 9)) for p in close}
+
+
+def test_paper_posts_match_the_definition(small_paper_model):
+    model = small_paper_model
+    rng = np.random.default_rng(10)
+    checked_enabled = checked_disabled = 0
+    for s in rng.integers(model.grid.n_cells, size=250):
+        for j in rng.integers(model.n_inputs, size=4):
+            expected = brute_force_paper_post(model, s, j)
+            got = model.successors(s, j)
+            if expected is None:
+                assert got.size == 0
+                checked_disabled += 1
+            else:
+                assert {tuple(np.round(p, 9)) for p in model.grid.point(got)} == expected
+                checked_enabled += 1
+    assert checked_enabled > 100 and checked_disabled > 100
+
+
+def test_paper_posts_contain_what_theorem_4_1_needs(small_paper_model):
+    """For |x - x_q| <= epsilon, every grid point within eta of xi_{x,u}(tau) is a successor of (x_q, u)."""
+    model = small_paper_model
+    grid = model.grid
+    eps = model.construction.quantization.epsilon
+    rng = np.random.default_rng(11)
+    corners = np.array(list(itertools.product((-1, 1), repeat=3)), dtype=float)
+    system = vehicle.system()
+    tested = 0
+    for s in rng.integers(grid.n_cells, size=60):
+        for j in model.enabled_inputs(s)[::5]:
+            x_q = grid.point(s)
+            concrete = x_q + eps * np.vstack([corners, rng.uniform(-1, 1, size=(8, 3))])
+            succ = ACCURATE.flow(system, concrete, np.tile(model.inputs[j], (len(concrete), 1)), 0.3)
+            lo, hi = model.post_box(s, j)
+            for xp in succ:
+                near = (xp - grid.first) / grid.eta
+                lo_needed = np.ceil(near - 1 - 1e-12)
+                hi_needed = np.floor(near + 1 + 1e-12)
+                assert np.all(lo <= lo_needed) and np.all(hi_needed <= hi)
+                tested += 1
+    assert tested > 500
+
+
+def covering_cells_contain(model, s, j, points):
+    """Every point lies in the union of the closed cells of the post box of (s, j)."""
+    lo, hi = model.post_box(s, j)
+    grid = model.grid
+    lower_face = grid.first + (lo - 0.5) * grid.eta
+    upper_face = grid.first + (hi + 0.5) * grid.eta
+    return np.all((points >= lower_face - 1e-12) & (points <= upper_face + 1e-12))
+
+
+@pytest.mark.parametrize("integrator", [None, sc.RK4(4)], ids=["closed-form", "rk4+margin"])
+def test_growth_bound_posts_contain_accurate_successors(vehicle_inputs, integrator):
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), SMALL_D, 0.2,
+                                          vehicle_inputs, 0.3, integrator=integrator)
+    grid = model.grid
+    rng = np.random.default_rng(12)
+    corners = np.array(list(itertools.product((-1, 1), repeat=3)), dtype=float)
+    system = vehicle.system()
+    tested = 0
+    for s in rng.integers(grid.n_cells, size=80):
+        for j in model.enabled_inputs(s)[::4]:
+            concrete = grid.point(s) + grid.eta / 2 * np.vstack([corners, rng.uniform(-1, 1, size=(8, 3))])
+            succ = ACCURATE.flow(system, concrete, np.tile(model.inputs[j], (len(concrete), 1)), 0.3)
+            assert covering_cells_contain(model, s, j, succ)
+            tested += len(succ)
+    assert tested > 3000
+
+
+def test_default_vehicle_abstraction_contains_accurate_successors(exact_model):
+    """The demo's model (exact cover, closed form) over the whole domain."""
+    model = exact_model
+    rng = np.random.default_rng(13)
+    system = vehicle.system()
+    states = rng.integers(model.grid.n_cells, size=400)
+    for s in states:
+        enabled = model.enabled_inputs(s)
+        if enabled.size == 0:
+            continue
+        j = rng.choice(enabled)
+        concrete = model.grid.point(s) + model.grid.eta / 2 * rng.uniform(-1, 1, size=(6, 3))
+        succ = ACCURATE.flow(system, concrete, np.tile(model.inputs[j], (6, 1)), 0.3)
+        assert covering_cells_contain(model, s, j, succ)
+
+
+def test_stationary_posts_are_exact_with_the_exact_cover(exact_model):
+    stationary = np.flatnonzero(exact_model.inputs[:, 0] == 0.0)
+    assert len(stationary) == 7
+    post = exact_model.post[:, stationary]
+    assert np.all(post == 0)          # lower and upper offsets 0: the cell itself, for every state
+
+
+def test_stationary_posts_are_padded_with_the_scots_cover(scots_model):
+    stationary = np.flatnonzero(scots_model.inputs[:, 0] == 0.0)
+    interior = scots_model.grid.flat_index([20, 20, 17])
+    for j in stationary:
+        lo, hi = scots_model.post_box(interior, j)
+        assert np.array_equal(hi - lo, [2, 2, 2])      # 27 cells instead of 1
+
+
+def test_scots_profile_reproduces_scots_counts(scots_model):
+    """SCOTS v0.2 on the vehicle: 91,035 states, 49 inputs, 35,772,302 transitions."""
+    assert scots_model.n_states == 91_035
+    assert scots_model.n_inputs == 49
+    assert scots_model.n_transitions == 35_772_302
+    assert scots_model.post.dtype == np.int8
+    assert scots_model.nbytes * 5 <= 35_772_302 * 7.2      # SCOTS stores about 7.2 bytes per transition
+
+
+@pytest.mark.parametrize("integrator", [sc.RK4(10), sc.ClosedForm()])
+def test_translation_invariance_gives_the_same_model(vehicle_inputs, integrator):
+    plain = sc.ControlSystem(vehicle.rhs, 3, 2, input_set=vehicle.INPUT_SET, flow=vehicle.flow)
+    model_plain = sc.SymbolicModel.growth_bound(plain, vehicle.growth_bound(), SMALL_D, 0.2, vehicle_inputs, 0.3,
+                                                integrator=integrator, cover="scots")
+    model_inv = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), SMALL_D, 0.2,
+                                              vehicle_inputs, 0.3, integrator=integrator, cover="scots")
+    assert np.array_equal(model_plain.post, model_inv.post)
+    assert model_plain.n_transitions == model_inv.n_transitions
+
+
+def test_union_domain_enables_only_posts_inside_d():
+    """x' = u on an L-shaped D: a pair is enabled iff every lattice point within
+    beta(theta,tau) + eta = 0.5 of xi lies in D (Section 4), and then those are its successors."""
+    D = sc.BoxUnion([sc.Box([0, 0], [2, 1]), sc.Box([0, 1], [1, 2])])
+    system = sc.ControlSystem(lambda x, u: u, 2, 2, input_set=sc.Box([-1, -1], [1, 1]),
+                              flow=lambda x, u, t: x + u * t)
+    q = sc.Quantization(tau=0.5, eta=0.25, mu=1.0)
+    model = sc.SymbolicModel.paper(system, sc.DeltaFCBound.lipschitz(0.0), q, D)
+    grid = model.grid
+    lattice = np.array(list(itertools.product(np.arange(-8, 17), repeat=2))) * 0.25
+    enabled = 0
+    for s in np.flatnonzero(grid.domain_mask.ravel()):
+        for j in range(model.n_inputs):
+            xi = grid.point(s) + model.inputs[j] * 0.5
+            close = lattice[np.abs(lattice - xi).max(axis=1) <= 0.5 + 1e-12]
+            got = model.successors(s, j)
+            if D.contains(close).all():
+                enabled += 1
+                assert {tuple(p) for p in grid.point(got)} == {tuple(p) for p in close}
+            else:
+                assert got.size == 0
+    assert enabled > 20
+    outside = np.flatnonzero(~grid.domain_mask.ravel())
+    assert all(model.enabled_inputs(s).size == 0 for s in outside)
+
+
+def test_gamma_enters_the_radius_without_finite_inputs():
+    q = sc.Quantization(tau=0.3, eta=0.1, mu=0.3, theta=0.2)
+    bound = sc.DeltaFCBound.lipschitz(1.0, 2.0)
+    with_gamma = sc.PaperConstruction(bound, q, finite_inputs=False).radius()
+    assert with_gamma == pytest.approx(np.exp(0.3) * 0.2 + 2.0 * np.expm1(0.3) * 0.3 + 0.1)
+    assert sc.PaperConstruction(bound, q).radius() == pytest.approx(np.exp(0.3) * 0.2 + 0.1)
+    with pytest.raises(sc.BoundError, match="no gamma"):
+        sc.PaperConstruction(vehicle.delta_fc_bound(), q, finite_inputs=False).radius()
+
+
+def test_from_boxes_round_trip():
+    grid = sc.Grid(sc.Box([0, 0], [2, 2]), 1.0)
+    multi = grid.multi_index(np.arange(9))[:, None, :]
+    model = sc.SymbolicModel.from_boxes(grid, np.zeros((2, 1)), np.concatenate([multi, multi - 1], axis=1),
+                                        np.concatenate([multi, multi + 1], axis=1))
+    assert model.successors(4, 0).tolist() == [4]
+    assert sorted(model.successors(4, 1).tolist()) == list(range(9))
+    assert model.successors(0, 1).size == 0          # would leave the grid
+    assert model.n_enabled_pairs == 9 + 1
+    assert model.n_transitions == 9 + 9

@@ -1,0 +1,42 @@
+"""Closed-loop simulation and the trajectory file."""
+
+from __future__ import annotations
+
+import csv
+
+import numpy as np
+
+import symcontrol as sc
+from symcontrol.simulation import simulate
+from symcontrol.spec import Reach
+from symcontrol.synthesis import synthesize
+
+
+def test_trajectory_csv_has_one_row_per_instant(tmp_path):
+    system = sc.ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
+    grid = sc.Grid(sc.Box([0], [4]), 1.0)
+    idx = np.arange(5)[:, None, None]
+    res = synthesize(sc.SymbolicModel.from_boxes(grid, np.array([[1.0]]), idx + 1, idx + 1),
+                     Reach(sc.Box([4], [4])), semantics="epsilon-close")
+    traj = simulate(system, res.concrete_controller(), [0.0], tau=1.0, max_steps=100)
+    assert traj.status == "target-reached"
+    path = tmp_path / "t.csv"
+    traj.write_csv(path, ["x"], ["u"])
+    rows = list(csv.reader(open(path)))
+    assert rows[0] == ["t", "x", "u"]
+    assert len(rows) == len(traj.times) + 1 == 6
+    assert [float(r[0]) for r in rows[1:]] == [0.0, 1.0, 2.0, 3.0, 4.0]
+    assert [float(r[1]) for r in rows[1:]] == [0.0, 1.0, 2.0, 3.0, 4.0]
+    assert all(r[2] == "1.0" for r in rows[1:-1]) and rows[-1][2] == ""
+
+
+def test_dense_path_and_sampling_instants_agree():
+    system = sc.ControlSystem(lambda x, u: u, 1, 1)     # no closed form: solve_ivp
+    grid = sc.Grid(sc.Box([0], [4]), 1.0)
+    idx = np.arange(5)[:, None, None]
+    res = synthesize(sc.SymbolicModel.from_boxes(grid, np.array([[1.0]]), idx + 1, idx + 1),
+                     Reach(sc.Box([4], [4])), semantics="epsilon-close")
+    traj = simulate(system, res.concrete_controller(), [0.0], tau=1.0, dense_points=4)
+    np.testing.assert_allclose(traj.states[:, 0], [0, 1, 2, 3, 4], atol=1e-9)
+    assert len(traj.dense_times) == 1 + 4 * 4
+    np.testing.assert_allclose(traj.dense_states[::4, 0], traj.states[:, 0], atol=1e-9)
