@@ -51,6 +51,7 @@ from .errors import BoundError, InvalidSetError, ModelSizeError
 from .grid import CellRelation, Grid
 from .growth import GrowthBound, IntegrationMargin, NoMargin, default_margin
 from .kernels import posts as _posts
+from .kernels.threads import run_split
 from .quantization import Quantization
 from .sets import SetLike, as_union, lattice_points
 from .system import ControlSystem, Integrator, SampledSystem
@@ -389,6 +390,19 @@ def _narrow(post: np.ndarray) -> np.ndarray:
     raise ModelSizeError(f"post-box offsets {lo}..{hi} do not fit 32-bit integers")
 
 
+def _offset_bound(final, inc, x_ref, inv_pos, radius, margin, z, eta) -> int:
+    """An upper bound on the absolute post-box offsets of a chunk, in grid steps."""
+    disp = np.abs(final - x_ref[:, None, :])
+    if inc.shape[2]:
+        for d in np.flatnonzero(inv_pos >= 0):
+            disp[:, :, d] = np.abs(inc[:, :, :, inv_pos[d]].sum(axis=2))
+    reach = disp + radius[None] + margin + z
+    finite = np.isfinite(reach)
+    if not finite.any():
+        return 1
+    return int(np.ceil(np.max(np.where(finite, reach, 0.0) / eta))) + 3
+
+
 def _fitting_dtype(lo: int, hi: int, current: np.dtype) -> np.dtype:
     for dtype in _OFFSET_DTYPES:
         info = np.iinfo(dtype)
@@ -457,8 +471,7 @@ def build_symbolic_model(
         inv_pos[d] = k
     reduced = _ReducedFlows.compute(sampled, grid, inputs, invariant, margin_fn) if invariant else None
 
-    storage_dtype = np.dtype(np.int8)
-    post = np.empty((N, M, 2, n), dtype=storage_dtype)
+    post = np.empty((N, M, 2, n), dtype=np.int8)
     chunk_states = max(1, chunk_pairs // M)
     n_transitions = 0
     n_enabled = 0
@@ -472,30 +485,35 @@ def build_symbolic_model(
         flat = np.arange(begin, end, dtype=np.int64)
         multi = np.ascontiguousarray(grid.multi_index(flat))
         if reduced is not None:
-            final, inc, margin = reduced.final, reduced.inc, reduced.margin
+            final, inc, margin, x_ref = reduced.final, reduced.inc, reduced.margin, reduced.x_rep
             rep_row = reduced.rows(multi)
         else:
             final, inc, margin = _chunk_flows(sampled, grid, inputs, multi, margin_fn)
+            x_ref = grid.points_of_multi(multi)
             rep_row = np.arange(end - begin, dtype=np.int64)
-        margin_rows = 0 if margin.shape[0] == 1 else 1
-        out = np.empty((end - begin, M, 2, n), dtype=np.int32)
-        _posts.compute_post_boxes(
-            multi, rep_row, active_u8[begin:end], final, inc, inv_pos, radius, margin, margin_rows,
-            first, eta, shape, rule, z, domain_sat, domain_sat_strides, out,
-        )
-        c_enabled, c_transitions, c_lower, c_upper = _posts.post_statistics(out)
-        n_transitions += int(c_transitions)
-        if c_enabled:
-            n_enabled += int(c_enabled)
-            reach_lower = np.minimum(reach_lower, c_lower)
-            reach_upper = np.maximum(reach_upper, c_upper)
-        lo, hi = int(out.min()), int(out.max())
-        needed = _fitting_dtype(lo, hi, storage_dtype)
-        if needed != storage_dtype:
-            log.info("widening post-box storage from %s to %s", storage_dtype, needed)
+        # Offsets are written straight into the compact storage: widen it first if they may not fit.
+        bound = _offset_bound(final, inc, x_ref, inv_pos, radius, margin, z, eta)
+        needed = _fitting_dtype(-bound, bound, post.dtype)
+        if needed != post.dtype:
+            log.info("widening post-box storage from %s to %s", post.dtype, needed)
             post = post.astype(needed)
-            storage_dtype = needed
-        post[begin:end] = out
+        margin_rows = 0 if margin.shape[0] == 1 else 1
+        stats = np.empty((end - begin, 2 + 2 * n), dtype=np.int64)
+        run_split(
+            _posts.compute_post_boxes, end - begin,
+            multi, rep_row, active_u8[begin:end], final, inc, inv_pos, radius, margin, margin_rows,
+            first, eta, shape, rule, z, domain_sat, domain_sat_strides, post[begin:end], stats,
+            min_items=256,
+        )
+        info = np.iinfo(post.dtype)
+        if stats[:, 2:].min() < info.min or stats[:, 2:].max() > info.max:
+            raise ModelSizeError(f"internal error: post offsets exceed {post.dtype} (bound {bound})")
+        n_transitions += int(stats[:, 1].sum())
+        some = stats[:, 0] > 0
+        if some.any():
+            n_enabled += int(stats[:, 0].sum())
+            reach_lower = np.minimum(reach_lower, stats[some, 2 : 2 + n].min(axis=0))
+            reach_upper = np.maximum(reach_upper, stats[some, 2 + n :].max(axis=0))
         if progress is not None:
             progress("abstraction", end, N)
     seconds = time.perf_counter() - start
@@ -551,6 +569,7 @@ class _ReducedFlows:
     final: np.ndarray  # (R, M, n)
     inc: np.ndarray  # (R, M, K, n_inv)
     margin: np.ndarray  # (R or 1, M, n)
+    x_rep: np.ndarray  # (R, n): the representative states integrated
     other_dims: list[int]
     other_strides: np.ndarray
 
@@ -578,6 +597,7 @@ class _ReducedFlows:
             np.ascontiguousarray(final.reshape(R, M, n)),
             np.ascontiguousarray(inc.reshape(R, M, inc.shape[1], inc.shape[2])),
             np.ascontiguousarray(margin),
+            x,
             other,
             strides,
         )

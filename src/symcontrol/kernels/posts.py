@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 RULE_LATTICE = 0
 RULE_EXACT_COVER = 1
@@ -40,7 +40,7 @@ LATTICE_TOL = 1e-9
 GUARD = 1e-9
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _box_count(sat, sat_strides, lo, hi, n):
     """Number of marked cells in the inclusive box [lo, hi] from a padded summed-area table."""
     total = 0
@@ -57,8 +57,10 @@ def _box_count(sat, sat_strides, lo, hi, n):
     return total
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, nogil=True)
 def compute_post_boxes(
+    begin,
+    end,
     states_multi,
     rep_row,
     active,
@@ -76,11 +78,14 @@ def compute_post_boxes(
     domain_sat,
     domain_sat_strides,
     out,
+    state_stats,
 ):
-    """Post box of every (state, input) pair of a chunk of states.
+    """Post box of every (state, input) pair of the chunk's states ``begin .. end - 1``.
 
     Parameters
     ----------
+    begin, end : int
+        Range of rows of ``states_multi`` to compute (for :func:`~.threads.run_split`).
     states_multi : int64 (S, n)
         Multi-indices of the chunk's states.
     rep_row : int64 (S,)
@@ -108,76 +113,106 @@ def compute_post_boxes(
         Padded summed-area table of grid points outside D; empty when D fills the grid.
     out : int32 (S, M, 2, n)
         Output offsets.
+    state_stats : int64 (S, 2 + 2 n)
+        Output per state: enabled inputs, successors summed over them, then the
+        least lower and the largest upper offset per dimension (0 when none is enabled).
     """
-    S = states_multi.shape[0]
+    n = states_multi.shape[1]
+    check_domain = domain_sat.shape[0] > 0
+    lo = np.empty(n, dtype=np.int64)
+    hi = np.empty(n, dtype=np.int64)
+    for p in range(begin, end):
+        _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, margin, margin_rows,
+                     first, eta, shape, rule, z, domain_sat, domain_sat_strides, out, state_stats,
+                     check_domain, lo, hi)
+
+
+@njit(cache=True)
+def _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, margin, margin_rows,
+                 first, eta, shape, rule, z, domain_sat, domain_sat_strides, out, state_stats,
+                 check_domain, lo, hi):
+    """Post boxes of all inputs at one state (see :func:`compute_post_boxes`)."""
     M = radius.shape[0]
     n = states_multi.shape[1]
     K = inc.shape[2]
-    check_domain = domain_sat.shape[0] > 0
-    for p in prange(S):
-        lo = np.empty(n, dtype=np.int64)
-        hi = np.empty(n, dtype=np.int64)
-        row = rep_row[p]
-        mrow = row * margin_rows
-        for j in range(M):
-            enabled = active[p] != 0
-            if enabled:
-                for d in range(n):
-                    i_d = states_multi[p, d]
-                    x_c = first[d] + i_d * eta[d]
-                    pos = inv_pos[d]
-                    if pos >= 0:
-                        xi = x_c
-                        for k in range(K):
-                            xi = xi + inc[row, j, k, pos]
-                    else:
-                        xi = final[row, j, d]
-                    r = radius[j, d] + margin[mrow, j, d]
-                    if not (math.isfinite(xi) and math.isfinite(r)):
-                        enabled = False
-                        break
-                    if rule == RULE_LATTICE:
-                        disp = xi - x_c
-                        lo[d] = i_d + np.int64(math.ceil((disp - r) / eta[d] - LATTICE_TOL))
-                        hi[d] = i_d + np.int64(math.floor((disp + r) / eta[d] + LATTICE_TOL))
-                    elif rule == RULE_EXACT_COVER:
-                        disp = xi - x_c
-                        v = (disp - r) / eta[d] + 0.5
-                        fv = math.floor(v)
-                        if fv != v:
-                            fv = math.floor(v - GUARD)
-                        w = (disp + r) / eta[d] - 0.5
-                        cw = math.ceil(w)
-                        if cw != w:
-                            cw = math.ceil(w + GUARD)
-                        lo[d] = i_d + np.int64(fv)
-                        hi[d] = i_d + np.int64(cw)
-                    else:
-                        half = eta[d] / 2.0
-                        left = xi - r - z[d]
-                        right = xi + r + z[d]
-                        upper = first[d] + (shape[d] - 1) * eta[d]
-                        if left <= first[d] - half or right >= upper + half:
-                            enabled = False
-                            break
-                        lo[d] = np.int64(math.floor((left - first[d] + half) / eta[d]))
-                        hi[d] = np.int64(math.floor((right - first[d] + half) / eta[d]))
-                    if lo[d] < 0 or hi[d] > shape[d] - 1 or lo[d] > hi[d]:
-                        enabled = False
-                        break
-            if enabled and check_domain:
-                if _box_count(domain_sat, domain_sat_strides, lo, hi, n) != 0:
+    row = rep_row[p]
+    n_enabled = 0
+    n_succ = 0
+    for d in range(n):
+        state_stats[p, 2 + d] = 0
+        state_stats[p, 2 + n + d] = 0
+    mrow = row * margin_rows
+    for j in range(M):
+        enabled = active[p] != 0
+        if enabled:
+            for d in range(n):
+                i_d = states_multi[p, d]
+                x_c = first[d] + i_d * eta[d]
+                pos = inv_pos[d]
+                if pos >= 0:
+                    xi = x_c
+                    for k in range(K):
+                        xi = xi + inc[row, j, k, pos]
+                else:
+                    xi = final[row, j, d]
+                r = radius[j, d] + margin[mrow, j, d]
+                if not (math.isfinite(xi) and math.isfinite(r)):
                     enabled = False
-            if enabled:
-                for d in range(n):
-                    out[p, j, 0, d] = lo[d] - states_multi[p, d]
-                    out[p, j, 1, d] = hi[d] - states_multi[p, d]
-            else:
-                out[p, j, 0, 0] = 1
-                out[p, j, 1, 0] = 0
-                for d in range(1, n):
-                    out[p, j, 0, d] = 0
-                    out[p, j, 1, d] = 0
+                    break
+                if rule == RULE_LATTICE:
+                    disp = xi - x_c
+                    lo[d] = i_d + np.int64(math.ceil((disp - r) / eta[d] - LATTICE_TOL))
+                    hi[d] = i_d + np.int64(math.floor((disp + r) / eta[d] + LATTICE_TOL))
+                elif rule == RULE_EXACT_COVER:
+                    disp = xi - x_c
+                    v = (disp - r) / eta[d] + 0.5
+                    fv = math.floor(v)
+                    if fv != v:
+                        fv = math.floor(v - GUARD)
+                    w = (disp + r) / eta[d] - 0.5
+                    cw = math.ceil(w)
+                    if cw != w:
+                        cw = math.ceil(w + GUARD)
+                    lo[d] = i_d + np.int64(fv)
+                    hi[d] = i_d + np.int64(cw)
+                else:
+                    half = eta[d] / 2.0
+                    left = xi - r - z[d]
+                    right = xi + r + z[d]
+                    upper = first[d] + (shape[d] - 1) * eta[d]
+                    if left <= first[d] - half or right >= upper + half:
+                        enabled = False
+                        break
+                    lo[d] = np.int64(math.floor((left - first[d] + half) / eta[d]))
+                    hi[d] = np.int64(math.floor((right - first[d] + half) / eta[d]))
+                if lo[d] < 0 or hi[d] > shape[d] - 1 or lo[d] > hi[d]:
+                    enabled = False
+                    break
+        if enabled and check_domain:
+            if _box_count(domain_sat, domain_sat_strides, lo, hi, n) != 0:
+                enabled = False
+        if enabled:
+            count = 1
+            for d in range(n):
+                a = lo[d] - states_multi[p, d]
+                b = hi[d] - states_multi[p, d]
+                out[p, j, 0, d] = a
+                out[p, j, 1, d] = b
+                count *= b - a + 1
+                if n_enabled == 0 or a < state_stats[p, 2 + d]:
+                    state_stats[p, 2 + d] = a
+                if n_enabled == 0 or b > state_stats[p, 2 + n + d]:
+                    state_stats[p, 2 + n + d] = b
+            n_enabled += 1
+            n_succ += count
+        else:
+            out[p, j, 0, 0] = 1
+            out[p, j, 1, 0] = 0
+            for d in range(1, n):
+                out[p, j, 0, d] = 0
+                out[p, j, 1, d] = 0
+    state_stats[p, 0] = n_enabled
+    state_stats[p, 1] = n_succ
 
 
 @njit(cache=True)
@@ -233,7 +268,7 @@ def _cumsum_axis(sat, ext, strides, axis):
             sat[base + k * step] = acc
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def post_statistics(post):
     """Enabled pairs, transitions and extreme offsets of a post array ``(S, M, 2, n)``.
 
@@ -244,33 +279,23 @@ def post_statistics(post):
     S = post.shape[0]
     M = post.shape[1]
     n = post.shape[3]
-    block = 4096
-    n_blocks = (S + block - 1) // block
-    enabled_b = np.zeros(n_blocks, dtype=np.int64)
-    trans_b = np.zeros(n_blocks, dtype=np.int64)
-    lower_b = np.full((n_blocks, n), np.iinfo(np.int64).max, dtype=np.int64)
-    upper_b = np.full((n_blocks, n), np.iinfo(np.int64).min, dtype=np.int64)
-    for b in prange(n_blocks):
-        for s in range(b * block, min(S, (b + 1) * block)):
-            for j in range(M):
-                if post[s, j, 0, 0] > post[s, j, 1, 0]:
-                    continue
-                enabled_b[b] += 1
-                count = 1
-                for d in range(n):
-                    lo = np.int64(post[s, j, 0, d])
-                    hi = np.int64(post[s, j, 1, d])
-                    count *= hi - lo + 1
-                    if lo < lower_b[b, d]:
-                        lower_b[b, d] = lo
-                    if hi > upper_b[b, d]:
-                        upper_b[b, d] = hi
-                trans_b[b] += count
+    n_enabled = 0
+    n_transitions = 0
     lower = np.zeros(n, dtype=np.int64)
     upper = np.zeros(n, dtype=np.int64)
-    n_enabled = enabled_b.sum()
-    if n_enabled > 0:
-        for d in range(n):
-            lower[d] = lower_b[:, d].min()
-            upper[d] = upper_b[:, d].max()
-    return n_enabled, trans_b.sum(), lower, upper
+    for s in range(S):
+        for j in range(M):
+            if post[s, j, 0, 0] > post[s, j, 1, 0]:
+                continue
+            count = 1
+            for d in range(n):
+                lo = np.int64(post[s, j, 0, d])
+                hi = np.int64(post[s, j, 1, d])
+                count *= hi - lo + 1
+                if n_enabled == 0 or lo < lower[d]:
+                    lower[d] = lo
+                if n_enabled == 0 or hi > upper[d]:
+                    upper[d] = hi
+            n_enabled += 1
+            n_transitions += count
+    return n_enabled, n_transitions, lower, upper

@@ -1,0 +1,43 @@
+"""Running a compiled kernel over a range on several threads.
+
+The heavy kernels are plain ``@njit(nogil=True)`` functions over ``[begin, end)``;
+this module splits the range over ``NUMBA_NUM_THREADS`` Python threads. While a
+kernel runs it holds no GIL, so the threads run truly in parallel. Compared with
+``prange`` this costs the same at run time and far less compilation (numba's
+parallel lowering adds seconds per kernel to the first run).
+"""
+
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+from typing import Callable
+
+import numba
+
+__all__ = ["n_threads", "run_split"]
+
+_pool: ThreadPoolExecutor | None = None
+
+
+def n_threads() -> int:
+    return max(1, int(numba.config.NUMBA_NUM_THREADS))
+
+
+def _executor() -> ThreadPoolExecutor:
+    global _pool
+    if _pool is None:
+        _pool = ThreadPoolExecutor(max_workers=n_threads(), thread_name_prefix="symcontrol")
+    return _pool
+
+
+def run_split(kernel: Callable, n_items: int, *args, min_items: int = 2048) -> None:
+    """Call ``kernel(begin, end, *args)`` on consecutive slices covering ``range(n_items)``."""
+    threads = n_threads()
+    if threads == 1 or n_items < min_items:
+        kernel(0, n_items, *args)
+        return
+    parts = threads * 4
+    bounds = [n_items * k // parts for k in range(parts + 1)]
+    futures = [_executor().submit(kernel, bounds[k], bounds[k + 1], *args) for k in range(parts) if bounds[k] < bounds[k + 1]]
+    for f in futures:
+        f.result()
