@@ -44,6 +44,7 @@ Examples
 from __future__ import annotations
 
 import logging
+import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -214,12 +215,8 @@ _PARALLEL_CELLS = 1 << 17
 
 def _split_shape(shape: np.ndarray, axis: int) -> tuple[int, int, int]:
     """A C-ordered array of ``shape`` seen as ``(outer, shape[axis], inner)``."""
-    return int(np.prod(shape[:axis])), int(shape[axis]), int(np.prod(shape[axis + 1 :]))
-
-
-def _parallel_tasks(cells: int, tasks: int) -> int:
-    """``min_items`` for :func:`run_split`: split only regions of at least _PARALLEL_CELLS cells."""
-    return 1 if cells >= _PARALLEL_CELLS else tasks + 1
+    dims = [int(v) for v in shape]
+    return math.prod(dims[:axis]), dims[axis], math.prod(dims[axis + 1 :])
 
 
 class _Solver:
@@ -239,52 +236,44 @@ class _Solver:
         self.rounds = 0
 
     # -- building blocks ----------------------------------------------------------------------
-    def _region(self, cells: np.ndarray, grow_lo: np.ndarray, grow_hi: np.ndarray):
-        """Bounding box of ``cells`` grown by ``[grow_lo, grow_hi]``, clipped to the grid: origin, extent."""
-        lo = np.empty(self.n, dtype=np.int64)
-        hi = np.empty(self.n, dtype=np.int64)
-        rem = cells
-        for d in range(self.n):
-            coord, rem = np.divmod(rem, self.strides[d])
-            lo[d], hi[d] = coord.min(), coord.max()
-        lo = np.maximum(lo + grow_lo, 0)
-        hi = np.minimum(hi + grow_hi, self.grid_shape - 1)
-        return lo, hi - lo + 1
-
     def _candidates(self, frontier: np.ndarray, flag: np.ndarray) -> np.ndarray:
         """Flagged states whose post boxes can reach a frontier cell."""
         # The region must hold the candidates and the frontier itself (offsets need not contain 0).
-        origin, ext = self._region(frontier, np.minimum(-self.reach_hi, 0), np.maximum(-self.reach_lo, 0))
+        origin, ext = _fp.region_bounds(frontier, self.strides, self.grid_shape,
+                                        np.minimum(-self.reach_hi, 0), np.maximum(-self.reach_lo, 0))
+        cells = math.prod(int(v) for v in ext)
+        if cells < _PARALLEL_CELLS:
+            return _fp.candidates_serial(frontier, self.strides, origin, ext, self.reach_lo, self.reach_hi,
+                                         flag, _CHUNK)
         mark = _fp.mark_frontier(frontier, self.strides, origin, ext)
         for axis in range(self.n):
             outer, length, inner = _split_shape(ext, axis)
-            tasks = outer * -(-inner // _CHUNK)
-            run_split(_fp.dilate_axis, tasks, mark, outer, length, inner, _CHUNK,
-                      self.reach_lo[axis], self.reach_hi[axis], min_items=_parallel_tasks(mark.size, tasks))
+            run_split(_fp.dilate_axis, outer * -(-inner // _CHUNK), mark, outer, length, inner, _CHUNK,
+                      self.reach_lo[axis], self.reach_hi[axis], min_items=1)
         return _fp.collect_marked(mark, self.strides, origin, ext, flag)
 
     def _sat(self, bad: np.ndarray, origin: np.ndarray, ext: np.ndarray):
         """Padded summed-area table of ``bad`` over the region ``[origin, origin + ext)``."""
         padded = ext + 1
+        cells = math.prod(int(v) for v in padded)
+        if cells < _PARALLEL_CELLS:
+            return _fp.sat_serial(bad, self.strides, origin, ext, _CHUNK)
         sat_strides = _fp.local_strides(padded)
-        sat = np.zeros(int(np.prod(padded)), dtype=np.int32)
-        rows = int(np.prod(ext[:-1]))
-        run_split(_fp.sat_fill, rows, bad, self.strides, origin, ext, sat_strides, sat,
-                  min_items=_parallel_tasks(sat.size, rows))
+        sat = np.zeros(cells, dtype=np.int32)
+        run_split(_fp.sat_fill, math.prod(int(v) for v in ext[:-1]), bad, self.strides, origin, ext,
+                  sat_strides, sat, min_items=1)
         for axis in range(self.n):
             outer, length, inner = _split_shape(padded, axis)
-            tasks = outer * -(-inner // _CHUNK)
-            run_split(_fp.sweep_sum, tasks, sat, outer, length, inner, _CHUNK,
-                      min_items=_parallel_tasks(sat.size, tasks))
+            run_split(_fp.sweep_sum, outer * -(-inner // _CHUNK), sat, outer, length, inner, _CHUNK, min_items=1)
         return sat, sat_strides
 
     def _check(self, cands: np.ndarray, bad: np.ndarray, prefer: np.ndarray) -> np.ndarray:
         """Per candidate, an input whose post box holds no bad cell, or -1."""
-        origin, ext = self._region(cands, self.reach_lo, self.reach_hi)
+        origin, ext = _fp.region_bounds(cands, self.strides, self.grid_shape, self.reach_lo, self.reach_hi)
         sat, sat_strides = self._sat(bad, origin, ext)
         out = np.empty(cands.shape[0], dtype=np.int32)
         run_split(_fp.check_states, cands.shape[0],
-                  cands, self.post, self.strides, sat, sat_strides, origin, bad, prefer, out, min_items=512)
+                  cands, self.post, self.strides, sat, sat_strides, origin, bad, prefer, out, min_items=256)
         return out
 
     def _tick(self) -> None:

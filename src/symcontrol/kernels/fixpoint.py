@@ -77,7 +77,9 @@ def sweep_sum(begin, end, table, outer, length, inner, chunk):
     for task in range(begin, end):
         a = task // n_chunks
         b0 = (task % n_chunks) * chunk
-        b1 = min(inner, b0 + chunk)
+        b1 = b0 + chunk
+        if b1 > inner:
+            b1 = inner
         base = a * length * inner
         for k in range(1, length):
             row = base + k * inner
@@ -116,7 +118,9 @@ def dilate_axis(begin, end, mark, outer, length, inner, chunk, lo_off, hi_off):
     for task in range(begin, end):
         a = task // n_chunks
         b0 = (task % n_chunks) * chunk
-        width = min(inner, b0 + chunk) - b0
+        width = chunk
+        if b0 + width > inner:
+            width = inner - b0
         base = a * length * inner + b0
         for k in range(length):
             row = base + k * inner
@@ -208,3 +212,60 @@ def _first_good_input(s, post, grid_strides, sat, sat_strides, sat_origin, bad_f
         if _box_count(sat, sat_strides, lo, hi, n) == 0:
             return j
     return -1
+
+
+@njit(cache=True)
+def region_bounds(cells, grid_strides, grid_shape, grow_lo, grow_hi):
+    """Bounding box of flat ``cells`` grown by ``[grow_lo, grow_hi]`` and clipped to the grid:
+    ``(origin, extent)``."""
+    n = grid_strides.shape[0]
+    lo = np.empty(n, dtype=np.int64)
+    hi = np.empty(n, dtype=np.int64)
+    for d in range(n):
+        lo[d] = grid_shape[d]
+        hi[d] = -1
+    for q in range(cells.shape[0]):
+        rem = cells[q]
+        for d in range(n):
+            i_d = rem // grid_strides[d]
+            rem -= i_d * grid_strides[d]
+            if i_d < lo[d]:
+                lo[d] = i_d
+            if i_d > hi[d]:
+                hi[d] = i_d
+    for d in range(n):
+        lo[d] += grow_lo[d]
+        if lo[d] < 0:
+            lo[d] = 0
+        hi[d] += grow_hi[d]
+        if hi[d] > grid_shape[d] - 1:
+            hi[d] = grid_shape[d] - 1
+    return lo, hi - lo + 1
+
+
+@njit(cache=True)
+def candidates_serial(frontier, grid_strides, origin, ext, reach_lo, reach_hi, flag_full, chunk):
+    """Mark, dilate and collect on one thread (small regions): see :func:`dilate_axis`."""
+    n = ext.shape[0]
+    mark = mark_frontier(frontier, grid_strides, origin, ext)
+    for axis in range(n):
+        outer = _prod(ext, 0, axis)
+        inner = _prod(ext, axis + 1, n)
+        tasks = outer * ((inner + chunk - 1) // chunk)
+        dilate_axis(0, tasks, mark, outer, ext[axis], inner, chunk, reach_lo[axis], reach_hi[axis])
+    return collect_marked(mark, grid_strides, origin, ext, flag_full)
+
+
+@njit(cache=True)
+def sat_serial(bad_full, grid_strides, origin, ext, chunk):
+    """Padded summed-area table of ``bad_full`` over a region, on one thread (small regions)."""
+    n = ext.shape[0]
+    padded = ext + 1
+    sat_strides = local_strides(padded)
+    sat = np.zeros(_prod(padded, 0, n), dtype=np.int32)
+    sat_fill(0, _prod(ext, 0, n - 1), bad_full, grid_strides, origin, ext, sat_strides, sat)
+    for axis in range(n):
+        outer = _prod(padded, 0, axis)
+        inner = _prod(padded, axis + 1, n)
+        sweep_sum(0, outer * ((inner + chunk - 1) // chunk), sat, outer, padded[axis], inner, chunk)
+    return sat, sat_strides

@@ -31,13 +31,17 @@ def _executor() -> ThreadPoolExecutor:
 
 
 def run_split(kernel: Callable, n_items: int, *args, min_items: int = 2048) -> None:
-    """Call ``kernel(begin, end, *args)`` on consecutive slices covering ``range(n_items)``."""
+    """Call ``kernel(begin, end, *args)`` on consecutive slices covering ``range(n_items)``.
+
+    One slice per thread; the calling thread computes the last one itself. Below
+    ``min_items`` the whole range runs on the calling thread.
+    """
     threads = n_threads()
     if threads == 1 or n_items < min_items:
         kernel(0, n_items, *args)
         return
-    parts = threads * 4
-    bounds = [n_items * k // parts for k in range(parts + 1)]
-    futures = [_executor().submit(kernel, bounds[k], bounds[k + 1], *args) for k in range(parts) if bounds[k] < bounds[k + 1]]
+    bounds = [n_items * k // threads for k in range(threads + 1)]
+    futures = [_executor().submit(kernel, bounds[k], bounds[k + 1], *args) for k in range(threads - 1)]
+    kernel(bounds[-2], bounds[-1], *args)
     for f in futures:
         f.result()
