@@ -85,12 +85,20 @@ class PaperConstruction:
         values of ``[U]_mu`` (the refined controller applies exactly those), so
         ``gamma(mu, tau)`` is left out of the radius. ``False`` keeps it and then
         needs a bound with gamma.
+    integration_margin
+        Extra radius for the integration error of ``xi``; ``None`` means
+        :func:`~symcontrol.growth.default_margin` (none for closed-form flows).
     """
 
     bound: DeltaFCBound
     quantization: Quantization
     finite_inputs: bool = True
+    integration_margin: IntegrationMargin | None = None
     name: str = field(default="paper", init=False)
+
+    def margin_for(self, sampled: SampledSystem) -> IntegrationMargin:
+        """Theorem 4.1 assumes exact ``xi``; an approximate flow gets :func:`default_margin`."""
+        return self.integration_margin if self.integration_margin is not None else default_margin(sampled)
 
     def radius(self) -> float:
         """``beta(theta, tau) + gamma(mu, tau) + eta`` (gamma dropped under Remark 4.2)."""
@@ -325,6 +333,7 @@ class SymbolicModel:
         input_set: SetLike | None = None,
         finite_inputs: bool = True,
         integrator: Integrator | None = None,
+        integration_margin: IntegrationMargin | None = None,
         avoid: SetLike | None = None,
         avoid_relation: CellRelation = "touching",
         progress: Progress | None = None,
@@ -345,7 +354,7 @@ class SymbolicModel:
         grid = Grid(domain, quantization.eta)
         inputs = lattice_points(U, quantization.mu, ndim=system.input_dim)
         sampled = system.sampled(quantization.tau, integrator=integrator)
-        construction = PaperConstruction(bound, quantization, finite_inputs)
+        construction = PaperConstruction(bound, quantization, finite_inputs, integration_margin)
         avoid_mask = None if avoid is None else grid.cell_mask(avoid, avoid_relation)
         return build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress)
 
@@ -451,7 +460,7 @@ def build_symbolic_model(
         raise InvalidSetError("the input grid is empty")
     N = grid.n_cells
     rule, radius, z = _covering(construction, grid, inputs, sampled)
-    margin_fn = construction.margin_for(sampled) if isinstance(construction, GrowthBoundConstruction) else NoMargin()
+    margin_fn = construction.margin_for(sampled)
 
     active = np.ones(N, dtype=bool) if grid.domain_mask is None else grid.domain_mask.reshape(-1).copy()
     if avoid_mask is not None:

@@ -218,9 +218,15 @@ def _write_outputs(out: Path, config, model, simulated, trajectory, summary, fig
 
         label = f"{config.construction} construction, eta = {config.eta:g}, {simulated.spec.kind}"
         x0 = ", ".join(f"{v:g}" for v in config.x0)
+        note = None
+        if summary["arrival_time"] is not None:
+            note = f"reached W at t = {summary['arrival_time']:g}"
+            if summary["steps_after_arrival"]:
+                note += (f"; in W at {summary['steps_in_target_after_arrival']} of the "
+                         f"{summary['steps_after_arrival']} sampling instants after")
         files += save_figure(
             plot_workspace(trajectory, obstacles=vehicle.OBSTACLES, target=vehicle.TARGET,
-                           title=f"Evolution of the vehicle from x0 = ({x0})\n{label}"),
+                           title=f"Evolution of the vehicle from x0 = ({x0})\n{label}", note=note),
             out / "figure1_workspace",
         )
         files += save_figure(plot_inputs(trajectory, ("v0", "delta"),

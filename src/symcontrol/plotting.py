@@ -46,8 +46,12 @@ def plot_workspace(
     limits: Sequence[Sequence[float]] = ((0.0, 10.0), (0.0, 10.0)),
     dims: tuple[int, int] = (0, 1),
     title: str | None = None,
+    note: str | None = None,
 ):
-    """Figure 1: obstacles in blue, target in red, the closed-loop path and its sampling instants."""
+    """Figure 1: obstacles in blue, target in red, the closed-loop path and its sampling instants.
+
+    ``note`` is added under the title (e.g. how long the path stayed in the target).
+    """
     fig = _figure()
     ax = fig.add_subplot()
     _draw_boxes(ax, obstacles, dims, "tab:blue", "obstacles", 0.85)
@@ -58,13 +62,17 @@ def plot_workspace(
     ax.plot(pts[:, 0], pts[:, 1], ".", color="black", ms=3)
     x0 = ", ".join(f"{v:g}" for v in np.round(trajectory.states[0], 3))
     ax.plot(pts[0, 0], pts[0, 1], "o", color="tab:green", ms=7, label=f"x0 = ({x0})")
+    if trajectory.arrival_index is not None:
+        arrival = trajectory.states[trajectory.arrival_index, list(dims)]
+        ax.plot(arrival[0], arrival[1], "*", color="gold", ms=12, mec="black", mew=0.6, label="arrival")
     ax.set_xlim(*limits[0])
     ax.set_ylim(*limits[1])
     ax.set_aspect("equal")
     ax.set_xlabel("x")
     ax.set_ylabel("y")
-    fig.legend(loc="outside lower center", ncols=4, fontsize=8, frameon=False)
-    ax.set_title(title or "Evolution of the vehicle", fontsize=10)
+    fig.legend(loc="outside lower center", ncols=5, fontsize=8, frameon=False)
+    heading = title or "Evolution of the vehicle"
+    ax.set_title(heading + (f"\n{note}" if note else ""), fontsize=10)
     return fig
 
 

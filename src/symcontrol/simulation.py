@@ -25,7 +25,7 @@ Examples
 from __future__ import annotations
 
 import csv
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Sequence
 
@@ -70,7 +70,6 @@ class Trajectory:
     dense_states: np.ndarray
     status: str
     arrival_index: int | None = None
-    notes: list[str] = field(default_factory=list)
 
     @property
     def n_steps(self) -> int:
