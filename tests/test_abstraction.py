@@ -53,19 +53,25 @@ def test_paper_posts_match_the_definition(small_paper_model):
     assert checked_enabled > 100 and checked_disabled > 100
 
 
+CORNERS = np.array(list(itertools.product((-1, 1), repeat=3)), dtype=float)
+
+
+def around(centre, radius, rng, n_random=8):
+    """The corners of the box of ``radius`` around ``centre`` and random points inside it."""
+    return centre + radius * np.vstack([CORNERS, rng.uniform(-1, 1, size=(n_random, 3))])
+
+
 def test_paper_posts_contain_what_theorem_4_1_needs(small_paper_model):
     """For |x - x_q| <= epsilon, every grid point within eta of xi_{x,u}(tau) is a successor of (x_q, u)."""
     model = small_paper_model
     grid = model.grid
     eps = model.construction.quantization.epsilon
     rng = np.random.default_rng(11)
-    corners = np.array(list(itertools.product((-1, 1), repeat=3)), dtype=float)
     system = vehicle.system()
     tested = 0
     for s in rng.integers(grid.n_cells, size=60):
         for j in model.enabled_inputs(s)[::5]:
-            x_q = grid.point(s)
-            concrete = x_q + eps * np.vstack([corners, rng.uniform(-1, 1, size=(8, 3))])
+            concrete = around(grid.point(s), eps, rng)
             succ = ACCURATE.flow(system, concrete, np.tile(model.inputs[j], (len(concrete), 1)), 0.3)
             lo, hi = model.post_box(s, j)
             for xp in succ:
@@ -92,12 +98,11 @@ def test_growth_bound_posts_contain_accurate_successors(vehicle_inputs, integrat
                                           vehicle_inputs, 0.3, integrator=integrator)
     grid = model.grid
     rng = np.random.default_rng(12)
-    corners = np.array(list(itertools.product((-1, 1), repeat=3)), dtype=float)
     system = vehicle.system()
     tested = 0
     for s in rng.integers(grid.n_cells, size=80):
         for j in model.enabled_inputs(s)[::4]:
-            concrete = grid.point(s) + grid.eta / 2 * np.vstack([corners, rng.uniform(-1, 1, size=(8, 3))])
+            concrete = around(grid.point(s), grid.eta / 2, rng)
             succ = ACCURATE.flow(system, concrete, np.tile(model.inputs[j], (len(concrete), 1)), 0.3)
             assert covering_cells_contain(model, s, j, succ)
             tested += len(succ)
@@ -115,8 +120,8 @@ def test_default_vehicle_abstraction_contains_accurate_successors(exact_model):
         if enabled.size == 0:
             continue
         j = rng.choice(enabled)
-        concrete = model.grid.point(s) + model.grid.eta / 2 * rng.uniform(-1, 1, size=(6, 3))
-        succ = ACCURATE.flow(system, concrete, np.tile(model.inputs[j], (6, 1)), 0.3)
+        concrete = around(model.grid.point(s), model.grid.eta / 2, rng, n_random=4)
+        succ = ACCURATE.flow(system, concrete, np.tile(model.inputs[j], (len(concrete), 1)), 0.3)
         assert covering_cells_contain(model, s, j, succ)
 
 

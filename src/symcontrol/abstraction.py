@@ -39,21 +39,21 @@ Examples
 from __future__ import annotations
 
 import logging
-import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Callable, Literal, Sequence
 
 import numpy as np
 
 from .bounds import DeltaFCBound
-from .errors import BoundError, InvalidSetError, ModelSizeError
+from .construction import Construction, GrowthBoundConstruction, PaperConstruction, covering
+from .errors import InvalidSetError, ModelSizeError
 from .grid import CellRelation, Grid
-from .growth import GrowthBound, IntegrationMargin, NoMargin, default_margin
+from .growth import GrowthBound, IntegrationMargin
 from .kernels import posts as _posts
 from .kernels.threads import run_split
 from .quantization import Quantization
-from .sets import SetLike, as_union, lattice_points
+from .sets import SetLike, lattice_points
 from .system import ControlSystem, Integrator, SampledSystem
 
 __all__ = [
@@ -68,96 +68,6 @@ log = logging.getLogger(__name__)
 Progress = Callable[[str, float, float], None]
 
 _OFFSET_DTYPES = (np.int8, np.int16, np.int32)
-
-
-@dataclass(frozen=True)
-class PaperConstruction:
-    """The transition relation of S_qD (Section 4).
-
-    Parameters
-    ----------
-    bound
-        The delta-FC functions beta, gamma.
-    quantization
-        ``(tau, eta, mu, theta)`` and ``epsilon``.
-    finite_inputs
-        Remark 4.2: the concrete system is driven only by the finitely many input
-        values of ``[U]_mu`` (the refined controller applies exactly those), so
-        ``gamma(mu, tau)`` is left out of the radius. ``False`` keeps it and then
-        needs a bound with gamma.
-    integration_margin
-        Extra radius for the integration error of ``xi``; ``None`` means
-        :func:`~symcontrol.growth.default_margin` (none for closed-form flows).
-    """
-
-    bound: DeltaFCBound
-    quantization: Quantization
-    finite_inputs: bool = True
-    integration_margin: IntegrationMargin | None = None
-    name: str = field(default="paper", init=False)
-
-    def margin_for(self, sampled: SampledSystem) -> IntegrationMargin:
-        """Theorem 4.1 assumes exact ``xi``; an approximate flow gets :func:`default_margin`."""
-        return self.integration_margin if self.integration_margin is not None else default_margin(sampled)
-
-    def radius(self) -> float:
-        """``beta(theta, tau) + gamma(mu, tau) + eta`` (gamma dropped under Remark 4.2)."""
-        q = self.quantization
-        value = float(self.bound.beta(q.theta, q.tau)) + q.eta
-        if not self.finite_inputs:
-            value += float(self.bound.gamma(q.mu, q.tau))
-        if not math.isfinite(value) or value < 0:
-            raise BoundError(f"beta(theta, tau) + gamma + eta must be a finite non-negative number, got {value}")
-        return value
-
-
-@dataclass(frozen=True)
-class GrowthBoundConstruction:
-    """Cell abstraction: successors cover ``[xi - r(u), xi + r(u)]`` (Remark 4.3).
-
-    Parameters
-    ----------
-    growth_bound
-        ``r(r0, u, tau)``; the cell radius ``r0`` is ``eta/2 + measurement_error``.
-    cover
-        ``"exact"``: the fewest closed cells covering the box (see
-        :mod:`symcontrol.kernels.posts`); ``"scots"``: SCOTS v0.2's rule.
-    measurement_error
-        Bound ``z`` on the state measurement error, added to the cell radius
-        before the growth bound and to the box after it (as SCOTS does).
-        ``None`` means SCOTS's default ``eta / 1e10`` with ``cover="scots"`` and 0
-        otherwise.
-    integration_margin
-        Extra radius for the integration error of the nominal successor; ``None``
-        means :func:`~symcontrol.growth.default_margin` for ``cover="exact"`` and no
-        margin for ``cover="scots"`` (SCOTS adds none).
-    """
-
-    growth_bound: GrowthBound
-    cover: Literal["exact", "scots"] = "exact"
-    measurement_error: float | Sequence[float] | None = None
-    integration_margin: IntegrationMargin | None = None
-    name: str = field(default="growth-bound", init=False)
-
-    def __post_init__(self) -> None:
-        if self.cover not in ("exact", "scots"):
-            raise InvalidSetError(f"cover must be 'exact' or 'scots', got {self.cover!r}")
-
-    def measurement(self, eta: np.ndarray) -> np.ndarray:
-        if self.measurement_error is None:
-            return eta / 1e10 if self.cover == "scots" else np.zeros_like(eta)
-        z = np.broadcast_to(np.asarray(self.measurement_error, dtype=float), eta.shape).copy()
-        if np.any(z < 0):
-            raise BoundError(f"measurement_error must be >= 0, got {self.measurement_error}")
-        return z
-
-    def margin_for(self, sampled: SampledSystem) -> IntegrationMargin:
-        if self.integration_margin is not None:
-            return self.integration_margin
-        return NoMargin() if self.cover == "scots" else default_margin(sampled)
-
-
-Construction = PaperConstruction | GrowthBoundConstruction
 
 
 @dataclass
@@ -459,7 +369,7 @@ def build_symbolic_model(
     if M == 0:
         raise InvalidSetError("the input grid is empty")
     N = grid.n_cells
-    rule, radius, z = _covering(construction, grid, inputs, sampled)
+    rule, radius, z = covering(construction, grid, inputs, sampled)
     margin_fn = construction.margin_for(sampled)
 
     active = np.ones(N, dtype=bool) if grid.domain_mask is None else grid.domain_mask.reshape(-1).copy()
@@ -535,27 +445,6 @@ def build_symbolic_model(
     )
     log.info("built %r in %.2f s", model, seconds)
     return model
-
-
-def _covering(construction: Construction, grid: Grid, inputs: np.ndarray, sampled: SampledSystem):
-    """Covering rule, radius per input ``(M, n)`` and SCOTS padding ``z``."""
-    n, M = grid.ndim, inputs.shape[0]
-    if isinstance(construction, PaperConstruction):
-        q = construction.quantization
-        if not np.allclose(grid.eta, q.eta):
-            raise InvalidSetError(f"grid spacing {grid.eta.tolist()} differs from the quantization's eta={q.eta}")
-        if abs(q.tau - sampled.tau) > 1e-15 * max(1.0, q.tau):
-            raise InvalidSetError(f"sampling time {sampled.tau} differs from the quantization's tau={q.tau}")
-        radius = np.full((M, n), construction.radius())
-        return _posts.RULE_LATTICE, radius, np.zeros(n)
-    if isinstance(construction, GrowthBoundConstruction):
-        z = construction.measurement(grid.eta)
-        r0 = grid.eta / 2.0 + z
-        radius = construction.growth_bound(r0, inputs, sampled.tau)
-        if construction.cover == "scots":
-            return _posts.RULE_SCOTS, np.ascontiguousarray(radius), z
-        return _posts.RULE_EXACT_COVER, np.ascontiguousarray(radius + z), np.zeros(n)
-    raise InvalidSetError(f"unknown construction {construction!r}")
 
 
 def _chunk_flows(sampled, grid, inputs, multi, margin_fn):

@@ -199,8 +199,8 @@ class ToleranceMargin:
 
     def __call__(self, sampled, x, u, xi):
         integ = sampled.integrator
-        rtol = float(getattr(integ, "rtol"))
-        atol = float(getattr(integ, "atol"))
+        rtol = float(integ.rtol)
+        atol = float(integ.atol)
         return self.factor * (rtol * np.abs(xi) + atol)
 
 

@@ -1,0 +1,99 @@
+"""The compiled building blocks against direct numpy computations."""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+import pytest
+
+from symcontrol.kernels import fixpoint as fp
+from symcontrol.kernels import posts
+from symcontrol.kernels.threads import run_split
+from symcontrol.synthesis import _Solver
+
+
+def strides_of(shape):
+    return np.array([int(np.prod(shape[d + 1:])) for d in range(len(shape))], dtype=np.int64)
+
+
+@pytest.mark.parametrize("shape", [(7,), (5, 9), (4, 6, 5), (3, 4, 2, 5)])
+def test_region_sat_counts_boxes(shape):
+    rng = np.random.default_rng(len(shape))
+    shape = np.array(shape, dtype=np.int64)
+    bad = (rng.random(int(np.prod(shape))) < 0.3).astype(np.uint8)
+    origin = np.maximum(shape // 4, 0)
+    ext = shape - origin
+    sat, sat_strides = fp.sat_serial(bad, strides_of(shape), origin, ext, 256)
+    dense = bad.reshape(shape)
+    for _ in range(40):
+        lo = np.array([rng.integers(0, e) for e in ext])
+        hi = np.array([rng.integers(a, e) for a, e in zip(lo, ext)])
+        window = tuple(slice(o + a, o + b + 1) for o, a, b in zip(origin, lo, hi))
+        assert posts._box_count(sat, sat_strides, lo, hi, len(shape)) == dense[window].sum()
+
+
+def test_padded_sat_matches_cumulative_sums():
+    rng = np.random.default_rng(0)
+    shape = np.array([6, 5, 7], dtype=np.int64)
+    mask = (rng.random(int(np.prod(shape))) < 0.5).astype(np.uint8)
+    sat, _ = posts.padded_sat(mask, shape)
+    expected = np.zeros(tuple(shape + 1), dtype=np.int64)
+    expected[1:, 1:, 1:] = mask.reshape(shape).cumsum(0).cumsum(1).cumsum(2)
+    assert np.array_equal(sat.reshape(tuple(shape + 1)), expected)
+
+
+@pytest.mark.parametrize("reach", [(-1, 2), (0, 0), (1, 1), (-3, -1)])
+def test_candidates_are_the_exact_dilation(reach):
+    """States s with a frontier cell in s + [lo, hi] (per axis), by brute force."""
+    rng = np.random.default_rng(abs(reach[0]) + 7)
+    shape = np.array([6, 7, 5], dtype=np.int64)
+    n_cells = int(np.prod(shape))
+    strides = strides_of(shape)
+    frontier = np.sort(rng.choice(n_cells, size=6, replace=False)).astype(np.int64)
+    flag = (rng.random(n_cells) < 0.7).astype(np.uint8)
+    lo = np.full(3, reach[0], dtype=np.int64)
+    hi = np.full(3, reach[1], dtype=np.int64)
+    origin, ext = fp.region_bounds(frontier, strides, shape, np.minimum(-hi, 0), np.maximum(-lo, 0))
+    got = fp.candidates_serial(frontier, strides, origin, ext, lo, hi, flag, 256)
+    fronts = {tuple(np.unravel_index(f, tuple(shape))) for f in frontier}
+    expected = []
+    for s in range(n_cells):
+        m = np.unravel_index(s, tuple(shape))
+        window = itertools.product(*[range(m[d] + lo[d], m[d] + hi[d] + 1) for d in range(3)])
+        if flag[s] and any(w in fronts for w in window):
+            expected.append(s)
+    assert got.tolist() == expected
+
+
+def test_threaded_and_single_thread_candidates_agree():
+    """The threaded sweeps give the same candidates and tables as the fused single-thread kernels."""
+
+    rng = np.random.default_rng(5)
+    shape = np.array([60, 70, 40], dtype=np.int64)
+    n_cells = int(np.prod(shape))
+    solver = _Solver.__new__(_Solver)
+    solver.strides, solver.grid_shape, solver.n = strides_of(shape), shape, 3
+    solver.reach_lo = np.array([-3, -2, -4], dtype=np.int64)
+    solver.reach_hi = np.array([2, 3, 1], dtype=np.int64)
+    frontier = np.sort(rng.choice(n_cells, size=3000, replace=False)).astype(np.int64)
+    flag = (rng.random(n_cells) < 0.8).astype(np.uint8)
+    big = solver._candidates(frontier, flag)          # 168,000 cells: above the threshold, threaded
+    origin, ext = fp.region_bounds(frontier, solver.strides, shape, np.minimum(-solver.reach_hi, 0),
+                                   np.maximum(-solver.reach_lo, 0))
+    small = fp.candidates_serial(frontier, solver.strides, origin, ext, solver.reach_lo, solver.reach_hi, flag, 256)
+    assert np.array_equal(big, small)
+    bad = (rng.random(n_cells) < 0.2).astype(np.uint8)
+    sat_threaded, strides_t = solver._sat(bad, origin, ext)
+    sat_single, strides_s = fp.sat_serial(bad, solver.strides, origin, ext, 256)
+    assert np.array_equal(sat_threaded, sat_single) and np.array_equal(strides_t, strides_s)
+
+
+def test_run_split_covers_the_range_once():
+    seen = np.zeros(10_000, dtype=np.int64)
+
+    def kernel(begin, end, out):
+        out[begin:end] += 1
+
+    run_split(kernel, len(seen), seen, min_items=1)
+    assert np.all(seen == 1)
