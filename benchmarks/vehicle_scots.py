@@ -10,7 +10,8 @@ state; the generic path is timed too).
 
 Figures printed:
   * warm: abstraction + synthesis with compiled kernels loaded (best of --repeat);
-  * first call in a fresh process, kernels loaded from the on-disk cache;
+  * first call in a fresh process, kernels loaded from the on-disk cache (numba's one-time
+    JIT runtime start in a process, about 0.4 s whatever runs first, is shown apart);
   * first run ever: a fresh process with an empty kernel cache (compilation included);
   * stored abstraction size and the process's peak memory;
   * the exact cover on the same grid: reach-avoid and reach-and-stay.
@@ -105,14 +106,21 @@ def exact_cover_run() -> dict:
 
 def child(mode: str) -> None:
     """Run in a fresh process; print the wall time of the first abstraction + synthesis."""
+    import numpy as np
+
     start = time.perf_counter()
     import symcontrol  # noqa: F401
+    from symcontrol.kernels import fixpoint
 
     imported = time.perf_counter()
+    # numba starts its JIT runtime on the first compiled call of a process, whatever the function;
+    # timing a trivial kernel first separates that fixed cost from symcontrol's own work.
+    fixpoint.local_strides(np.array([2, 3], dtype=np.int64))
+    runtime = time.perf_counter()
     figures = scots_run()
     done = time.perf_counter()
-    print(json.dumps({"mode": mode, "import_seconds": imported - start, "run_seconds": done - imported,
-                      "abstraction_seconds": figures["abstraction_seconds"],
+    print(json.dumps({"mode": mode, "import_seconds": imported - start, "runtime_start_seconds": runtime - imported,
+                      "run_seconds": done - runtime, "abstraction_seconds": figures["abstraction_seconds"],
                       "synthesis_seconds": figures["synthesis_seconds"]}))
 
 
@@ -159,9 +167,11 @@ def main() -> None:
           f"(SCOTS {SCOTS['n_winning_outside_target']:,}); value at (0.6, 0.6, 0) {best['value_at_0.6_0.6_0']} (SCOTS 462)")
     print(f"  warm: abstraction {best['abstraction_seconds']:.3f} s + synthesis {best['synthesis_seconds']:.3f} s "
           f"= {total:.3f} s (SCOTS {scots_total:.2f} s, ratio {scots_total / total:.1f}x)")
-    print(f"  first call in a fresh process (kernels from the disk cache): {first_cached['run_seconds']:.3f} s "
-          f"after {first_cached['import_seconds']:.2f} s of imports")
-    print(f"  first run with an empty kernel cache (compilation included): {first_ever['run_seconds']:.2f} s")
+    print(f"  first call in a fresh process (kernels from the disk cache): {first_cached['run_seconds']:.3f} s, "
+          f"after {first_cached['import_seconds']:.2f} s of imports and {first_cached['runtime_start_seconds']:.2f} s "
+          "for numba to start its JIT runtime")
+    print(f"  first run with an empty kernel cache (compilation included): {first_ever['run_seconds']:.2f} s "
+          f"(+ {first_ever['runtime_start_seconds']:.2f} s runtime start)")
     print(f"  stored abstraction {best['stored_abstraction_mb']:.1f} MB = {best['bytes_per_transition']:.2f} B per "
           f"transition (SCOTS about {SCOTS['bytes_per_transition'] * SCOTS['n_transitions'] / 2**20:.0f} MB, "
           f"{SCOTS['bytes_per_transition']} B per transition)")
@@ -184,7 +194,8 @@ def main() -> None:
         "synthesis_seconds": round(best["synthesis_seconds"], 4),
         "total_seconds": round(total, 4),
         "first_call_cached_seconds": round(first_cached["run_seconds"], 3),
-        "first_run_seconds": round(first_ever["run_seconds"], 3),
+        "numba_runtime_start_seconds": round(first_cached["runtime_start_seconds"], 3),
+        "first_run_seconds": round(first_ever["run_seconds"] + first_ever["runtime_start_seconds"], 3),
         "stored_abstraction_mb": round(best["stored_abstraction_mb"], 2),
         "bytes_per_transition": round(best["bytes_per_transition"], 3),
         "peak_memory_mb": round(peak, 1),

@@ -160,13 +160,15 @@ def synthesize(
     start = time.perf_counter()
     cells = spec.cells(model.grid, semantics)
     solver = _Solver(model, progress)
-    safe = cells.safe & model.active if cells.kind == "safety" else cells.safe
+    safe = cells.safe
+    # States that can take part in Cpre: safe, and with outgoing transitions (in D, not avoided).
+    controllable = safe & model.active
     if cells.kind == "safety":
-        winning, value, control, stay = solver.safety(cells.safe & model.active)
+        winning, value, control, stay = solver.safety(controllable)
     elif cells.kind in ("reach", "reach-avoid"):
-        winning, value, control, stay = solver.reach_avoid(cells.target & safe, safe & model.active)
+        winning, value, control, stay = solver.reach_avoid(cells.target & safe, controllable)
     elif cells.kind == "reach-and-stay":
-        winning, value, control, stay = solver.reach_and_stay(cells.target & safe, safe & model.active)
+        winning, value, control, stay = solver.reach_and_stay(cells.target & safe, controllable)
     else:
         raise SpecificationError(f"unsupported specification kind {cells.kind!r}")
     seconds = time.perf_counter() - start
