@@ -206,3 +206,71 @@ def test_from_boxes_round_trip():
     assert model.successors(0, 1).size == 0          # would leave the grid
     assert model.n_enabled_pairs == 9 + 1
     assert model.n_transitions == 9 + 9
+
+
+def scots_box(xi, r, z, first, last, eta):
+    """SCOTS v0.2 Abstraction::compute_gb for one pair, transcribed with Python floats; None if out of domain."""
+    lo, hi = [], []
+    for k in range(len(xi)):
+        left = xi[k] - r[k] - z[k]
+        right = xi[k] + r[k] + z[k]
+        if left <= first[k] - eta[k] / 2.0 or right >= last[k] + eta[k] / 2.0:
+            return None
+        lo.append(int((left - first[k] + eta[k] / 2.0) / eta[k]))
+        hi.append(int((right - first[k] + eta[k] / 2.0) / eta[k]))
+    return np.array(lo), np.array(hi)
+
+
+def fewest_cells(lower, upper, grid):
+    """The fewest closed cells covering [lower, upper]. A face within 1e-9 cells of a cell face counts as on
+    it (the exact ties of stationary inputs and straight driving, blurred by absolute coordinates)."""
+    c = (np.asarray(lower) - grid.first) / grid.eta + 0.5
+    d = (np.asarray(upper) - grid.first) / grid.eta - 0.5
+    c = np.where(np.abs(c - np.round(c)) < 1e-9, np.round(c), c)
+    d = np.where(np.abs(d - np.round(d)) < 1e-9, np.round(d), d)
+    return np.floor(c).astype(int), np.ceil(d).astype(int)
+
+
+def test_scots_cover_matches_a_transcription_of_scots(scots_model):
+    model = scots_model
+    grid = model.grid
+    rng = np.random.default_rng(21)
+    z = grid.eta / 1e10
+    radius = vehicle.growth_bound()(grid.eta / 2 + z, model.inputs, 0.3)
+    checked = 0
+    for s in rng.integers(grid.n_cells, size=300):
+        if not model.active[s]:
+            assert model.enabled_inputs(s).size == 0
+            continue
+        for j in rng.integers(model.n_inputs, size=5):
+            xi = sc.RK4(10).flow(model.sampled.system, grid.point(s)[None], model.inputs[j][None], 0.3)[0]
+            expected = scots_box(xi, radius[j], z, grid.first, grid.last, grid.eta)
+            got = model.post_box(s, j)
+            if expected is None:
+                assert got is None
+            else:
+                assert np.array_equal(got[0], expected[0]) and np.array_equal(got[1], expected[1])
+                checked += 1
+    assert checked > 500
+
+
+@pytest.mark.parametrize("measurement_error", [0.0, 0.013])
+def test_exact_cover_is_the_fewest_cells(vehicle_inputs, measurement_error):
+    """Cells covering [xi - r(eta/2 + z) - z, xi + r(eta/2 + z) + z]; a stationary input with z > 0 needs the
+    neighbours too (the measured state may be off by z)."""
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), SMALL_D, 0.2, vehicle_inputs,
+                                          0.3, measurement_error=measurement_error)
+    grid = model.grid
+    z = np.full(3, measurement_error)
+    radius = vehicle.growth_bound()(grid.eta / 2 + z, model.inputs, 0.3) + z
+    rng = np.random.default_rng(22)
+    for s in rng.integers(grid.n_cells, size=200):
+        for j in model.enabled_inputs(s)[::3]:
+            xi = vehicle.flow(grid.point(s)[None], model.inputs[j][None], 0.3)[0]
+            lo, hi = fewest_cells(xi - radius[j], xi + radius[j], grid)
+            got = model.post_box(s, j)
+            assert np.array_equal(got[0], lo) and np.array_equal(got[1], hi)
+    stationary = np.flatnonzero(model.inputs[:, 0] == 0)[0]
+    interior = grid.flat_index([5, 5, 5])
+    lo, hi = model.post_box(interior, stationary)
+    assert np.array_equal(hi - lo, [0, 0, 0] if measurement_error == 0 else [2, 2, 2])
