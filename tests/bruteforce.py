@@ -60,3 +60,81 @@ def reach_and_stay(succ, states, n_inputs, target, safe):
         if Y == X:
             return X
         X = Y
+
+
+class DenseGame:
+    """The same textbook fixed points with a vectorized Cpre, for models too large to enumerate.
+
+    ``Cpre(Z)`` tests every enabled pair's box against a dense numpy summed-area table of
+    the cells not in ``Z``; nothing is restricted to frontiers or regions.
+    """
+
+    def __init__(self, model):
+        import itertools
+
+        import numpy as np
+
+        self.np = np
+        self.shape = model.grid.shape
+        multi = model.grid.multi_index(np.arange(model.grid.n_cells))[:, None, :]
+        self.enabled = model.enabled_mask()
+        lower = multi + model.post[:, :, 0, :].astype(np.int64)
+        upper = multi + model.post[:, :, 1, :].astype(np.int64)
+        top = np.array(self.shape) - 1
+        self.lower = np.clip(np.where(self.enabled[..., None], lower, 0), 0, top)
+        self.upper = np.clip(np.where(self.enabled[..., None], upper, 0), 0, top)
+        self.corners = list(itertools.product((0, 1), repeat=len(self.shape)))
+
+    def cpre(self, Z, among=None):
+        """Cpre(Z), evaluated for the states in ``among`` (all by default; False elsewhere)."""
+        np = self.np
+        n = len(self.shape)
+        table = (~Z).reshape(self.shape).astype(np.int32)
+        for d in range(n):
+            table = table.cumsum(d, dtype=np.int32)
+        sat = np.zeros(tuple(s + 1 for s in self.shape), dtype=np.int32)
+        sat[tuple(slice(1, None) for _ in range(n))] = table
+        rows = np.arange(Z.size) if among is None else np.flatnonzero(among)
+        lower, upper, enabled = self.lower[rows], self.upper[rows], self.enabled[rows]
+        count = np.zeros(enabled.shape, dtype=np.int32)
+        for corner in self.corners:
+            idx = tuple(np.where(corner[d], upper[..., d] + 1, lower[..., d]) for d in range(n))
+            count += (-1) ** (n - sum(corner)) * sat[idx]
+        result = np.zeros(Z.size, dtype=bool)
+        result[rows] = (enabled & (count == 0)).any(axis=1)
+        return result
+
+    def safety(self, safe):
+        Z = safe.copy()
+        while True:
+            nxt = self.cpre(Z, among=Z)
+            if (nxt == Z).all():
+                return Z
+            Z = nxt
+
+    def reach_avoid(self, target, safe):
+        np = self.np
+        X = target & safe
+        value = np.where(X, 0, -1)
+        k = 0
+        while True:
+            k += 1
+            new = self.cpre(X, among=safe & ~X)
+            if not new.any():
+                return X, value
+            value[new] = k
+            X = X | new
+
+    def reach_and_stay(self, target, safe):
+        np = self.np
+        X = np.zeros_like(safe)
+        while True:
+            Y = np.ones_like(safe)
+            while True:
+                nxt = (target & safe & self.cpre(Y)) | (safe & self.cpre(X))
+                if (nxt == Y).all():
+                    break
+                Y = nxt
+            if (Y == X).all():
+                return X
+            X = Y

@@ -186,16 +186,6 @@ def test_union_domain_enables_only_posts_inside_d():
     assert all(model.enabled_inputs(s).size == 0 for s in outside)
 
 
-def test_gamma_enters_the_radius_without_finite_inputs():
-    q = sc.Quantization(tau=0.3, eta=0.1, mu=0.3, theta=0.2)
-    bound = sc.DeltaFCBound.lipschitz(1.0, 2.0)
-    with_gamma = sc.PaperConstruction(bound, q, finite_inputs=False).radius()
-    assert with_gamma == pytest.approx(np.exp(0.3) * 0.2 + 2.0 * np.expm1(0.3) * 0.3 + 0.1)
-    assert sc.PaperConstruction(bound, q).radius() == pytest.approx(np.exp(0.3) * 0.2 + 0.1)
-    with pytest.raises(sc.BoundError, match="no gamma"):
-        sc.PaperConstruction(vehicle.delta_fc_bound(), q, finite_inputs=False).radius()
-
-
 def test_from_boxes_round_trip():
     grid = sc.Grid(sc.Box([0, 0], [2, 2]), 1.0)
     multi = grid.multi_index(np.arange(9))[:, None, :]

@@ -150,3 +150,46 @@ def test_empty_target_is_a_status_not_an_error():
     model = sc.SymbolicModel.from_boxes(grid, np.zeros((1, 1)), multi, multi)
     res = synthesize(model, ReachAvoid(sc.Box([0.1, 0.1], [0.2, 0.2])))
     assert res.status == "unrealizable" and "no abstract state counts as target" in res.message
+
+
+def large_models():
+    """Two models of a 3-D system on an L-shaped domain of 163,840 grid points (above the 2^17-cell
+    threshold of the threaded kernels), with an avoided region: the paper's S_qD and the exact cover."""
+    D = sc.BoxUnion([sc.Box([0, 0, 0], [15.75, 9.75, 7.75]), sc.Box([0, 9.75, 0], [7.75, 19.75, 7.75])])
+
+    def velocity(u):       # z moves only when both inputs do: posts are asymmetric in z
+        return np.stack([u[:, 0], u[:, 1], 0.8 * u[:, 0] * u[:, 1] + 0.2 * u[:, 0]], axis=1)
+
+    system = sc.ControlSystem(lambda x, u: velocity(u), 3, 2, input_set=sc.Box([-1, -1], [1, 1]),
+                              flow=lambda x, u, t: x + velocity(u) * t, translation_invariant=(0, 1, 2))
+    avoid = sc.Box([3.0, 3.0], [4.0, 12.0], dims=(0, 1))
+    q = sc.Quantization(tau=0.6, eta=0.25, mu=1.0, theta=0.25)
+    paper = sc.SymbolicModel.paper(system, sc.DeltaFCBound.lipschitz(0.0), q, D, avoid=avoid)
+    inputs = sc.lattice_points(sc.Box([-1, -1], [1, 1]), 1.0)
+    cells = sc.SymbolicModel.growth_bound(system, sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1))),
+                                          D, 0.25, inputs, 0.6, avoid=avoid)
+    return {"paper": paper, "exact-cover": cells}
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["paper", "exact-cover"])
+def test_large_models_match_dense_brute_force(name):
+    model = large_models()[name]
+    assert model.grid.n_cells > 1 << 17
+    game = bf.DenseGame(model)
+    target = sc.Box([12.0, 0.5, 1.0], [14.5, 3.0, 7.0])
+    obstacles = sc.BoxUnion([sc.Box([8, 2], [9, 9.7], dims=(0, 1)), sc.Box([1, 13], [6, 14], dims=(0, 1))])
+    res = synthesize(model, ReachAvoid(target, obstacles=obstacles))
+    controllable = res.cells.safe & model.active
+    win, value = game.reach_avoid(res.cells.target & res.cells.safe, controllable)
+    assert np.array_equal(res.winning, win) and np.array_equal(res.value, value)
+    assert res.statistics["n_winning_outside_target"] > 2000
+    stay = synthesize(model, ReachAndStay(target, obstacles=obstacles))
+    if name == "paper":            # nothing can stay: the literal nested iteration ends at once
+        assert np.array_equal(stay.winning, game.reach_and_stay(res.cells.target & res.cells.safe, controllable))
+        assert stay.n_winning == 0
+    else:                          # u = 0 keeps each cell to itself, so <>[]T wins exactly where reach does
+        assert np.array_equal(stay.winning, res.winning) and stay.n_winning > 100_000
+    safety = synthesize(model, Safety(obstacles=obstacles))
+    assert np.array_equal(safety.winning, game.safety(controllable))
+    assert not safety.winning[~model.active].any()

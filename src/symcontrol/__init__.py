@@ -8,7 +8,8 @@ nonlinear control systems without stability assumptions" (IEEE TAC 2012):
         -> simulate() -> plotting
 """
 
-from .abstraction import GrowthBoundConstruction, PaperConstruction, SymbolicModel, build_symbolic_model
+from .abstraction import SymbolicModel, build_symbolic_model
+from .construction import Cover, GrowthBoundConstruction, PaperConstruction
 from .bounds import DeltaFCBound, FalsificationReport, falsify
 from .errors import (
     BoundError,
@@ -35,6 +36,7 @@ __all__ = [
     "ClosedForm",
     "ControlSystem",
     "ControllerDomainError",
+    "Cover",
     "DeltaFCBound",
     "FalsificationReport",
     "Grid",

@@ -41,12 +41,12 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass
-from typing import Callable, Literal, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
 from .bounds import DeltaFCBound
-from .construction import Construction, GrowthBoundConstruction, PaperConstruction, covering
+from .construction import Construction, Cover, GrowthBoundConstruction, PaperConstruction, as_cover, covering
 from .errors import InvalidSetError, ModelSizeError
 from .grid import CellRelation, Grid
 from .growth import GrowthBound, IntegrationMargin
@@ -131,6 +131,13 @@ class SymbolicModel:
         self.reach_lower = np.asarray(lower, dtype=np.int64)
         self.reach_upper = np.asarray(upper, dtype=np.int64)
         self.seconds = seconds
+
+    @property
+    def measurement_error(self) -> np.ndarray | None:
+        """Bound on the state measurement error the construction assumed (per dimension), if any."""
+        if isinstance(self.construction, GrowthBoundConstruction):
+            return self.construction.measurement(self.grid.eta)
+        return None
 
     # -- sizes -------------------------------------------------------------------------------
     @property
@@ -256,6 +263,17 @@ class SymbolicModel:
         avoid
             Optional set whose cells get no outgoing transitions (``avoid_relation``
             picks which cells: ``touching`` by default, as for guaranteed obstacles).
+
+        Examples
+        --------
+        >>> from symcontrol import Box, ControlSystem, DeltaFCBound, Quantization
+        >>> sys = ControlSystem(lambda x, u: -x + u, 1, 1, input_set=Box([-1], [1]),
+        ...                     flow=lambda x, u, t: u + (x - u) * np.exp(-t))
+        >>> bound = DeltaFCBound.linear([[-1.0]], [[1.0]])                      # Section 2.3
+        >>> q = Quantization(tau=0.5, eta=0.1, mu=0.5, theta=0.1)
+        >>> model = SymbolicModel.paper(sys, bound, q, Box([-1], [1]))
+        >>> model.n_states, model.n_inputs, round(model.construction.radius(), 6)   # beta(theta,tau)+eta
+        (21, 5, 0.160653)
         """
         U = input_set if input_set is not None else system.input_set
         if U is None:
@@ -278,7 +296,7 @@ class SymbolicModel:
         inputs: np.ndarray,
         tau: float,
         *,
-        cover: Literal["exact", "scots"] = "exact",
+        cover: Cover | str = Cover.EXACT,
         measurement_error: float | Sequence[float] | None = None,
         integration_margin: IntegrationMargin | None = None,
         integrator: Integrator | None = None,
@@ -290,11 +308,21 @@ class SymbolicModel:
 
         ``cover="scots"`` also rounds the grid as SCOTS does and, by default, avoids
         the cells whose centre lies in ``avoid`` grown by ``eta/2 + 1e-10``.
+
+        Examples
+        --------
+        >>> from symcontrol import Box, ControlSystem, GrowthBound
+        >>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
+        >>> same = GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
+        >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [4]), 1.0, np.array([[0.0], [0.5]]), 1.0)
+        >>> model.successors(1, 0).tolist(), model.successors(1, 1).tolist()   # stay exactly; half a cell
+        ([1], [1, 2])
         """
-        grid = Grid(domain, eta, scots_rounding=(cover == "scots"))
+        cover = as_cover(cover)
+        grid = Grid(domain, eta, scots_rounding=(cover == Cover.SCOTS))
         sampled = system.sampled(tau, integrator=integrator)
         construction = GrowthBoundConstruction(growth_bound, cover, measurement_error, integration_margin)
-        relation = avoid_relation or ("scots-touching" if cover == "scots" else "touching")
+        relation = avoid_relation or ("scots-touching" if cover == Cover.SCOTS else "touching")
         avoid_mask = None if avoid is None else grid.cell_mask(avoid, relation)
         return build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress)
 
@@ -309,7 +337,10 @@ def _narrow(post: np.ndarray) -> np.ndarray:
     raise ModelSizeError(f"post-box offsets {lo}..{hi} do not fit 32-bit integers")
 
 
-def _offset_bound(final, inc, x_ref, inv_pos, radius, margin, z, eta) -> int:
+def _offset_bound(
+    final: np.ndarray, inc: np.ndarray, x_ref: np.ndarray, inv_pos: np.ndarray, radius: np.ndarray,
+    margin: np.ndarray, z: np.ndarray, eta: np.ndarray,
+) -> int:
     """An upper bound on the absolute post-box offsets of a chunk, in grid steps."""
     disp = np.abs(final - x_ref[:, None, :])
     if inc.shape[2]:
@@ -371,38 +402,25 @@ def build_symbolic_model(
     N = grid.n_cells
     rule, radius, z = covering(construction, grid, inputs, sampled)
     margin_fn = construction.margin_for(sampled)
-
-    active = np.ones(N, dtype=bool) if grid.domain_mask is None else grid.domain_mask.reshape(-1).copy()
-    if avoid_mask is not None:
-        active &= ~np.asarray(avoid_mask, dtype=bool).reshape(-1)
+    active = _active_states(grid, avoid_mask)
     active_u8 = active.astype(np.uint8)
-
-    if grid.domain_mask is None:
-        domain_sat = np.zeros(0, dtype=np.int32)
-        domain_sat_strides = np.zeros(n, dtype=np.int64)
-    else:
-        outside = (~grid.domain_mask).astype(np.uint8).reshape(-1)
-        domain_sat, domain_sat_strides = _posts.padded_sat(outside, np.asarray(grid.shape, dtype=np.int64))
-
-    invariant = [d for d in system.translation_invariant]
+    domain_sat, domain_sat_strides = _outside_domain_table(grid)
     inv_pos = np.full(n, -1, dtype=np.int64)
-    for k, d in enumerate(invariant):
+    for k, d in enumerate(system.translation_invariant):
         inv_pos[d] = k
-    reduced = _ReducedFlows.compute(sampled, grid, inputs, invariant, margin_fn) if invariant else None
+    reduced = None
+    if system.translation_invariant:
+        reduced = _ReducedFlows.compute(sampled, grid, inputs, list(system.translation_invariant), margin_fn)
 
     post = np.empty((N, M, 2, n), dtype=np.int8)
-    chunk_states = max(1, chunk_pairs // M)
-    n_transitions = 0
-    n_enabled = 0
-    reach_lower = np.full(n, np.iinfo(np.int64).max, dtype=np.int64)
-    reach_upper = np.full(n, np.iinfo(np.int64).min, dtype=np.int64)
+    tally = _Tally(n)
     first = np.ascontiguousarray(grid.first, dtype=float)
     eta = np.ascontiguousarray(grid.eta, dtype=float)
     shape = np.asarray(grid.shape, dtype=np.int64)
+    chunk_states = max(1, chunk_pairs // M)
     for begin in range(0, N, chunk_states):
         end = min(N, begin + chunk_states)
-        flat = np.arange(begin, end, dtype=np.int64)
-        multi = np.ascontiguousarray(grid.multi_index(flat))
+        multi = np.ascontiguousarray(grid.multi_index(np.arange(begin, end, dtype=np.int64)))
         if reduced is not None:
             final, inc, margin, x_ref = reduced.final, reduced.inc, reduced.margin, reduced.x_rep
             rep_row = reduced.rows(multi)
@@ -416,39 +434,72 @@ def build_symbolic_model(
         if needed != post.dtype:
             log.info("widening post-box storage from %s to %s", post.dtype, needed)
             post = post.astype(needed)
-        margin_rows = 0 if margin.shape[0] == 1 else 1
         stats = np.empty((end - begin, 2 + 2 * n), dtype=np.int64)
         run_split(
             _posts.compute_post_boxes, end - begin,
-            multi, rep_row, active_u8[begin:end], final, inc, inv_pos, radius, margin, margin_rows,
+            multi, rep_row, active_u8[begin:end], final, inc, inv_pos, radius, margin,
+            0 if margin.shape[0] == 1 else 1,
             first, eta, shape, rule, z, domain_sat, domain_sat_strides, post[begin:end], stats,
             min_items=256,
         )
-        info = np.iinfo(post.dtype)
-        if stats[:, 2:].min() < info.min or stats[:, 2:].max() > info.max:
-            raise ModelSizeError(f"internal error: post offsets exceed {post.dtype} (bound {bound})")
-        n_transitions += int(stats[:, 1].sum())
-        some = stats[:, 0] > 0
-        if some.any():
-            n_enabled += int(stats[:, 0].sum())
-            reach_lower = np.minimum(reach_lower, stats[some, 2 : 2 + n].min(axis=0))
-            reach_upper = np.maximum(reach_upper, stats[some, 2 + n :].max(axis=0))
+        tally.add(stats, post.dtype, bound)
         if progress is not None:
             progress("abstraction", end, N)
     seconds = time.perf_counter() - start
-    if n_enabled == 0:
-        reach_lower[:] = 0
-        reach_upper[:] = 0
-    model = SymbolicModel(
-        grid, inputs, post, active, construction=construction, sampled=sampled,
-        statistics=(n_enabled, n_transitions, reach_lower, reach_upper), seconds=seconds,
-    )
+    model = SymbolicModel(grid, inputs, post, active, construction=construction, sampled=sampled,
+                          statistics=tally.result(), seconds=seconds)
     log.info("built %r in %.2f s", model, seconds)
     return model
 
 
-def _chunk_flows(sampled, grid, inputs, multi, margin_fn):
-    """Nominal successors of every (state, input) pair of a chunk: ``(S, M, n)``."""
+def _active_states(grid: Grid, avoid_mask: np.ndarray | None) -> np.ndarray:
+    """States with outgoing transitions: in D and not avoided (flat boolean array)."""
+    active = np.ones(grid.n_cells, dtype=bool) if grid.domain_mask is None else grid.domain_mask.reshape(-1).copy()
+    if avoid_mask is not None:
+        active &= ~np.asarray(avoid_mask, dtype=bool).reshape(-1)
+    return active
+
+
+def _outside_domain_table(grid: Grid) -> tuple[np.ndarray, np.ndarray]:
+    """Summed-area table of the grid points outside D (empty when D fills its bounding box)."""
+    if grid.domain_mask is None:
+        return np.zeros(0, dtype=np.int32), np.zeros(grid.ndim, dtype=np.int64)
+    outside = (~grid.domain_mask).astype(np.uint8).reshape(-1)
+    return _posts.padded_sat(outside, np.asarray(grid.shape, dtype=np.int64))
+
+
+class _Tally:
+    """Model statistics accumulated over chunks from the kernel's per-state figures."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.n_enabled = 0
+        self.n_transitions = 0
+        self.lower = np.full(n, np.iinfo(np.int64).max, dtype=np.int64)
+        self.upper = np.full(n, np.iinfo(np.int64).min, dtype=np.int64)
+
+    def add(self, stats: np.ndarray, dtype: np.dtype, bound: int) -> None:
+        n = self.n
+        info = np.iinfo(dtype)
+        if stats[:, 2:].min() < info.min or stats[:, 2:].max() > info.max:
+            raise ModelSizeError(f"internal error: post offsets exceed {dtype} (bound {bound})")
+        self.n_transitions += int(stats[:, 1].sum())
+        some = stats[:, 0] > 0
+        if some.any():
+            self.n_enabled += int(stats[:, 0].sum())
+            self.lower = np.minimum(self.lower, stats[some, 2 : 2 + n].min(axis=0))
+            self.upper = np.maximum(self.upper, stats[some, 2 + n :].max(axis=0))
+
+    def result(self) -> tuple[int, int, np.ndarray, np.ndarray]:
+        if self.n_enabled == 0:
+            return 0, self.n_transitions, np.zeros(self.n, dtype=np.int64), np.zeros(self.n, dtype=np.int64)
+        return self.n_enabled, self.n_transitions, self.lower, self.upper
+
+
+def _chunk_flows(
+    sampled: SampledSystem, grid: Grid, inputs: np.ndarray, multi: np.ndarray, margin_fn: IntegrationMargin
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nominal successors of every (state, input) pair of a chunk ``(S, M, n)``, no increments, margins."""
     S, M, n = multi.shape[0], inputs.shape[0], grid.ndim
     x = grid.points_of_multi(multi)
     x_pairs = np.repeat(x, M, axis=0)

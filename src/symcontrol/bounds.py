@@ -34,7 +34,7 @@ from typing import Callable
 import numpy as np
 
 from .errors import BoundError
-from .sets import SetLike, as_union
+from .sets import SetLike, as_union, sample_points
 from .system import ClosedForm, ControlSystem, Integrator, SolveIVP
 
 __all__ = ["DeltaFCBound", "FalsificationReport", "falsify"]
@@ -281,7 +281,7 @@ def falsify(
     Parameters
     ----------
     region
-        Box the initial states are drawn from.
+        Box or union of boxes the initial states are drawn from (in proportion to volume).
     inputs
         Finite input set (Remark 4.2), shape ``(M, m)``; ``None`` samples ``U``.
     tolerance
@@ -293,48 +293,33 @@ def falsify(
     Returns
     -------
     FalsificationReport
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from symcontrol import Box, ControlSystem
+    >>> sys = ControlSystem(lambda x, u: x + u, 1, 1, input_set=Box([-1], [1]),
+    ...                     flow=lambda x, u, t: (x + u) * np.exp(t) - u)
+    >>> too_small = DeltaFCBound(lambda r, t: (1 + t) * r)        # the truth is e^t r
+    >>> falsify(sys, too_small, Box([-1], [1]), 1.0, n_samples=500).violated
+    True
+    >>> falsify(sys, DeltaFCBound.lipschitz(1.0), Box([-1], [1]), 1.0, n_samples=500).violated
+    False
     """
     rng = np.random.default_rng(seed)
     integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
-    box = as_union(region).boxes[0]
-    x_lo, x_hi = box.bounds_in(system.state_dim)
-    if not (np.all(np.isfinite(x_lo)) and np.all(np.isfinite(x_hi))):
-        raise BoundError(f"falsify needs a bounded region, got {box!r}")
     n, m = system.state_dim, system.input_dim
     same_input = not bound.has_gamma
+    states = as_union(region)
     if inputs is None:
         if system.input_set is None:
             raise BoundError("falsify needs inputs=... or a system with an input_set")
-        u_lo, u_hi = system.input_set.bounding_box(m)
+        input_boxes = [b.bounds_in(m) for b in system.input_set]
     else:
         inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
 
-    def draw_inputs(count: int) -> np.ndarray:
-        if inputs is not None:
-            return inputs[rng.integers(len(inputs), size=count)]
-        u = system.sample_inputs(count, rng)
-        vertex = rng.random(count) < 0.25
-        corners = np.where(rng.random((count, m)) < 0.5, u_lo, u_hi)
-        u[vertex] = corners[vertex]
-        return u
-
-    x = rng.uniform(x_lo, x_hi, size=(n_samples, n))
-    direction = rng.uniform(-1, 1, size=(n_samples, n))
-    corner = rng.random(n_samples) < 0.5
-    direction[corner] = np.sign(direction[corner])
-    direction /= np.abs(direction).max(axis=1, keepdims=True)
-    r = r_max * 10 ** rng.uniform(-4, 0, size=n_samples)
-    x2 = x + r[:, None] * direction
-    u = draw_inputs(n_samples)
-    if same_input:
-        u2 = u.copy()
-    else:
-        u2 = draw_inputs(n_samples)
-        keep = rng.random(n_samples) < 0.5
-        u2[keep] = u[keep]
-    # A fixed set of 64 times (half log-spaced towards 0, half uniform) keeps the flow calls few.
-    times = t_max * np.unique(np.concatenate([np.geomspace(1e-3, 1.0, 32), np.linspace(1.0 / 32, 1.0, 32)]))
-    t = times[rng.integers(len(times), size=n_samples)]
+    x, x2, x_box, u, u2, u_box, t = _draw_pairs(system, states, inputs, same_input, n_samples, r_max, t_max, rng)
+    state_boxes = [b.bounds_in(n) for b in states]
 
     lhs, rhs = _both_sides(system, bound, integ, x, x2, u, u2, t)
     ratio = lhs / rhs
@@ -345,10 +330,11 @@ def falsify(
     if n_refine > 0:
         order = np.argsort(-ratio)[:n_refine]
         for i in order:
-            # A finite input set is not a continuum: refine states and time with the inputs fixed.
-            u_bounds = (u_lo, u_hi) if inputs is None else (u[i], u[i])
+            # Refine inside the boxes the sample came from; a finite input set is not a
+            # continuum, so there the inputs stay fixed.
+            u_bounds = input_boxes[u_box[i]] if inputs is None else (u[i], u[i])
             refined, count = _refine(system, bound, integ, x[i], x2[i], u[i], u2[i], t[i],
-                                     (x_lo, x_hi), u_bounds, t_max, same_input or inputs is not None)
+                                     state_boxes[x_box[i]], u_bounds, t_max, same_input or inputs is not None)
             evaluations += count
             if refined[5] / refined[6] > best_state[5] / best_state[6]:
                 best_state = refined
@@ -368,6 +354,38 @@ def falsify(
         n_evaluations=evaluations,
         tolerance=tolerance,
     )
+
+
+def _draw_pairs(system, states, inputs, same_input, count, r_max, t_max, rng):
+    """Random pairs of initial states and inputs, and a time for each (see :func:`falsify`).
+
+    Returns ``x, x', box of x, u, u', box of u, t``.
+    """
+    n, m = system.state_dim, system.input_dim
+
+    def draw_inputs(k: int) -> tuple[np.ndarray, np.ndarray]:
+        if inputs is not None:
+            return inputs[rng.integers(len(inputs), size=k)], np.zeros(k, dtype=np.int64)
+        return sample_points(system.input_set, k, rng, m, vertex_share=0.25)
+
+    x, x_box = sample_points(states, count, rng, n)
+    direction = rng.uniform(-1, 1, size=(count, n))
+    corner = rng.random(count) < 0.5
+    direction[corner] = np.sign(direction[corner])
+    direction /= np.abs(direction).max(axis=1, keepdims=True)
+    r = r_max * 10 ** rng.uniform(-4, 0, size=count)
+    x2 = x + r[:, None] * direction
+    u, u_box = draw_inputs(count)
+    if same_input:
+        u2 = u.copy()
+    else:
+        u2, _ = draw_inputs(count)
+        keep = rng.random(count) < 0.5
+        u2[keep] = u[keep]
+    # A fixed set of 64 times (half log-spaced towards 0, half uniform) keeps the flow calls few.
+    times = t_max * np.unique(np.concatenate([np.geomspace(1e-3, 1.0, 32), np.linspace(1.0 / 32, 1.0, 32)]))
+    t = times[rng.integers(len(times), size=count)]
+    return x, x2, x_box, u, u2, u_box, t
 
 
 def _both_sides(system, bound, integ, x, x2, u, u2, t):

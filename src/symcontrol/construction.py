@@ -8,9 +8,10 @@ cell (Remark 4.3). :func:`covering` gives the kernel's rule, radii and padding.
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass, field
-from typing import Literal, Sequence
+from typing import Sequence
 
 import numpy as np
 
@@ -22,7 +23,7 @@ from .kernels import posts as _posts
 from .quantization import Quantization
 from .system import SampledSystem
 
-__all__ = ["PaperConstruction", "GrowthBoundConstruction", "Construction", "covering"]
+__all__ = ["Cover", "PaperConstruction", "GrowthBoundConstruction", "Construction", "covering"]
 
 
 @dataclass(frozen=True)
@@ -66,6 +67,22 @@ class PaperConstruction:
         return value
 
 
+class Cover(str, enum.Enum):
+    """How the cells covering a growth-bound box are chosen."""
+
+    #: The fewest closed cells; a box that is exactly a cell gives that cell alone.
+    EXACT = "exact"
+    #: SCOTS v0.2's rule: boxes padded by ``z`` on both sides, faces rounded up.
+    SCOTS = "scots"
+
+
+def as_cover(value: "Cover | str") -> Cover:
+    try:
+        return Cover(value)
+    except ValueError:
+        raise InvalidSetError(f"cover must be 'exact' or 'scots', got {value!r}") from None
+
+
 @dataclass(frozen=True)
 class GrowthBoundConstruction:
     """Cell abstraction: successors cover ``[xi - r(u), xi + r(u)]`` (Remark 4.3).
@@ -75,8 +92,9 @@ class GrowthBoundConstruction:
     growth_bound
         ``r(r0, u, tau)``; the cell radius ``r0`` is ``eta/2 + measurement_error``.
     cover
-        ``"exact"``: the fewest closed cells covering the box (see
-        :mod:`symcontrol.kernels.posts`); ``"scots"``: SCOTS v0.2's rule.
+        :attr:`Cover.EXACT` (``"exact"``): the fewest closed cells covering the box
+        (see :mod:`symcontrol.kernels.posts`); :attr:`Cover.SCOTS` (``"scots"``):
+        SCOTS v0.2's rule.
     measurement_error
         Bound ``z`` on the state measurement error, added to the cell radius
         before the growth bound and to the box after it (as SCOTS does).
@@ -89,18 +107,18 @@ class GrowthBoundConstruction:
     """
 
     growth_bound: GrowthBound
-    cover: Literal["exact", "scots"] = "exact"
+    cover: Cover | str = Cover.EXACT
     measurement_error: float | Sequence[float] | None = None
     integration_margin: IntegrationMargin | None = None
     name: str = field(default="growth-bound", init=False)
 
     def __post_init__(self) -> None:
-        if self.cover not in ("exact", "scots"):
-            raise InvalidSetError(f"cover must be 'exact' or 'scots', got {self.cover!r}")
+        object.__setattr__(self, "cover", as_cover(self.cover))
 
     def measurement(self, eta: np.ndarray) -> np.ndarray:
+        """The measurement-error bound ``z`` per dimension."""
         if self.measurement_error is None:
-            return eta / 1e10 if self.cover == "scots" else np.zeros_like(eta)
+            return eta / 1e10 if self.cover == Cover.SCOTS else np.zeros_like(eta)
         z = np.broadcast_to(np.asarray(self.measurement_error, dtype=float), eta.shape).copy()
         if np.any(z < 0):
             raise BoundError(f"measurement_error must be >= 0, got {self.measurement_error}")
@@ -109,14 +127,16 @@ class GrowthBoundConstruction:
     def margin_for(self, sampled: SampledSystem) -> IntegrationMargin:
         if self.integration_margin is not None:
             return self.integration_margin
-        return NoMargin() if self.cover == "scots" else default_margin(sampled)
+        return NoMargin() if self.cover == Cover.SCOTS else default_margin(sampled)
 
 
 Construction = PaperConstruction | GrowthBoundConstruction
 
 
-def covering(construction: Construction, grid: Grid, inputs: np.ndarray, sampled: SampledSystem):
-    """Covering rule, radius per input ``(M, n)`` and SCOTS padding ``z``."""
+def covering(
+    construction: Construction, grid: Grid, inputs: np.ndarray, sampled: SampledSystem
+) -> tuple[int, np.ndarray, np.ndarray]:
+    """The kernel's covering rule, the radius per input ``(M, n)`` and SCOTS's padding ``z``."""
     n, M = grid.ndim, inputs.shape[0]
     if isinstance(construction, PaperConstruction):
         q = construction.quantization
@@ -130,7 +150,7 @@ def covering(construction: Construction, grid: Grid, inputs: np.ndarray, sampled
         z = construction.measurement(grid.eta)
         r0 = grid.eta / 2.0 + z
         radius = construction.growth_bound(r0, inputs, sampled.tau)
-        if construction.cover == "scots":
+        if construction.cover == Cover.SCOTS:
             return _posts.RULE_SCOTS, np.ascontiguousarray(radius), z
         return _posts.RULE_EXACT_COVER, np.ascontiguousarray(radius + z), np.zeros(n)
     raise InvalidSetError(f"unknown construction {construction!r}")

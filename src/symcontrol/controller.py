@@ -60,7 +60,21 @@ class Decision:
 
 
 class ConcreteController:
-    """The refined controller of a :class:`~symcontrol.synthesis.SynthesisResult`."""
+    """The refined controller of a :class:`~symcontrol.synthesis.SynthesisResult`.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from symcontrol import Box, ControlSystem, GrowthBound, SymbolicModel
+    >>> from symcontrol.spec import ReachAndStay
+    >>> from symcontrol.synthesis import synthesize
+    >>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
+    >>> same = GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
+    >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [5]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.0)
+    >>> ctrl = ConcreteController(synthesize(model, ReachAndStay(Box([3.5], [4.5]))))
+    >>> ctrl(np.array([1.3])).tolist(), ctrl(np.array([4.1])).tolist(), ctrl(np.array([5.2])).tolist()
+    ([1.0], [0.0], [-1.0])
+    """
 
     def __init__(self, result) -> None:
         self.result = result

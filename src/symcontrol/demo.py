@@ -36,7 +36,7 @@ from .quantization import Quantization
 from .resources import Stopwatch, peak_memory_mb
 from .sets import lattice_points
 from .simulation import Trajectory, simulate
-from .spec import ReachAndStay, ReachAvoid, Semantics
+from .spec import ReachAndStay, ReachAvoid, as_semantics
 from .synthesis import SynthesisResult, synthesize
 from .systems import vehicle
 
@@ -71,7 +71,7 @@ class VehicleDemoConfig:
             )
         if self.spec not in ("reach-and-stay", "reach-avoid"):
             raise SpecificationError(f"spec must be 'reach-and-stay' or 'reach-avoid', got {self.spec!r}")
-        Semantics(self.semantics)
+        as_semantics(self.semantics)
         if self.construction == "growth-bound" and (self.theta is not None or self.epsilon is not None):
             raise SpecificationError(
                 "theta and epsilon belong to the paper's construction (--construction paper); the "
@@ -131,7 +131,7 @@ def run_vehicle_demo(
     watch = Stopwatch()
     with watch("abstraction"):
         model = build_model(config, progress)
-    semantics = Semantics(config.semantics)
+    semantics = as_semantics(config.semantics)
     with watch("synthesis"):
         result = synthesize(model, _spec(config.spec), semantics=semantics, progress=progress)
     x0 = np.asarray(config.x0, dtype=float)
@@ -151,15 +151,41 @@ def run_vehicle_demo(
         system, controller, x0, tau=config.tau, max_steps=config.max_steps,
         target=vehicle.TARGET, steps_after_arrival=after,
     )
-    reached = trajectory.arrival_index is not None
-    arrival = trajectory.arrival_index
     summary = {
+        **_run_summary(config, semantics, model, watch),
+        "status": result.status,
+        "message": result.message,
+        "n_winning": result.n_winning,
+        "x0_winning": bool(x0_winning),
+        "simulated_spec": simulated.spec.kind,
+        "simulated_x0_winning": bool(simulated.is_winning(x0)),
+        "fallback_reason": fallback_reason,
+        "value_at_x0": _value_at(simulated, x0),
+        **_closed_loop_summary(trajectory),
+        "guarantee": (
+            f"{semantics.value} semantics at the sampling instants: the real state stays in the cell "
+            "(radius eta/2) of a winning abstract state"
+        ),
+    }
+    files: list[Path] = []
+    if out_dir is not None:
+        files = _write_outputs(Path(out_dir), config, model, simulated, trajectory, summary, figures)
+    summary["peak_memory_mb"] = peak_memory_mb()
+    if out_dir is not None:
+        (Path(out_dir) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    return VehicleDemoResult(summary, model, result, simulated, trajectory, files)
+
+
+def _run_summary(config: VehicleDemoConfig, semantics, model: SymbolicModel, watch: Stopwatch) -> dict:
+    """Parameters, model sizes and timings."""
+    q = model.construction.quantization if config.construction == "paper" else None
+    return {
         "construction": config.construction,
         "spec": config.spec,
         "semantics": semantics.value,
         "eta": config.eta,
-        "theta": config.theta if config.construction == "paper" else None,
-        "epsilon": config.epsilon if config.construction == "paper" else None,
+        "theta": None if q is None else q.theta,
+        "epsilon": None if q is None else q.epsilon,
         "tau": config.tau,
         "mu": config.mu,
         "x0": list(config.x0),
@@ -170,38 +196,23 @@ def run_vehicle_demo(
         "stored_abstraction_mb": model.nbytes / 2**20,
         "abstraction_seconds": watch.seconds["abstraction"],
         "synthesis_seconds": watch.seconds["synthesis"],
-        "status": result.status,
-        "message": result.message,
-        "n_winning": result.n_winning,
-        "x0_winning": bool(x0_winning),
-        "simulated_spec": simulated.spec.kind,
-        "simulated_x0_winning": bool(simulated.is_winning(x0)),
-        "fallback_reason": fallback_reason,
-        "value_at_x0": _value_at(simulated, x0),
+    }
+
+
+def _closed_loop_summary(trajectory: Trajectory) -> dict:
+    """What the simulated real system did: arrival, staying, collisions."""
+    arrival = trajectory.arrival_index
+    return {
         "closed_loop_status": trajectory.status,
         "steps_simulated": trajectory.n_steps,
-        "reached_target": bool(reached),
+        "reached_target": arrival is not None,
         "arrival_time": None if arrival is None else float(trajectory.times[arrival]),
         "steps_after_arrival": None if arrival is None else trajectory.n_steps - arrival,
         "steps_in_target_after_arrival": None if arrival is None else trajectory.steps_in(vehicle.TARGET, arrival),
         "collision_free": not trajectory.collides(vehicle.OBSTACLES),
         "inside_workspace": bool(trajectory.inside(vehicle.WORKSPACE).all()),
         "collision_free_between_samples": not trajectory.collides(vehicle.OBSTACLES, dense=True),
-        "guarantee": (
-            f"{semantics.value} semantics at the sampling instants: the real state stays in the cell "
-            "(radius eta/2) of a winning abstract state"
-        ),
     }
-    if config.construction == "paper":
-        summary["theta"] = model.construction.quantization.theta
-        summary["epsilon"] = model.construction.quantization.epsilon
-    files: list[Path] = []
-    if out_dir is not None:
-        files = _write_outputs(Path(out_dir), config, model, simulated, trajectory, summary, figures)
-    summary["peak_memory_mb"] = peak_memory_mb()
-    if out_dir is not None:
-        (Path(out_dir) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
-    return VehicleDemoResult(summary, model, result, simulated, trajectory, files)
 
 
 def _value_at(result: SynthesisResult, x0: np.ndarray) -> int | None:

@@ -80,7 +80,12 @@ class Grid:
         for b in union:
             if sorted(b.constrained_dims) != list(range(ndim)):
                 raise InvalidSetError(f"the domain D must constrain all {ndim} dimensions; {b!r} does not")
-        eta_arr = np.broadcast_to(np.asarray(eta, dtype=float), (ndim,)).astype(float)
+        try:
+            eta_arr = np.broadcast_to(np.asarray(eta, dtype=float), (ndim,)).astype(float)
+        except ValueError:
+            raise InvalidSetError(
+                f"eta must be a number or one value per dimension ({ndim}), got {np.asarray(eta).tolist()}"
+            ) from None
         if np.any(~np.isfinite(eta_arr)) or np.any(eta_arr <= 0):
             raise InvalidSetError(f"the state quantization eta must be positive, got {eta_arr.tolist()}")
         lo, hi = union.bounding_box(ndim)
@@ -236,55 +241,67 @@ class Grid:
         return flat[self.in_domain(flat)]
 
     # -- sets to cells -------------------------------------------------------------------
-    def cell_mask(self, region: SetLike, relation: CellRelation) -> np.ndarray:
+    def cell_mask(self, region: SetLike, relation: CellRelation, *, grow: Sequence[float] | None = None) -> np.ndarray:
         """Boolean array over :attr:`shape`: which cells stand in ``relation`` to ``region``.
 
         ``inside`` is exact for unions too: a cell covered only jointly by several
-        boxes counts as inside.
+        boxes counts as inside. ``grow`` (per dimension, >= 0) enlarges each cell
+        beyond radius eta/2 for ``inside`` and ``touching``: the set a grid point
+        stands for when the state is measured with an error up to ``grow``.
         """
         union = as_union(region)
+        half = self._half_widths(grow)
         mask = np.zeros(self._shape, dtype=bool)
         for b in union:
-            mask |= self._box_mask(b, relation)
+            mask |= self._box_mask(b, relation, half)
         if relation == "inside" and union.n_boxes > 1:
-            self._add_jointly_covered(union, mask)
+            self._add_jointly_covered(union, mask, half)
         return mask
 
-    def _box_mask(self, box: Box, relation: CellRelation) -> np.ndarray:
+    def _half_widths(self, grow: Sequence[float] | None) -> np.ndarray:
+        """Cell half-widths in grid spacings: 0.5, plus ``grow / eta``."""
+        if grow is None:
+            return np.full(self.ndim, 0.5)
+        g = np.broadcast_to(np.asarray(grow, dtype=float), (self.ndim,))
+        if np.any(~np.isfinite(g)) or np.any(g < 0):
+            raise InvalidSetError(f"cell growth must be finite and >= 0, got {g.tolist()}")
+        return 0.5 + g / self._eta
+
+    def _box_mask(self, box: Box, relation: CellRelation, half: np.ndarray) -> np.ndarray:
         lo, hi = box.bounds_in(self.ndim)
         axis_masks = []
         for d in range(self.ndim):
-            axis_masks.append(self._axis_mask(d, lo[d], hi[d], relation))
+            axis_masks.append(self._axis_mask(d, lo[d], hi[d], relation, half[d]))
         mask = axis_masks[0]
         for d in range(1, self.ndim):
             mask = np.logical_and.outer(mask, axis_masks[d])
         return mask.reshape(self._shape)
 
-    def _axis_mask(self, d: int, lo: float, hi: float, relation: CellRelation) -> np.ndarray:
+    def _axis_mask(self, d: int, lo: float, hi: float, relation: CellRelation, half: float) -> np.ndarray:
         if relation in ("scots-inside", "scots-touching"):
             # SCOTS v0.2 examples compare floating coordinates directly.
             x = self.axis(d)
-            half = self._eta[d] / 2.0
+            radius = self._eta[d] / 2.0
             if relation == "scots-inside":
-                return (lo <= x - half) & (x + half <= hi)
-            slack = half + SCOTS_OBSTACLE_SLACK
+                return (lo <= x - radius) & (x + radius <= hi)
+            slack = radius + SCOTS_OBSTACLE_SLACK
             return ((lo - slack) <= x) & (x <= (hi + slack))
         k = self.lattice_axis(d).astype(float)
         lo_u = lo / self._eta[d]
         hi_u = hi / self._eta[d]
         if relation == "inside":
-            return (k - 0.5 >= lo_u - LATTICE_TOL) & (k + 0.5 <= hi_u + LATTICE_TOL)
+            return (k - half >= lo_u - LATTICE_TOL) & (k + half <= hi_u + LATTICE_TOL)
         if relation == "touching":
-            return (k + 0.5 >= lo_u - LATTICE_TOL) & (k - 0.5 <= hi_u + LATTICE_TOL)
+            return (k + half >= lo_u - LATTICE_TOL) & (k - half <= hi_u + LATTICE_TOL)
         if relation == "centre":
             return (k >= lo_u - LATTICE_TOL) & (k <= hi_u + LATTICE_TOL)
         raise InvalidSetError(f"unknown cell relation {relation!r}")
 
-    def _add_jointly_covered(self, union: BoxUnion, mask: np.ndarray) -> None:
+    def _add_jointly_covered(self, union: BoxUnion, mask: np.ndarray, half: np.ndarray) -> None:
         """Mark cells that no single box contains but the union does (exact inner test)."""
         touched = np.zeros(self._shape, dtype=np.int32)
         for b in union:
-            touched += self._box_mask(b, "touching")
+            touched += self._box_mask(b, "touching", half)
         candidates = np.flatnonzero((touched >= 2) & ~mask)
         if candidates.size == 0:
             return
@@ -294,7 +311,7 @@ class Grid:
             k = self._first_index + self.multi_index(flat)
             pieces = []
             for d in range(self.ndim):
-                a, c = k[d] - 0.5, k[d] + 0.5
+                a, c = k[d] - half[d], k[d] + half[d]
                 cuts = {a, c}
                 for lo, hi in bounds:
                     for v in (lo[d] / self._eta[d], hi[d] / self._eta[d]):

@@ -50,6 +50,7 @@ __all__ = [
     "lattice_range",
     "lattice_points",
     "min_width",
+    "sample_points",
 ]
 
 #: Slack, in units of the lattice spacing, under which a set bound is taken to
@@ -244,6 +245,31 @@ def _full_boxes(value: SetLike, ndim: int | None, what: str) -> tuple[BoxUnion, 
                 f"{what} must constrain every one of its {ndim} dimensions; {b!r} does not"
             )
     return union, ndim
+
+
+def sample_points(
+    value: SetLike, count: int, rng: np.random.Generator, ndim: int, *, vertex_share: float = 0.0
+) -> tuple[np.ndarray, np.ndarray]:
+    """Uniform samples from a union of bounded boxes (boxes drawn in proportion to volume).
+
+    A share ``vertex_share`` of the samples is put on a random vertex of its box.
+    Returns the points, shape ``(count, ndim)``, and the index of each one's box.
+    """
+    boxes = list(as_union(value))
+    bounds = [b.bounds_in(ndim) for b in boxes]
+    for (lo, hi), b in zip(bounds, boxes):
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise InvalidSetError(f"cannot sample from the unbounded {b!r}")
+    volumes = np.array([np.prod(hi - lo) for lo, hi in bounds])
+    weights = volumes / volumes.sum() if volumes.sum() > 0 else np.full(len(boxes), 1.0 / len(boxes))
+    which = rng.choice(len(boxes), size=count, p=weights)
+    lows = np.array([lo for lo, _ in bounds])[which]
+    highs = np.array([hi for _, hi in bounds])[which]
+    points = rng.uniform(lows, highs)
+    vertex = rng.random(count) < vertex_share
+    corners = np.where(rng.random((count, ndim)) < 0.5, lows, highs)
+    points[vertex] = corners[vertex]
+    return points, which
 
 
 def min_width(value: SetLike, what: str = "set") -> float:

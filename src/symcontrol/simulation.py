@@ -133,6 +133,20 @@ def simulate(
         Override the accurate integrator.
     dense_points
         Points per period in the dense path.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from symcontrol import Box, ControlSystem, GrowthBound, SymbolicModel
+    >>> from symcontrol.spec import ReachAndStay
+    >>> from symcontrol.synthesis import synthesize
+    >>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
+    >>> same = GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
+    >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [5]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.0)
+    >>> ctrl = synthesize(model, ReachAndStay(Box([3.5], [4.5]))).concrete_controller()
+    >>> traj = simulate(sys, ctrl, [0.2], tau=1.0, target=Box([3.5], [4.5]), steps_after_arrival=3)
+    >>> traj.states[:, 0].round(6).tolist(), traj.arrival_index
+    ([0.2, 1.2, 2.2, 3.2, 4.2, 4.2, 4.2, 4.2], 4)
     """
     integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
     target_union = None if target is None else as_union(target)

@@ -18,7 +18,11 @@ into sets of abstract states for a chosen :class:`Semantics`:
 ``Semantics.SCOTS``
     SCOTS v0.2's example conventions: target cells lie inside the target as
     computed in floating point; a cell is unsafe when its centre lies in an
-    obstacle grown by ``eta/2 + 1e-10``. Equal to GUARANTEED up to 1e-10.
+    obstacle grown by ``eta/2 + 1e-10``. Equal to GUARANTEED up to 1e-10 (SCOTS
+    does not grow cells by its measurement error here, and neither does this).
+
+With a measurement error ``z`` (growth-bound models), GUARANTEED semantics
+grows every cell by ``z``: the controller only knows the state up to ``z``.
 
 Behaviour between sampling instants is not part of any guarantee: the
 abstractions of the paper relate states at the instants ``k tau`` only.
@@ -39,14 +43,17 @@ from __future__ import annotations
 
 import enum
 from dataclasses import dataclass, field
+from typing import Sequence
 
 import numpy as np
 
+from .errors import SpecificationError
 from .grid import Grid
 from .sets import SetLike, as_union
 
 __all__ = [
     "Semantics",
+    "as_semantics",
     "CellSpec",
     "Specification",
     "Safety",
@@ -62,6 +69,15 @@ class Semantics(str, enum.Enum):
     GUARANTEED = "guaranteed"
     EPSILON_CLOSE = "epsilon-close"
     SCOTS = "scots"
+
+
+def as_semantics(value: Semantics | str) -> Semantics:
+    """A :class:`Semantics` from itself or its name; a clear error otherwise."""
+    try:
+        return Semantics(value)
+    except ValueError:
+        names = ", ".join(repr(m.value) for m in Semantics)
+        raise SpecificationError(f"semantics must be one of {names}, got {value!r}") from None
 
 
 _RELATIONS = {
@@ -91,6 +107,8 @@ class Specification:
     kind = "safety"
 
     def __post_init__(self) -> None:
+        if hasattr(self, "target") and self.target is None:
+            raise SpecificationError(f"{type(self).__name__} needs a target set, got None")
         for name in ("safe", "obstacles", "target"):
             value = getattr(self, name, None)
             if value is not None:
@@ -100,17 +118,30 @@ class Specification:
     def target_set(self) -> SetLike | None:
         return None
 
-    def cells(self, grid: Grid, semantics: Semantics | str = Semantics.GUARANTEED) -> CellSpec:
-        semantics = Semantics(semantics)
+    def cells(
+        self,
+        grid: Grid,
+        semantics: Semantics | str = Semantics.GUARANTEED,
+        *,
+        measurement_error: Sequence[float] | None = None,
+    ) -> CellSpec:
+        """The specification on ``grid``: safe and target cells under ``semantics``.
+
+        With ``measurement_error`` z the refined controller only knows the state up
+        to z, so under guaranteed semantics a grid point stands for its cell grown
+        by z (radius eta/2 + z).
+        """
+        semantics = as_semantics(semantics)
         inner, outer = _RELATIONS[semantics]
+        grow = measurement_error if semantics == Semantics.GUARANTEED else None
         safe = np.ones(grid.shape, dtype=bool) if grid.domain_mask is None else grid.domain_mask.copy()
         if self.safe is not None:
-            safe &= grid.cell_mask(as_union(self.safe), inner)
+            safe &= grid.cell_mask(as_union(self.safe), inner, grow=grow)
         if self.obstacles is not None:
-            safe &= ~grid.cell_mask(as_union(self.obstacles), outer)
+            safe &= ~grid.cell_mask(as_union(self.obstacles), outer, grow=grow)
         target = None
         if self.target_set is not None:
-            target = grid.cell_mask(as_union(self.target_set), inner)
+            target = grid.cell_mask(as_union(self.target_set), inner, grow=grow)
             if grid.domain_mask is not None:
                 target &= grid.domain_mask
             target = target.reshape(-1)

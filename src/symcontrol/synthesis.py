@@ -156,9 +156,21 @@ def synthesize(
     -------
     SynthesisResult
         Never ``None``; an impossible specification has status ``"unrealizable"``.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from symcontrol import Box, ControlSystem, GrowthBound, SymbolicModel
+    >>> from symcontrol.spec import ReachAndStay
+    >>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
+    >>> same = GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))        # |x - x'| is preserved
+    >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [5]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.0)
+    >>> result = synthesize(model, ReachAndStay(Box([3.5], [4.5])))
+    >>> result.status, result.value.tolist()
+    ('realizable', [4, 3, 2, 1, 0, 1])
     """
     start = time.perf_counter()
-    cells = spec.cells(model.grid, semantics)
+    cells = spec.cells(model.grid, semantics, measurement_error=model.measurement_error)
     solver = _Solver(model, progress)
     safe = cells.safe
     # States that can take part in Cpre: safe, and with outgoing transitions (in D, not avoided).
@@ -185,7 +197,10 @@ def synthesize(
     }
     n_steered = n_win if cells.target is None else n_win - int((winning & cells.target).sum())
     stats["n_winning_outside_target"] = n_steered
-    if n_win == 0 or (cells.kind in ("reach", "reach-avoid") and n_steered == 0):
+    # For reach the target wins trivially: realizable means something outside it wins too,
+    # unless nothing lies outside it.
+    nothing_to_steer = cells.target is not None and not (controllable & ~cells.target).any()
+    if n_win == 0 or (cells.kind in ("reach", "reach-avoid") and n_steered == 0 and not nothing_to_steer):
         status = "unrealizable"
         message = _explain_empty(cells, n_target)
     else:

@@ -43,7 +43,7 @@ from typing import Callable, Protocol, Sequence
 import numpy as np
 
 from .errors import BoundError, InvalidSetError
-from .sets import SetLike, as_union
+from .sets import SetLike, as_union, sample_points
 
 __all__ = [
     "ControlSystem",
@@ -126,16 +126,7 @@ class ControlSystem:
         """Uniform samples from ``U`` (from its boxes, in proportion to their volume)."""
         if self.input_set is None:
             raise InvalidSetError(f"system {self.name!r} has no input_set to sample from")
-        boxes = list(self.input_set)
-        volumes = np.array([np.prod(b.widths) for b in boxes])
-        weights = volumes / volumes.sum() if volumes.sum() > 0 else np.full(len(boxes), 1 / len(boxes))
-        which = rng.choice(len(boxes), size=count, p=weights)
-        out = np.empty((count, self.input_dim))
-        for i, b in enumerate(boxes):
-            sel = which == i
-            lo, hi = b.bounds_in(self.input_dim)
-            out[sel] = rng.uniform(lo, hi, size=(int(sel.sum()), self.input_dim))
-        return out
+        return sample_points(self.input_set, count, rng, self.input_dim)[0]
 
     def _probe_inputs(self, count: int, rng: np.random.Generator) -> np.ndarray:
         if self.input_set is not None:

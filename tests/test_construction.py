@@ -1,0 +1,51 @@
+"""Constructions: the radius of S_qD (Section 4) and the growth-bound cover options."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import symcontrol as sc
+from symcontrol.construction import covering
+from symcontrol.kernels import posts
+from symcontrol.systems import vehicle
+
+
+def test_gamma_enters_the_radius_without_finite_inputs():
+    q = sc.Quantization(tau=0.3, eta=0.1, mu=0.3, theta=0.2)
+    bound = sc.DeltaFCBound.lipschitz(1.0, 2.0)
+    with_gamma = sc.PaperConstruction(bound, q, finite_inputs=False).radius()
+    assert with_gamma == pytest.approx(np.exp(0.3) * 0.2 + 2.0 * np.expm1(0.3) * 0.3 + 0.1)
+    assert sc.PaperConstruction(bound, q).radius() == pytest.approx(np.exp(0.3) * 0.2 + 0.1)
+    with pytest.raises(sc.BoundError, match="no gamma"):
+        sc.PaperConstruction(vehicle.delta_fc_bound(), q, finite_inputs=False).radius()
+
+
+def test_paper_radius_for_the_vehicle():
+    """beta(theta, tau) + eta with beta(r, t) = (1 + c t) r: 2.38 eta at theta = eta, tau = 0.3."""
+    q = sc.Quantization(tau=0.3, eta=0.05, mu=0.3, theta=0.05)
+    radius = sc.PaperConstruction(vehicle.delta_fc_bound(), q).radius()
+    assert radius == pytest.approx(0.05 * (2 + vehicle.C_MAX * 0.3))
+    assert radius / 0.05 == pytest.approx(2.38023, abs=1e-5)
+
+
+def test_cover_is_an_enum_and_validated():
+    gb = vehicle.growth_bound()
+    assert sc.GrowthBoundConstruction(gb, "scots").cover is sc.Cover.SCOTS
+    with pytest.raises(sc.InvalidSetError, match="cover must be 'exact' or 'scots'"):
+        sc.GrowthBoundConstruction(gb, "padded")
+
+
+def test_covering_radii_and_padding():
+    """Exact cover: radius r(eta/2 + z) + z; SCOTS: radius r(eta/2 + z), the kernel adds z on both sides."""
+    grid = sc.Grid(vehicle.SCOTS_DOMAIN, 0.2)
+    inputs = sc.lattice_points(vehicle.INPUT_SET, 0.3)
+    S = vehicle.system().sampled(0.3)
+    gb = vehicle.growth_bound()
+    rule, radius, z = covering(sc.GrowthBoundConstruction(gb, measurement_error=0.01), grid, inputs, S)
+    assert rule == posts.RULE_EXACT_COVER and np.all(z == 0)
+    np.testing.assert_allclose(radius, gb(np.full(3, 0.11), inputs, 0.3) + 0.01)
+    rule, radius, z = covering(sc.GrowthBoundConstruction(gb, "scots"), grid, inputs, S)
+    assert rule == posts.RULE_SCOTS
+    np.testing.assert_allclose(z, 0.2 / 1e10)
+    np.testing.assert_array_equal(radius, gb(np.full(3, 0.1 + 0.2 / 1e10), inputs, 0.3))

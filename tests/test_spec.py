@@ -1,0 +1,66 @@
+"""Specifications on the grid: semantics, measurement error, validation."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import symcontrol as sc
+from symcontrol.spec import ReachAvoid, Safety
+from symcontrol.synthesis import synthesize
+
+GRID = sc.Grid(sc.Box([0], [10]), 1.0)     # cells [k - 0.5, k + 0.5]
+
+
+def test_semantics_of_target_and_obstacles():
+    spec = ReachAvoid(sc.Box([4.5], [6.5]), obstacles=sc.Box([7.8], [8.2]))
+    guaranteed = spec.cells(GRID, "guaranteed")
+    close = spec.cells(GRID, "epsilon-close")
+    assert np.flatnonzero(guaranteed.target).tolist() == [5, 6]
+    assert np.flatnonzero(close.target).tolist() == [5, 6]
+    assert np.flatnonzero(~guaranteed.safe).tolist() == [8]      # cells 7.5..8.5 touches [7.8, 8.2]
+    assert np.flatnonzero(~close.safe).tolist() == [8]
+    wide = ReachAvoid(sc.Box([4.4], [6.6]), obstacles=sc.Box([7.3], [7.6]))
+    assert np.flatnonzero(wide.cells(GRID, "guaranteed").target).tolist() == [5, 6]
+    assert np.flatnonzero(~wide.cells(GRID, "guaranteed").safe).tolist() == [7, 8]
+    assert np.flatnonzero(~wide.cells(GRID, "epsilon-close").safe).tolist() == []
+
+
+def test_measurement_error_grows_the_cells():
+    """With z = 0.4 a state measured in cell 6 may be at 6.9: cell 6 touches the obstacle [6.6, 7]."""
+    spec = Safety(obstacles=sc.Box([6.6], [7.0]))
+    assert spec.cells(GRID, "guaranteed").safe[6]
+    assert not spec.cells(GRID, "guaranteed", measurement_error=[0.4]).safe[6]
+    target = ReachAvoid(sc.Box([4.5], [5.5]))
+    assert target.cells(GRID, "guaranteed").target[5]
+    assert not target.cells(GRID, "guaranteed", measurement_error=[0.1]).target.any()
+
+
+def test_synthesis_uses_the_models_measurement_error():
+    system = sc.ControlSystem(lambda x, u: u, 1, 1, input_set=sc.Box([-1], [1]),
+                              flow=lambda x, u, t: x + u * t, translation_invariant=(0,))
+    stay = sc.GrowthBound(lambda r0, u, t: np.broadcast_to(r0, (u.shape[0], 1)))
+    inputs = np.array([[-1.0], [0.0], [1.0]])
+    spec = Safety(obstacles=sc.Box([6.6], [7.0]))
+    exact = sc.SymbolicModel.growth_bound(system, stay, sc.Box([0], [10]), 1.0, inputs, 1.0)
+    noisy = sc.SymbolicModel.growth_bound(system, stay, sc.Box([0], [10]), 1.0, inputs, 1.0, measurement_error=0.4)
+    assert synthesize(exact, spec).winning[6]
+    assert not synthesize(noisy, spec).winning[6]
+
+
+def test_reach_with_only_target_states_is_realizable():
+    multi = GRID.multi_index(np.arange(GRID.n_cells))[:, None, :]
+    model = sc.SymbolicModel.from_boxes(GRID, np.zeros((1, 1)), multi, multi)
+    res = synthesize(model, ReachAvoid(sc.Box([-0.5], [10.5])))
+    assert res.status == "realizable" and res.n_winning == GRID.n_cells
+
+
+def test_bad_specifications_are_rejected_clearly():
+    with pytest.raises(sc.SpecificationError, match="needs a target set"):
+        ReachAvoid(None)
+    multi = GRID.multi_index(np.arange(GRID.n_cells))[:, None, :]
+    model = sc.SymbolicModel.from_boxes(GRID, np.zeros((1, 1)), multi, multi)
+    with pytest.raises(sc.SpecificationError, match="semantics must be one of"):
+        synthesize(model, ReachAvoid(sc.Box([1], [2])), semantics="strict")
+    with pytest.raises(sc.InvalidSetError, match="one value per dimension"):
+        sc.Grid(sc.Box([0, 0], [1, 1]), [0.1, 0.2, 0.3])
