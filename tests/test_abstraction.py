@@ -147,6 +147,9 @@ def test_scots_profile_reproduces_scots_counts(scots_model):
     assert scots_model.n_transitions == 35_772_302
     assert scots_model.post.dtype == np.int8
     assert scots_model.nbytes * 5 <= 35_772_302 * 7.2      # SCOTS stores about 7.2 bytes per transition
+    summary = scots_model.summary()
+    assert summary["construction"] == "growth-bound" and summary["n_transitions"] == 35_772_302
+    assert summary["stored_abstraction_mb"] == pytest.approx(91_035 * 49 * 6 / 2**20, rel=0.01)
 
 
 @pytest.mark.parametrize("integrator", [sc.RK4(10), sc.ClosedForm()])

@@ -105,6 +105,9 @@ def test_scots_parity_winning_set_and_value(scots_model):
     assert res.statistics["n_winning_outside_target"] == 48_018
     cell = scots_model.grid.containing_cells([0.6, 0.6, 0.0])
     assert cell.size == 1 and res.value[cell[0]] == 462
+    summary = res.summary()
+    assert summary["status"] == "realizable" and summary["spec"] == "reach-avoid" and summary["semantics"] == "scots"
+    assert summary["n_winning"] == 48_018 + 140
 
 
 def test_exact_cover_wins_at_least_as_much_and_can_stay(exact_model, scots_model):

@@ -70,16 +70,6 @@ Progress = Callable[[str, float, float], None]
 _OFFSET_DTYPES = (np.int8, np.int16, np.int32)
 
 
-@dataclass
-class ModelStatistics:
-    n_states: int
-    n_inputs: int
-    n_enabled_pairs: int
-    n_transitions: int
-    seconds: float
-    stored_bytes: int
-
-
 class SymbolicModel:
     """A finite symbolic model with box-shaped posts.
 
@@ -164,11 +154,6 @@ class SymbolicModel:
         """Bytes of the stored abstraction (post boxes and the active mask)."""
         return int(self.post.nbytes + self.active.nbytes)
 
-    def statistics(self) -> ModelStatistics:
-        return ModelStatistics(
-            self.n_states, self.n_inputs, self.n_enabled_pairs, self.n_transitions, self.seconds, self.nbytes
-        )
-
     # -- queries -------------------------------------------------------------------------------
     def enabled_mask(self) -> np.ndarray:
         """Boolean ``(n_cells, M)``: which pairs have successors."""
@@ -197,6 +182,7 @@ class SymbolicModel:
         return np.flatnonzero(self.post[state, :, 0, 0] <= self.post[state, :, 1, 0])
 
     def summary(self) -> dict:
+        """Sizes and build time, as plain numbers (for reports and JSON)."""
         return {
             "construction": None if self.construction is None else self.construction.name,
             "n_states": self.n_states,

@@ -189,11 +189,7 @@ def _run_summary(config: VehicleDemoConfig, semantics, model: SymbolicModel, wat
         "tau": config.tau,
         "mu": config.mu,
         "x0": list(config.x0),
-        "n_states": model.n_states,
-        "n_inputs": model.n_inputs,
-        "n_enabled_pairs": model.n_enabled_pairs,
-        "n_transitions": model.n_transitions,
-        "stored_abstraction_mb": model.nbytes / 2**20,
+        **{k: v for k, v in model.summary().items() if k != "construction"},
         "abstraction_seconds": watch.seconds["abstraction"],
         "synthesis_seconds": watch.seconds["synthesis"],
     }

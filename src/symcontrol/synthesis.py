@@ -127,6 +127,7 @@ class SynthesisResult:
         return ConcreteController(self)
 
     def summary(self) -> dict:
+        """Status, specification, semantics, statistics and message, as plain values."""
         return {"status": self.status, "spec": self.spec.kind, "semantics": self.cells.semantics.value,
                 **self.statistics, "message": self.message}
 
