@@ -120,3 +120,12 @@ def test_falsifier_stays_inside_a_union_input_set():
     report = sc.falsify(system, bound, sc.Box([-1], [1]), 1.0, n_samples=3000, seed=0)
     assert not report.violated
     assert U.contains(np.array(report.worst["u"]))
+
+
+def test_falsifier_samples_thin_boxes_of_a_union():
+    system = sc.ControlSystem(lambda x, u: np.where(x > 5, 3 * x, 0 * x) + u, 1, 1, input_set=sc.Box([-1], [1]))
+    bound = sc.DeltaFCBound(lambda r, t: r * (1 + 0 * t), None)
+    for thin in (sc.Box([6], [6.0001]), sc.Box([6], [6])):
+        report = sc.falsify(system, bound, sc.BoxUnion([sc.Box([0], [4]), thin]), 1.0,
+                            n_samples=1000, n_refine=2, seed=0)
+        assert report.violated and report.worst["x"][0] >= 6

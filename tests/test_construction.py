@@ -49,3 +49,16 @@ def test_covering_radii_and_padding():
     assert rule == posts.RULE_SCOTS
     np.testing.assert_allclose(z, 0.2 / 1e10)
     np.testing.assert_array_equal(radius, gb(np.full(3, 0.1 + 0.2 / 1e10), inputs, 0.3))
+
+
+def test_constructions_need_their_objects():
+    q = sc.Quantization(tau=0.3, eta=0.2, mu=0.3)
+    with pytest.raises(sc.ArgumentTypeError, match="bound must be a DeltaFCBound"):
+        sc.PaperConstruction(lambda r, t: r, q)
+    with pytest.raises(sc.ArgumentTypeError, match=r"wrap a function r\(r0, inputs, tau\) as GrowthBound"):
+        sc.GrowthBoundConstruction(lambda r0, u, t: r0)
+    gb = sc.GrowthBoundConstruction(vehicle.growth_bound(), measurement_error=[0.1, 0.1])
+    with pytest.raises(sc.BoundError, match="one per dimension"):
+        gb.measurement(np.full(3, 0.2))
+    with pytest.raises(sc.BoundError, match="finite and >= 0"):
+        sc.GrowthBoundConstruction(vehicle.growth_bound(), measurement_error=float("nan")).measurement(np.ones(3))

@@ -97,3 +97,22 @@ def test_run_split_covers_the_range_once():
 
     run_split(kernel, len(seen), seen, min_items=1)
     assert np.all(seen == 1)
+
+
+def _split_sum(_):
+    seen = np.zeros(10_000, dtype=np.int64)
+
+    def kernel(begin, end, out):
+        out[begin:end] += 1
+
+    run_split(kernel, len(seen), seen, min_items=1)
+    return int(seen.sum())
+
+
+def test_thread_pool_survives_a_fork():
+    """A child forked after the pool started must not wait for the parent's worker threads."""
+    import multiprocessing
+
+    assert _split_sum(0) == 10_000            # start the pool in this process
+    with multiprocessing.get_context("fork").Pool(2) as pool:
+        assert pool.map_async(_split_sum, range(2)).get(timeout=60) == [10_000, 10_000]

@@ -52,3 +52,9 @@ def test_paper_model_validates_before_building():
     q = sc.Quantization(tau=0.3, eta=0.2, mu=3.0)
     with pytest.raises(sc.QuantizationError, match="mu_hat"):
         sc.SymbolicModel.paper(vehicle.system(), vehicle.delta_fc_bound(), q, vehicle.PAPER_DOMAIN)
+
+
+@pytest.mark.parametrize("eta", [[0.1, 0.1], "a", None])
+def test_non_numbers_are_rejected(eta):
+    with pytest.raises(sc.QuantizationError, match="eta must be a positive number"):
+        sc.Quantization(tau=0.3, eta=eta, mu=0.3)

@@ -64,3 +64,12 @@ def test_bad_specifications_are_rejected_clearly():
         synthesize(model, ReachAvoid(sc.Box([1], [2])), semantics="strict")
     with pytest.raises(sc.InvalidSetError, match="one value per dimension"):
         sc.Grid(sc.Box([0, 0], [1, 1]), [0.1, 0.2, 0.3])
+
+
+def test_synthesize_needs_a_model_and_a_specification():
+    multi = GRID.multi_index(np.arange(GRID.n_cells))[:, None, :]
+    model = sc.SymbolicModel.from_boxes(GRID, np.zeros((1, 1)), multi, multi)
+    with pytest.raises(sc.ArgumentTypeError, match="needs a specification"):
+        synthesize(model, sc.Box([1], [2]))
+    with pytest.raises(sc.ArgumentTypeError, match="needs a SymbolicModel"):
+        synthesize(GRID, ReachAvoid(sc.Box([1], [2])))

@@ -132,3 +132,14 @@ def test_sampled_system_post_is_the_flow_at_tau():
     assert np.array_equal(S.post(x, u), vehicle.flow(x, u, 0.3))
     with pytest.raises(sc.InvalidSetError, match="tau must be positive"):
         vehicle.system().sampled(0.0)
+
+
+@pytest.mark.parametrize("args, error, message", [
+    ((3, 1, 1), sc.ArgumentTypeError, "rhs must be a function"),
+    ((lambda x, u: x, "1", 1), sc.InvalidSetError, "state_dim must be an integer >= 1, got '1'"),
+    ((lambda x, u: x, 1.5, 1), sc.InvalidSetError, "state_dim must be an integer >= 1, got 1.5"),
+    ((lambda x, u: x, 1, 0), sc.InvalidSetError, "input_dim must be an integer >= 1, got 0"),
+])
+def test_control_system_arguments_are_checked(args, error, message):
+    with pytest.raises(error, match=message):
+        sc.ControlSystem(*args)

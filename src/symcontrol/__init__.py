@@ -12,6 +12,7 @@ from .abstraction import SymbolicModel, build_symbolic_model
 from .construction import Cover, GrowthBoundConstruction, PaperConstruction
 from .bounds import DeltaFCBound, FalsificationReport, falsify
 from .errors import (
+    ArgumentTypeError,
     BoundError,
     ControllerDomainError,
     InvalidSetError,
@@ -30,6 +31,7 @@ __version__ = "0.1.0"
 
 __all__ = [
     "AbsoluteMargin",
+    "ArgumentTypeError",
     "Box",
     "BoxUnion",
     "BoundError",

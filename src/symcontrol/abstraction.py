@@ -336,7 +336,8 @@ def _offset_bound(
     finite = np.isfinite(reach)
     if not finite.any():
         return 1
-    return int(np.ceil(np.max(np.where(finite, reach, 0.0) / eta))) + 3
+    steps = np.max(np.where(finite, reach, 0.0) / eta)
+    return int(np.ceil(min(steps, 2.0**62))) + 3
 
 
 def _fitting_dtype(lo: int, hi: int, current: np.dtype) -> np.dtype:
@@ -415,7 +416,8 @@ def build_symbolic_model(
             x_ref = grid.points_of_multi(multi)
             rep_row = np.arange(end - begin, dtype=np.int64)
         # Offsets are written straight into the compact storage: widen it first if they may not fit.
-        bound = _offset_bound(final, inc, x_ref, inv_pos, radius, margin, z, eta)
+        # Enabled boxes lie in the grid, so no offset exceeds its largest extent.
+        bound = min(_offset_bound(final, inc, x_ref, inv_pos, radius, margin, z, eta), max(grid.shape))
         needed = _fitting_dtype(-bound, bound, post.dtype)
         if needed != post.dtype:
             log.info("widening post-box storage from %s to %s", post.dtype, needed)

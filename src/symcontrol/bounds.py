@@ -281,7 +281,8 @@ def falsify(
     Parameters
     ----------
     region
-        Box or union of boxes the initial states are drawn from (in proportion to volume).
+        Box or union of boxes the initial states are drawn from (half of the samples
+        shared equally among the boxes, the rest in proportion to volume).
     inputs
         Finite input set (Remark 4.2), shape ``(M, m)``; ``None`` samples ``U``.
     tolerance
@@ -366,9 +367,9 @@ def _draw_pairs(system, states, inputs, same_input, count, r_max, t_max, rng):
     def draw_inputs(k: int) -> tuple[np.ndarray, np.ndarray]:
         if inputs is not None:
             return inputs[rng.integers(len(inputs), size=k)], np.zeros(k, dtype=np.int64)
-        return sample_points(system.input_set, k, rng, m, vertex_share=0.25)
+        return sample_points(system.input_set, k, rng, m, vertex_share=0.25, every_box=True)
 
-    x, x_box = sample_points(states, count, rng, n)
+    x, x_box = sample_points(states, count, rng, n, every_box=True)
     direction = rng.uniform(-1, 1, size=(count, n))
     corner = rng.random(count) < 0.5
     direction[corner] = np.sign(direction[corner])

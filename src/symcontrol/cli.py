@@ -63,7 +63,11 @@ def demo_vehicle(
     steps_after_arrival: int = typer.Option(100, help="Sampling instants simulated after reaching W (reach-and-stay)."),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bars."),
 ) -> None:
-    """The vehicle of Section 5: reach W avoiding the obstacles, then stay in W."""
+    """The vehicle of Section 5: reach W avoiding the obstacles, then stay in W.
+
+    Exits with 0 when the demo ran and wrote its files, whether or not x0 wins
+    (summary.json says); with 2 on invalid options.
+    """
     from .demo import VehicleDemoConfig, run_vehicle_demo
 
     try:
@@ -97,6 +101,8 @@ def _print_summary(summary: dict, out: Path) -> None:
     console.print(summary["message"])
     if summary.get("fallback_reason"):
         console.print(f"[yellow]note:[/] {summary['fallback_reason']}")
+    if not summary.get("simulated_x0_winning"):
+        console.print("[yellow]x0 is not winning: the closed loop carries no guarantee and was not run[/]")
     console.print(f"wrote {', '.join(summary.get('files', []))} to {out}/")
 
 

@@ -16,7 +16,7 @@ from typing import Sequence
 import numpy as np
 
 from .bounds import DeltaFCBound
-from .errors import BoundError, InvalidSetError
+from .errors import ArgumentTypeError, BoundError, InvalidSetError
 from .grid import Grid
 from .growth import GrowthBound, IntegrationMargin, NoMargin, default_margin
 from .kernels import posts as _posts
@@ -55,6 +55,15 @@ class PaperConstruction:
     def margin_for(self, sampled: SampledSystem) -> IntegrationMargin:
         """Theorem 4.1 assumes exact ``xi``; an approximate flow gets :func:`default_margin`."""
         return self.integration_margin if self.integration_margin is not None else default_margin(sampled)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.bound, DeltaFCBound):
+            raise ArgumentTypeError(
+                f"bound must be a DeltaFCBound, got {type(self.bound).__name__}; "
+                "wrap functions beta(r, t) (and gamma) as DeltaFCBound(beta, gamma)"
+            )
+        if not isinstance(self.quantization, Quantization):
+            raise ArgumentTypeError(f"quantization must be a Quantization, got {type(self.quantization).__name__}")
 
     def radius(self) -> float:
         """``beta(theta, tau) + gamma(mu, tau) + eta`` (gamma dropped under Remark 4.2)."""
@@ -113,15 +122,26 @@ class GrowthBoundConstruction:
     name: str = field(default="growth-bound", init=False)
 
     def __post_init__(self) -> None:
+        if not isinstance(self.growth_bound, GrowthBound):
+            raise ArgumentTypeError(
+                f"growth_bound must be a GrowthBound, got {type(self.growth_bound).__name__}; "
+                "wrap a function r(r0, inputs, tau) as GrowthBound(r)"
+            )
         object.__setattr__(self, "cover", as_cover(self.cover))
 
     def measurement(self, eta: np.ndarray) -> np.ndarray:
         """The measurement-error bound ``z`` per dimension."""
         if self.measurement_error is None:
             return eta / 1e10 if self.cover == Cover.SCOTS else np.zeros_like(eta)
-        z = np.broadcast_to(np.asarray(self.measurement_error, dtype=float), eta.shape).copy()
-        if np.any(z < 0):
-            raise BoundError(f"measurement_error must be >= 0, got {self.measurement_error}")
+        try:
+            z = np.broadcast_to(np.asarray(self.measurement_error, dtype=float), eta.shape).copy()
+        except (TypeError, ValueError):
+            raise BoundError(
+                f"measurement_error must be a number or one per dimension ({eta.shape[0]}), "
+                f"got {self.measurement_error!r}"
+            ) from None
+        if not np.all(np.isfinite(z)) or np.any(z < 0):
+            raise BoundError(f"measurement_error must be finite and >= 0, got {self.measurement_error}")
         return z
 
     def margin_for(self, sampled: SampledSystem) -> IntegrationMargin:

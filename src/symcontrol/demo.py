@@ -138,12 +138,12 @@ def run_vehicle_demo(
     x0_winning = result.is_winning(x0)
     simulated, fallback_reason = result, None
     if not x0_winning and config.spec == "reach-and-stay":
-        fallback_reason = (
-            f"reach-and-stay is not winning from x0 ({result.message}); the reach-avoid part was solved and "
-            "simulated instead"
-        )
         with watch("synthesis"):
             simulated = synthesize(model, _spec("reach-avoid"), semantics=semantics, progress=progress)
+        fallback_reason = f"reach-and-stay is not winning from x0 ({result.message}); " + (
+            "the reach-avoid part was solved and simulated instead" if simulated.is_winning(x0)
+            else f"reach-avoid is not winning from x0 either ({simulated.message})"
+        )
     system = vehicle.system()
     controller = simulated.concrete_controller()
     after = config.steps_after_arrival if simulated.spec.kind == "reach-and-stay" else None
@@ -158,6 +158,8 @@ def run_vehicle_demo(
         "n_winning": result.n_winning,
         "x0_winning": bool(x0_winning),
         "simulated_spec": simulated.spec.kind,
+        "simulated_status": simulated.status,
+        "simulated_message": simulated.message,
         "simulated_x0_winning": bool(simulated.is_winning(x0)),
         "fallback_reason": fallback_reason,
         "value_at_x0": _value_at(simulated, x0),
@@ -165,6 +167,7 @@ def run_vehicle_demo(
         "guarantee": (
             f"{semantics.value} semantics at the sampling instants: the real state stays in the cell "
             "(radius eta/2) of a winning abstract state"
+            if simulated.is_winning(x0) else "none: x0 is not related to a winning abstract state"
         ),
     }
     files: list[Path] = []
@@ -198,6 +201,7 @@ def _run_summary(config: VehicleDemoConfig, semantics, model: SymbolicModel, wat
 def _closed_loop_summary(trajectory: Trajectory) -> dict:
     """What the simulated real system did: arrival, staying, collisions."""
     arrival = trajectory.arrival_index
+    ran = trajectory.n_steps > 0 or arrival is not None
     return {
         "closed_loop_status": trajectory.status,
         "steps_simulated": trajectory.n_steps,
@@ -205,9 +209,10 @@ def _closed_loop_summary(trajectory: Trajectory) -> dict:
         "arrival_time": None if arrival is None else float(trajectory.times[arrival]),
         "steps_after_arrival": None if arrival is None else trajectory.n_steps - arrival,
         "steps_in_target_after_arrival": None if arrival is None else trajectory.steps_in(vehicle.TARGET, arrival),
-        "collision_free": not trajectory.collides(vehicle.OBSTACLES),
-        "inside_workspace": bool(trajectory.inside(vehicle.WORKSPACE).all()),
-        "collision_free_between_samples": not trajectory.collides(vehicle.OBSTACLES, dense=True),
+        # Nothing to report about a run that did not start.
+        "collision_free": not trajectory.collides(vehicle.OBSTACLES) if ran else None,
+        "inside_workspace": bool(trajectory.inside(vehicle.WORKSPACE).all()) if ran else None,
+        "collision_free_between_samples": not trajectory.collides(vehicle.OBSTACLES, dense=True) if ran else None,
     }
 
 

@@ -16,6 +16,7 @@ __all__ = [
     "SpecificationError",
     "ModelSizeError",
     "ControllerDomainError",
+    "ArgumentTypeError",
 ]
 
 
@@ -45,3 +46,7 @@ class ModelSizeError(SymcontrolError, MemoryError):
 
 class ControllerDomainError(SymcontrolError, LookupError):
     """A concrete state is not related to any winning abstract state."""
+
+
+class ArgumentTypeError(SymcontrolError, TypeError):
+    """An argument is not of the kind the call needs (a function where a bound object is expected, ...)."""

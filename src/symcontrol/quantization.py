@@ -53,15 +53,21 @@ class Quantization:
     epsilon: float | None = None
 
     def __post_init__(self) -> None:
-        epsilon = self.eta if self.epsilon is None else self.epsilon
-        theta = epsilon if self.theta is None else self.theta
-        object.__setattr__(self, "epsilon", float(epsilon))
-        object.__setattr__(self, "theta", float(theta))
         for name in ("tau", "eta", "mu", "theta", "epsilon"):
-            value = float(getattr(self, name))
-            object.__setattr__(self, name, value)
+            raw = getattr(self, name)
+            if raw is None and name in ("theta", "epsilon"):
+                continue
+            try:
+                value = float(raw)
+            except (TypeError, ValueError):
+                raise QuantizationError(f"quantization parameter {name} must be a positive number, got {raw!r}") from None
             if not (math.isfinite(value) and value > 0):
                 raise QuantizationError(f"quantization parameter {name} must be a positive number, got {value}")
+            object.__setattr__(self, name, value)
+        if self.epsilon is None:
+            object.__setattr__(self, "epsilon", self.eta)
+        if self.theta is None:
+            object.__setattr__(self, "theta", self.epsilon)
         if self.eta > self.epsilon:
             raise QuantizationError(
                 f"Theorem 4.1 requires eta <= epsilon, got eta={self.eta} > epsilon={self.epsilon}"

@@ -136,7 +136,8 @@ class Box:
         dims = self.constrained_dims
         if max(dims) >= ndim:
             raise InvalidSetError(
-                f"Box constrains dimension {max(dims)} but the space has only {ndim} dimensions"
+                f"{self!r} constrains dimension index {max(dims)} (counting from 0), but the space has "
+                f"{ndim} dimension{'s' if ndim != 1 else ''}"
             )
         lo = np.full(ndim, -np.inf)
         hi = np.full(ndim, np.inf)
@@ -248,12 +249,20 @@ def _full_boxes(value: SetLike, ndim: int | None, what: str) -> tuple[BoxUnion, 
 
 
 def sample_points(
-    value: SetLike, count: int, rng: np.random.Generator, ndim: int, *, vertex_share: float = 0.0
+    value: SetLike,
+    count: int,
+    rng: np.random.Generator,
+    ndim: int,
+    *,
+    vertex_share: float = 0.0,
+    every_box: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Uniform samples from a union of bounded boxes (boxes drawn in proportion to volume).
 
-    A share ``vertex_share`` of the samples is put on a random vertex of its box.
-    Returns the points, shape ``(count, ndim)``, and the index of each one's box.
+    With ``every_box`` half of the samples are shared equally among the boxes first,
+    so that thin or degenerate boxes are sampled too. A share ``vertex_share`` of the
+    samples is put on a random vertex of its box. Returns the points, shape
+    ``(count, ndim)``, and the index of each one's box.
     """
     boxes = list(as_union(value))
     bounds = [b.bounds_in(ndim) for b in boxes]
@@ -262,7 +271,8 @@ def sample_points(
             raise InvalidSetError(f"cannot sample from the unbounded {b!r}")
     volumes = np.array([np.prod(hi - lo) for lo, hi in bounds])
     weights = volumes / volumes.sum() if volumes.sum() > 0 else np.full(len(boxes), 1.0 / len(boxes))
-    which = rng.choice(len(boxes), size=count, p=weights)
+    fixed = np.arange(len(boxes)).repeat(count // (2 * len(boxes))) if every_box else np.empty(0, dtype=np.int64)
+    which = np.concatenate([fixed, rng.choice(len(boxes), size=count - len(fixed), p=weights)])
     lows = np.array([lo for lo, _ in bounds])[which]
     highs = np.array([hi for _, hi in bounds])[which]
     points = rng.uniform(lows, highs)

@@ -1,9 +1,10 @@
 """Closed-loop simulation of the real system under a concrete controller.
 
-The plant is integrated accurately -- with the system's closed-form flow when it
-has one, else with ``solve_ivp`` at tight tolerances -- never with the integrator
-the abstraction used, so the simulation is an independent check of the
-guarantee. Inputs are held constant over each sampling period ``tau``.
+The plant is integrated accurately: with the system's closed-form flow when it
+has one (exact up to rounding; the vehicle's is tested against ``solve_ivp``),
+else with ``solve_ivp`` at tight tolerances -- never with RK4, whatever the
+abstraction used. Pass ``integrator=SolveIVP()`` for a run independent of the
+closed form. Inputs are held constant over each sampling period ``tau``.
 
 Examples
 --------
@@ -32,7 +33,7 @@ from typing import Sequence
 import numpy as np
 
 from .controller import ConcreteController
-from .errors import ControllerDomainError
+from .errors import ArgumentTypeError, ControllerDomainError, InvalidSetError
 from .sets import SetLike, as_union
 from .system import ClosedForm, ControlSystem, Integrator, SolveIVP
 
@@ -55,8 +56,7 @@ class Trajectory:
     dense_times, dense_states
         The path between instants, for plotting.
     status
-        ``"target-reached"`` (a reach specification is met), ``"completed"`` (all
-        requested steps were taken), or ``"left-winning-set"``.
+        How the run ended (see :func:`simulate`).
     arrival_index
         First instant at which the state lies in ``target`` (if one was given).
     """
@@ -90,13 +90,14 @@ class Trajectory:
 
     def write_csv(self, path: str | Path, state_names: Sequence[str], input_names: Sequence[str]) -> None:
         """One row per sampling instant: ``t``, the state, the input applied from that instant
-        (empty on the last row)."""
+        (empty on the last row). Times and inputs are written to 12 significant digits
+        (``0.9``, not ``0.8999999999999999``), states in full precision."""
         with open(path, "w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(["t", *state_names, *input_names])
             for k, (t, x) in enumerate(zip(self.times, self.states)):
-                u = self.inputs[k].tolist() if k < len(self.inputs) else [""] * len(input_names)
-                writer.writerow([repr(float(t)), *[repr(float(v)) for v in x], *[v if v == "" else repr(float(v)) for v in u]])
+                u = [f"{v:.12g}" for v in self.inputs[k]] if k < len(self.inputs) else [""] * len(input_names)
+                writer.writerow([f"{t:.12g}", *[repr(float(v)) for v in x], *u])
 
 
 def simulate(
@@ -104,7 +105,7 @@ def simulate(
     controller: ConcreteController,
     x0: Sequence[float],
     *,
-    tau: float,
+    tau: float | None = None,
     max_steps: int = 10_000,
     target: SetLike | None = None,
     steps_after_arrival: int | None = None,
@@ -118,11 +119,13 @@ def simulate(
     system
         The real system (integrated accurately, see the module docstring).
     controller
-        A :class:`~symcontrol.controller.ConcreteController`.
+        A :class:`~symcontrol.controller.ConcreteController` (a
+        :class:`~symcontrol.synthesis.SynthesisResult` is refined first).
     x0
         Initial state.
     tau
-        Sampling time.
+        Sampling time; defaults to the one the controller was synthesized for, and
+        must equal it when given (the guarantee holds at that sampling time only).
     max_steps
         Upper bound on the number of sampling periods.
     target
@@ -134,6 +137,14 @@ def simulate(
     dense_points
         Points per period in the dense path.
 
+    Returns
+    -------
+    Trajectory
+        ``status`` is ``"target-reached"`` (a reach specification is met),
+        ``"stayed-after-arrival"`` (``steps_after_arrival`` periods simulated after
+        arriving), ``"max-steps"``, ``"initial-state-losing"`` (``x0`` is related to no
+        winning abstract state) or ``"left-winning-set"``.
+
     Examples
     --------
     >>> import numpy as np
@@ -144,34 +155,44 @@ def simulate(
     >>> same = GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
     >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [5]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.0)
     >>> ctrl = synthesize(model, ReachAndStay(Box([3.5], [4.5]))).concrete_controller()
-    >>> traj = simulate(sys, ctrl, [0.2], tau=1.0, target=Box([3.5], [4.5]), steps_after_arrival=3)
-    >>> traj.states[:, 0].round(6).tolist(), traj.arrival_index
-    ([0.2, 1.2, 2.2, 3.2, 4.2, 4.2, 4.2, 4.2], 4)
+    >>> traj = simulate(sys, ctrl, [0.2], target=Box([3.5], [4.5]), steps_after_arrival=3)
+    >>> traj.states[:, 0].round(6).tolist(), traj.arrival_index, traj.status
+    ([0.2, 1.2, 2.2, 3.2, 4.2, 4.2, 4.2, 4.2], 4, 'stayed-after-arrival')
     """
+    controller = _as_controller(controller)
+    tau = _sampling_time(controller, tau)
+    x = _initial_state(system, x0)
+    for name, value, least in (("max_steps", max_steps, 0), ("dense_points", dense_points, 1),
+                               ("steps_after_arrival", steps_after_arrival, 0)):
+        if value is not None and (int(value) != value or value < least):
+            raise InvalidSetError(f"{name} must be an integer >= {least}, got {value!r}")
     integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
     target_union = None if target is None else as_union(target)
-    x = np.asarray(x0, dtype=float).copy()
     times, states, inputs, abstract, values = [0.0], [x.copy()], [], [], []
     dense_t, dense_x = [0.0], [x.copy()]
     arrival = None
-    status = "completed"
     fractions = np.linspace(0.0, 1.0, dense_points + 1)[1:]
-    for k in range(max_steps + 1):
+    k = 0
+    while True:
         if target_union is not None and arrival is None and bool(target_union.contains(x)):
             arrival = k
-        if arrival is not None and steps_after_arrival is not None and k >= arrival + steps_after_arrival:
-            break
-        if k == max_steps:
-            break
         try:
             decision = controller.decide(x)
         except ControllerDomainError:
-            status = "left-winning-set"
+            abstract.append(-1)
+            values.append(-1)
+            status = "initial-state-losing" if k == 0 else "left-winning-set"
             break
         abstract.append(decision.abstract_state)
         values.append(decision.value)
         if decision.input is None:
             status = "target-reached"
+            break
+        if arrival is not None and steps_after_arrival is not None and k >= arrival + steps_after_arrival:
+            status = "stayed-after-arrival"
+            break
+        if k == max_steps:
+            status = "max-steps"
             break
         u = decision.input
         path = _period(system, integ, x, u, tau, fractions)
@@ -179,11 +200,9 @@ def simulate(
         dense_x.extend(path)
         x = path[-1].copy()
         inputs.append(u.copy())
-        times.append((k + 1) * tau)
+        k += 1
+        times.append(k * tau)
         states.append(x.copy())
-    while len(abstract) < len(states):
-        abstract.append(-1)
-        values.append(-1)
     return Trajectory(
         times=np.asarray(times),
         states=np.asarray(states),
@@ -195,6 +214,38 @@ def simulate(
         status=status,
         arrival_index=arrival,
     )
+
+
+def _as_controller(controller) -> ConcreteController:
+    if isinstance(controller, ConcreteController):
+        return controller
+    if hasattr(controller, "concrete_controller"):
+        return controller.concrete_controller()
+    raise ArgumentTypeError(f"simulate needs a ConcreteController (or a SynthesisResult), got {type(controller).__name__}")
+
+
+def _sampling_time(controller: ConcreteController, tau: float | None) -> float:
+    sampled = controller.model.sampled
+    own = None if sampled is None else sampled.tau
+    if tau is None:
+        if own is None:
+            raise InvalidSetError("this controller's model has no sampling time: pass tau=...")
+        return own
+    tau = float(tau)
+    if not (np.isfinite(tau) and tau > 0):
+        raise InvalidSetError(f"the sampling time tau must be positive, got {tau}")
+    if own is not None and abs(tau - own) > 1e-12 * own:
+        raise InvalidSetError(
+            f"the controller was synthesized for tau={own}; simulating it with tau={tau} would void its guarantee"
+        )
+    return tau
+
+
+def _initial_state(system: ControlSystem, x0: Sequence[float]) -> np.ndarray:
+    x = np.asarray(x0, dtype=float).copy()
+    if x.shape != (system.state_dim,) or not np.all(np.isfinite(x)):
+        raise InvalidSetError(f"x0 must be {system.state_dim} finite numbers, got {np.asarray(x0).tolist()}")
+    return x
 
 
 def _period(system, integ, x, u, tau, fractions) -> np.ndarray:

@@ -52,7 +52,7 @@ from typing import Callable
 import numpy as np
 
 from .abstraction import SymbolicModel
-from .errors import SpecificationError
+from .errors import ArgumentTypeError, SpecificationError
 from .kernels import fixpoint as _fp
 from .kernels.threads import run_split
 from .spec import CellSpec, Semantics, Specification
@@ -170,6 +170,12 @@ def synthesize(
     >>> result.status, result.value.tolist()
     ('realizable', [4, 3, 2, 1, 0, 1])
     """
+    if not isinstance(model, SymbolicModel):
+        raise ArgumentTypeError(f"synthesize needs a SymbolicModel, got {type(model).__name__}")
+    if not isinstance(spec, Specification):
+        raise ArgumentTypeError(
+            f"synthesize needs a specification (Safety, Reach, ReachAvoid, ReachAndStay), got {type(spec).__name__}"
+        )
     start = time.perf_counter()
     cells = spec.cells(model.grid, semantics, measurement_error=model.measurement_error)
     solver = _Solver(model, progress)

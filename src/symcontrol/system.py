@@ -42,7 +42,7 @@ from typing import Callable, Protocol, Sequence
 
 import numpy as np
 
-from .errors import BoundError, InvalidSetError
+from .errors import ArgumentTypeError, BoundError, InvalidSetError
 from .sets import SetLike, as_union, sample_points
 
 __all__ = [
@@ -91,8 +91,11 @@ class ControlSystem:
         translation_invariant: Sequence[int] = (),
         name: str = "system",
     ) -> None:
-        if state_dim < 1 or input_dim < 1:
-            raise InvalidSetError(f"state_dim and input_dim must be >= 1, got {state_dim} and {input_dim}")
+        if not callable(rhs):
+            raise ArgumentTypeError(f"rhs must be a function f(x, u), got {type(rhs).__name__}")
+        for label, value in (("state_dim", state_dim), ("input_dim", input_dim)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise InvalidSetError(f"{label} must be an integer >= 1, got {value!r}")
         self.rhs = rhs
         self.state_dim = int(state_dim)
         self.input_dim = int(input_dim)

@@ -159,20 +159,24 @@ def _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, 
                 if not (math.isfinite(xi) and math.isfinite(r)):
                     enabled = False
                     break
-                if rule == RULE_LATTICE:
+                if rule == RULE_LATTICE or rule == RULE_EXACT_COVER:
                     disp = xi - x_c
-                    lo[d] = i_d + np.int64(math.ceil((disp - r) / eta[d] - LATTICE_TOL))
-                    hi[d] = i_d + np.int64(math.floor((disp + r) / eta[d] + LATTICE_TOL))
-                elif rule == RULE_EXACT_COVER:
-                    disp = xi - x_c
-                    v = (disp - r) / eta[d] + 0.5
-                    fv = math.floor(v)
-                    if fv != v:
-                        fv = math.floor(v - GUARD)
-                    w = (disp + r) / eta[d] - 0.5
-                    cw = math.ceil(w)
-                    if cw != w:
-                        cw = math.ceil(w + GUARD)
+                    if rule == RULE_LATTICE:
+                        fv = math.ceil((disp - r) / eta[d] - LATTICE_TOL)
+                        cw = math.floor((disp + r) / eta[d] + LATTICE_TOL)
+                    else:
+                        v = (disp - r) / eta[d] + 0.5
+                        fv = math.floor(v)
+                        if fv != v:
+                            fv = math.floor(v - GUARD)
+                        w = (disp + r) / eta[d] - 0.5
+                        cw = math.ceil(w)
+                        if cw != w:
+                            cw = math.ceil(w + GUARD)
+                    # Leave the grid in floating point, before an integer conversion could overflow.
+                    if i_d + fv < 0.0 or i_d + cw > shape[d] - 1.0:
+                        enabled = False
+                        break
                     lo[d] = i_d + np.int64(fv)
                     hi[d] = i_d + np.int64(cw)
                 else:

@@ -9,6 +9,7 @@ parallel lowering adds seconds per kernel to the first run).
 
 from __future__ import annotations
 
+import os
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable
 
@@ -17,6 +18,15 @@ import numba
 __all__ = ["n_threads", "run_split"]
 
 _pool: ThreadPoolExecutor | None = None
+
+
+def _forget_pool() -> None:
+    # A forked child inherits the pool object but not its worker threads.
+    global _pool
+    _pool = None
+
+
+os.register_at_fork(after_in_child=_forget_pool)
 
 
 def n_threads() -> int:
