@@ -6,21 +6,7 @@ else with ``solve_ivp`` at tight tolerances -- never with RK4, whatever the
 abstraction used. Pass ``integrator=SolveIVP()`` for a run independent of the
 closed form. Inputs are held constant over each sampling period ``tau``.
 
-Examples
---------
->>> import numpy as np
->>> from symcontrol import Box, ControlSystem, Grid, SymbolicModel
->>> from symcontrol.spec import Reach
->>> from symcontrol.synthesis import synthesize
->>> from symcontrol.simulation import simulate
->>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
->>> g = Grid(Box([0], [4]), 1.0)
->>> idx = np.arange(5)[:, None, None]
->>> res = synthesize(SymbolicModel.from_boxes(g, np.array([[1.0]]), idx + 1, idx + 1), Reach(Box([4], [4])),
-...                  semantics="epsilon-close")
->>> traj = simulate(sys, res.concrete_controller(), [0.0], tau=1.0, max_steps=10)
->>> traj.states[:, 0].tolist(), traj.status
-([0.0, 1.0, 2.0, 3.0, 4.0], 'target-reached')
+See :func:`simulate` for an example.
 """
 
 from __future__ import annotations
