@@ -33,11 +33,11 @@ def test_region_sat_counts_boxes(shape):
         assert posts._box_count(sat, sat_strides, lo, hi, len(shape)) == dense[window].sum()
 
 
-def test_padded_sat_matches_cumulative_sums():
+def test_whole_grid_sat_matches_cumulative_sums():
     rng = np.random.default_rng(0)
     shape = np.array([6, 5, 7], dtype=np.int64)
     mask = (rng.random(int(np.prod(shape))) < 0.5).astype(np.uint8)
-    sat, _ = posts.padded_sat(mask, shape)
+    sat, _ = fp.sat_serial(mask, strides_of(shape), np.zeros(3, dtype=np.int64), shape, 256)
     expected = np.zeros(tuple(shape + 1), dtype=np.int64)
     expected[1:, 1:, 1:] = mask.reshape(shape).cumsum(0).cumsum(1).cumsum(2)
     assert np.array_equal(sat.reshape(tuple(shape + 1)), expected)

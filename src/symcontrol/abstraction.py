@@ -50,6 +50,7 @@ from .construction import Construction, Cover, GrowthBoundConstruction, PaperCon
 from .errors import InvalidSetError, ModelSizeError
 from .grid import CellRelation, Grid
 from .growth import GrowthBound, IntegrationMargin
+from .kernels import fixpoint as _fp
 from .kernels import posts as _posts
 from .kernels.threads import run_split
 from .quantization import Quantization
@@ -453,7 +454,8 @@ def _outside_domain_table(grid: Grid) -> tuple[np.ndarray, np.ndarray]:
     if grid.domain_mask is None:
         return np.zeros(0, dtype=np.int32), np.zeros(grid.ndim, dtype=np.int64)
     outside = (~grid.domain_mask).astype(np.uint8).reshape(-1)
-    return _posts.padded_sat(outside, np.asarray(grid.shape, dtype=np.int64))
+    shape = np.asarray(grid.shape, dtype=np.int64)
+    return _fp.sat_serial(outside, np.asarray(grid.strides, dtype=np.int64), np.zeros_like(shape), shape, 256)
 
 
 class _Tally:

@@ -220,59 +220,6 @@ def _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, 
 
 
 @njit(cache=True)
-def padded_sat(mask_flat, shape):
-    """Padded summed-area table of a 0/1 array over a grid of ``shape`` (C order).
-
-    Returns ``(sat, sat_strides)`` with ``sat`` of shape ``shape + 1`` flattened;
-    ``sat[i_0+1, ..., i_{n-1}+1]`` counts the marked cells in ``[0, i]``.
-    """
-    n = shape.shape[0]
-    ext = shape + 1
-    sat_strides = np.ones(n, dtype=np.int64)
-    for d in range(n - 2, -1, -1):
-        sat_strides[d] = sat_strides[d + 1] * ext[d + 1]
-    total = sat_strides[0] * ext[0]
-    sat = np.zeros(total, dtype=np.int32)
-    src_strides = np.ones(n, dtype=np.int64)
-    for d in range(n - 2, -1, -1):
-        src_strides[d] = src_strides[d + 1] * shape[d + 1]
-    count = src_strides[0] * shape[0]
-    for flat in range(count):
-        rem = flat
-        idx = 0
-        for d in range(n):
-            i_d = rem // src_strides[d]
-            rem -= i_d * src_strides[d]
-            idx += (i_d + 1) * sat_strides[d]
-        sat[idx] = mask_flat[flat]
-    for d in range(n):
-        _cumsum_axis(sat, ext, sat_strides, d)
-    return sat, sat_strides
-
-
-@njit(cache=True)
-def _cumsum_axis(sat, ext, strides, axis):
-    n = ext.shape[0]
-    total = strides[0] * ext[0]
-    lines = total // ext[axis]
-    step = strides[axis]
-    for line in range(lines):
-        # Decompose the line number over all axes except `axis`.
-        rem = line
-        base = 0
-        for d in range(n - 1, -1, -1):
-            if d == axis:
-                continue
-            i_d = rem % ext[d]
-            rem //= ext[d]
-            base += i_d * strides[d]
-        acc = 0
-        for k in range(ext[axis]):
-            acc += sat[base + k * step]
-            sat[base + k * step] = acc
-
-
-@njit(cache=True)
 def post_statistics(post):
     """Enabled pairs, transitions and extreme offsets of a post array ``(S, M, 2, n)``.
 
