@@ -16,11 +16,11 @@ def vehicle_inputs() -> np.ndarray:
 
 @pytest.fixture(scope="session")
 def scots_model(vehicle_inputs):
-    """SCOTS v0.2's vehicle abstraction (RK4 with 10 substeps, SCOTS's cover and avoid rule)."""
-    system = sc.ControlSystem(vehicle.rhs, 3, 2, input_set=vehicle.INPUT_SET, translation_invariant=(0, 1))
+    """SCOTS v0.2's vehicle abstraction (RK4 with 10 substeps, SCOTS's cover and avoid rule), f pointwise."""
+    system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
     return sc.SymbolicModel.growth_bound(
         system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2, vehicle_inputs, 0.3,
-        cover="scots", integrator=sc.RK4(10), avoid=vehicle.OBSTACLES,
+        profile=sc.SCOTS, avoid=vehicle.OBSTACLES,
     )
 
 

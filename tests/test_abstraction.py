@@ -26,7 +26,7 @@ def brute_force_paper_post(model, s, j):
     x = grid.point(s)
     u = model.inputs[j]
     xi = vehicle.flow(x[None], u[None], 0.3)[0]
-    R = model.construction.radius()
+    R = model.parameters["radius"]
     eta = grid.eta[0]
     ks = [np.arange(np.floor((xi[d] - R) / eta) - 2, np.ceil((xi[d] + R) / eta) + 3) for d in range(3)]
     points = np.array(list(itertools.product(*ks))) * eta
@@ -65,7 +65,7 @@ def test_paper_posts_contain_what_theorem_4_1_needs(small_paper_model):
     """For |x - x_q| <= epsilon, every grid point within eta of xi_{x,u}(tau) is a successor of (x_q, u)."""
     model = small_paper_model
     grid = model.grid
-    eps = model.construction.quantization.epsilon
+    eps = model.parameters["epsilon"]
     rng = np.random.default_rng(11)
     system = vehicle.system()
     tested = 0
@@ -154,11 +154,12 @@ def test_scots_profile_reproduces_scots_counts(scots_model):
 
 @pytest.mark.parametrize("integrator", [sc.RK4(10), sc.ClosedForm()])
 def test_translation_invariance_gives_the_same_model(vehicle_inputs, integrator):
-    plain = sc.ControlSystem(vehicle.rhs, 3, 2, input_set=vehicle.INPUT_SET, flow=vehicle.flow)
+    plain = sc.ControlSystem(sc.Vectorized(vehicle.rhs), 3, 2, input_set=vehicle.INPUT_SET, flow=vehicle.flow)
     model_plain = sc.SymbolicModel.growth_bound(plain, vehicle.growth_bound(), SMALL_D, 0.2, vehicle_inputs, 0.3,
-                                                integrator=integrator, cover="scots")
+                                                integrator=integrator, integration_margin=sc.NoMargin())
     model_inv = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), SMALL_D, 0.2,
-                                              vehicle_inputs, 0.3, integrator=integrator, cover="scots")
+                                              vehicle_inputs, 0.3, integrator=integrator,
+                                              integration_margin=sc.NoMargin())
     assert np.array_equal(model_plain.post, model_inv.post)
     assert model_plain.n_transitions == model_inv.n_transitions
 
@@ -236,7 +237,7 @@ def test_scots_cover_matches_a_transcription_of_scots(scots_model):
             assert model.enabled_inputs(s).size == 0
             continue
         for j in rng.integers(model.n_inputs, size=5):
-            xi = sc.RK4(10).flow(model.sampled.system, grid.point(s)[None], model.inputs[j][None], 0.3)[0]
+            xi = sc.RK4(10).flow(vehicle.system(), grid.point(s)[None], model.inputs[j][None], 0.3)[0]
             expected = scots_box(xi, radius[j], z, grid.first, grid.last, grid.eta)
             got = model.post_box(s, j)
             if expected is None:

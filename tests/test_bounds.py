@@ -104,7 +104,7 @@ def test_falsifier_rejects_a_wrong_bound():
 
 def test_falsifier_samples_every_box_of_a_union_region():
     """A bound that only fails on the second box of the region is still falsified."""
-    system = sc.ControlSystem(lambda x, u: np.where(x > 5, 3 * x, 0 * x) + u, 1, 1, input_set=sc.Box([-1], [1]))
+    system = sc.ControlSystem(sc.Vectorized(lambda x, u: np.where(x > 5, 3 * x, 0 * x) + u), 1, 1, input_set=sc.Box([-1], [1]))
     bound = sc.DeltaFCBound(lambda r, t: r * (1 + 0 * t), None)
     report = sc.falsify(system, bound, sc.BoxUnion([sc.Box([-1], [1]), sc.Box([6], [8])]), 1.0,
                         n_samples=1000, n_refine=2, seed=0)
@@ -114,7 +114,7 @@ def test_falsifier_samples_every_box_of_a_union_region():
 def test_falsifier_stays_inside_a_union_input_set():
     """U is L-shaped: (1, 1) is a vertex of its bounding box but not in U, and the bound holds on U."""
     U = sc.BoxUnion([sc.Box([0, 0], [1, 0.1]), sc.Box([0, 0], [0.1, 1])])
-    system = sc.ControlSystem(lambda x, u: (10 * u[:, 0] * u[:, 1])[:, None] * x, 1, 2, input_set=U,
+    system = sc.ControlSystem(sc.Vectorized(lambda x, u: (10 * u[:, 0] * u[:, 1])[:, None] * x), 1, 2, input_set=U,
                               flow=lambda x, u, t: x * np.exp(10 * u[:, 0] * u[:, 1] * t)[:, None])
     bound = sc.DeltaFCBound(lambda r, t: np.exp(1.0 * t) * r, None)     # growth rate 10 u0 u1 <= 1 on U
     report = sc.falsify(system, bound, sc.Box([-1], [1]), 1.0, n_samples=3000, seed=0)
@@ -123,7 +123,7 @@ def test_falsifier_stays_inside_a_union_input_set():
 
 
 def test_falsifier_samples_thin_boxes_of_a_union():
-    system = sc.ControlSystem(lambda x, u: np.where(x > 5, 3 * x, 0 * x) + u, 1, 1, input_set=sc.Box([-1], [1]))
+    system = sc.ControlSystem(sc.Vectorized(lambda x, u: np.where(x > 5, 3 * x, 0 * x) + u), 1, 1, input_set=sc.Box([-1], [1]))
     bound = sc.DeltaFCBound(lambda r, t: r * (1 + 0 * t), None)
     for thin in (sc.Box([6], [6.0001]), sc.Box([6], [6])):
         report = sc.falsify(system, bound, sc.BoxUnion([sc.Box([0], [4]), thin]), 1.0,

@@ -42,13 +42,13 @@ def test_covering_radii_and_padding():
     inputs = sc.lattice_points(vehicle.INPUT_SET, 0.3)
     S = vehicle.system().sampled(0.3)
     gb = vehicle.growth_bound()
-    rule, radius, z = covering(sc.GrowthBoundConstruction(gb, measurement_error=0.01), grid, inputs, S)
-    assert rule == posts.RULE_EXACT_COVER and np.all(z == 0)
-    np.testing.assert_allclose(radius, gb(np.full(3, 0.11), inputs, 0.3) + 0.01)
-    rule, radius, z = covering(sc.GrowthBoundConstruction(gb, "scots"), grid, inputs, S)
-    assert rule == posts.RULE_SCOTS
-    np.testing.assert_allclose(z, 0.2 / 1e10)
-    np.testing.assert_array_equal(radius, gb(np.full(3, 0.1 + 0.2 / 1e10), inputs, 0.3))
+    cov = covering(sc.GrowthBoundConstruction(gb, measurement_error=0.01), grid, inputs, S)
+    assert cov.rule == posts.RULE_EXACT_COVER and np.all(cov.z == 0)
+    np.testing.assert_allclose(cov.radius, gb(np.full(3, 0.11), inputs, 0.3) + 0.01)
+    cov = covering(sc.GrowthBoundConstruction(gb, "scots"), grid, inputs, S)
+    assert cov.rule == posts.RULE_SCOTS
+    np.testing.assert_allclose(cov.z, 0.2 / 1e10)
+    np.testing.assert_array_equal(cov.radius, gb(np.full(3, 0.1 + 0.2 / 1e10), inputs, 0.3))
 
 
 def test_constructions_need_their_objects():

@@ -65,7 +65,7 @@ def test_closed_loop_refinement_reaches_and_stays(stay_result):
         x0 = grid.point(s) + grid.eta / 2 * rng.uniform(-1, 1, size=3)
         if k % 2:
             x0[k % 3] = grid.point(s)[k % 3] + grid.eta[k % 3] / 2      # exactly on a face
-        traj = simulate(system, res.concrete_controller(), x0, tau=0.3, max_steps=2000,
+        traj = simulate(system, res.concrete_controller(), x0, max_steps=2000,
                         target=vehicle.TARGET, steps_after_arrival=30)
         assert traj.status == "stayed-after-arrival" and traj.arrival_index is not None
         assert not traj.collides(vehicle.OBSTACLES)
@@ -85,7 +85,7 @@ def test_stationary_refinement_on_a_face_stays_in_w(stay_result):
     x0 = grid.point(a).copy()
     x0[0] += grid.eta[0] / 2                                    # face between x = 9.2 and x = 9.4
     assert len(grid.containing_cells(x0)) == 2
-    traj = simulate(vehicle.system(), res.concrete_controller(), x0, tau=0.3, max_steps=20)
+    traj = simulate(vehicle.system(), res.concrete_controller(), x0, max_steps=20)
     assert traj.status == "max-steps" and traj.n_steps == 20
     assert traj.inside(vehicle.TARGET).all()
     assert np.all(traj.inputs[:, 0] == 0.0)

@@ -17,9 +17,9 @@ def test_trajectory_csv_has_one_row_per_instant(tmp_path):
     system = sc.ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
     grid = sc.Grid(sc.Box([0], [4]), 1.0)
     idx = np.arange(5)[:, None, None]
-    res = synthesize(sc.SymbolicModel.from_boxes(grid, np.array([[1.0]]), idx + 1, idx + 1),
+    res = synthesize(sc.SymbolicModel.from_boxes(grid, np.array([[1.0]]), idx + 1, idx + 1, tau=1.0),
                      Reach(sc.Box([4], [4])), semantics="epsilon-close")
-    traj = simulate(system, res.concrete_controller(), [0.0], tau=1.0, max_steps=100)
+    traj = simulate(system, res.concrete_controller(), [0.0], max_steps=100)
     assert traj.status == "target-reached"
     path = tmp_path / "t.csv"
     traj.write_csv(path, ["x"], ["u"])
@@ -35,9 +35,9 @@ def test_dense_path_and_sampling_instants_agree():
     system = sc.ControlSystem(lambda x, u: u, 1, 1)     # no closed form: solve_ivp
     grid = sc.Grid(sc.Box([0], [4]), 1.0)
     idx = np.arange(5)[:, None, None]
-    res = synthesize(sc.SymbolicModel.from_boxes(grid, np.array([[1.0]]), idx + 1, idx + 1),
+    res = synthesize(sc.SymbolicModel.from_boxes(grid, np.array([[1.0]]), idx + 1, idx + 1, tau=1.0),
                      Reach(sc.Box([4], [4])), semantics="epsilon-close")
-    traj = simulate(system, res.concrete_controller(), [0.0], tau=1.0, dense_points=4)
+    traj = simulate(system, res.concrete_controller(), [0.0], dense_points=4)
     np.testing.assert_allclose(traj.states[:, 0], [0, 1, 2, 3, 4], atol=1e-9)
     assert len(traj.dense_times) == 1 + 4 * 4
     np.testing.assert_allclose(traj.dense_states[::4, 0], traj.states[:, 0], atol=1e-9)
@@ -64,10 +64,13 @@ def test_statuses_and_recorded_decisions():
 def test_simulation_checks_its_arguments():
     system, res = line_result(tau=1.0)
     ctrl = res.concrete_controller()
-    with pytest.raises(sc.InvalidSetError, match="synthesized for tau=1.0"):
-        simulate(system, ctrl, [0.1], tau=0.5)
-    with pytest.raises(sc.InvalidSetError, match="tau must be positive"):
-        simulate(system, ctrl, [0.1], tau=0.0)
+    with pytest.raises(TypeError, match="tau"):
+        simulate(system, ctrl, [0.1], tau=0.5)             # tau belongs to the model, not to the run
+    grid = res.model.grid
+    bare = sc.SymbolicModel.from_boxes(grid, np.zeros((1, 1)), np.zeros((grid.n_cells, 1, 1), int),
+                                       np.zeros((grid.n_cells, 1, 1), int))
+    with pytest.raises(sc.InvalidSetError, match="has no sampling time"):
+        simulate(system, synthesize(bare, Reach(sc.Box([3.5], [4.5]))), [4.0])
     with pytest.raises(sc.InvalidSetError, match="x0 must be 1 finite numbers"):
         simulate(system, ctrl, [np.nan])
     with pytest.raises(sc.InvalidSetError, match="dense_points must be an integer >= 1"):

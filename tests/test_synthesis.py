@@ -163,7 +163,7 @@ def large_models():
     def velocity(u):       # z moves only when both inputs do: posts are asymmetric in z
         return np.stack([u[:, 0], u[:, 1], 0.8 * u[:, 0] * u[:, 1] + 0.2 * u[:, 0]], axis=1)
 
-    system = sc.ControlSystem(lambda x, u: velocity(u), 3, 2, input_set=sc.Box([-1, -1], [1, 1]),
+    system = sc.ControlSystem(sc.Vectorized(lambda x, u: velocity(u)), 3, 2, input_set=sc.Box([-1, -1], [1, 1]),
                               flow=lambda x, u, t: x + velocity(u) * t, translation_invariant=(0, 1, 2))
     avoid = sc.Box([3.0, 3.0], [4.0, 12.0], dims=(0, 1))
     q = sc.Quantization(tau=0.6, eta=0.25, mu=1.0, theta=0.25)

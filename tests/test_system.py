@@ -49,7 +49,7 @@ def test_rk4_matches_scots_arithmetic():
 def test_rk4_converges_on_a_linear_system():
     A = np.array([[0.0, 1.0], [-2.0, -0.3]])
     B = np.array([[0.0], [1.0]])
-    system = sc.ControlSystem(lambda x, u: x @ A.T + u @ B.T, 2, 1)
+    system = sc.ControlSystem(sc.Vectorized(lambda x, u: x @ A.T + u @ B.T), 2, 1)
     x0 = np.array([[1.0, -0.5]])
     u = np.array([[0.7]])
     aug = np.zeros((3, 3))
@@ -117,12 +117,12 @@ def test_increments_replay_the_integrator_bitwise(integrator):
 
 def test_false_invariance_claim_is_rejected():
     with pytest.raises(sc.BoundError, match="translation invariant in dimension 0"):
-        sc.ControlSystem(lambda x, u: np.sin(x) + u, 2, 2, translation_invariant=(0,))
+        sc.ControlSystem(sc.Vectorized(lambda x, u: np.sin(x) + u), 2, 2, translation_invariant=(0,))
 
 
 def test_rhs_shape_is_checked():
     with pytest.raises(sc.InvalidSetError, match="must map x of shape"):
-        sc.ControlSystem(lambda x, u: x[:, :1], 2, 1)
+        sc.ControlSystem(sc.Vectorized(lambda x, u: x[:, :1]), 2, 1)
 
 
 def test_sampled_system_post_is_the_flow_at_tau():

@@ -9,7 +9,7 @@ nonlinear control systems without stability assumptions" (IEEE TAC 2012):
 """
 
 from .abstraction import SymbolicModel, build_symbolic_model
-from .construction import Cover, GrowthBoundConstruction, PaperConstruction
+from .construction import SCOTS, Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile
 from .bounds import DeltaFCBound, FalsificationReport, falsify
 from .errors import (
     ArgumentTypeError,
@@ -22,10 +22,17 @@ from .errors import (
     SymcontrolError,
 )
 from .grid import Grid
-from .growth import AbsoluteMargin, GrowthBound, NoMargin, StepDoublingMargin, ToleranceMargin
+from .growth import (
+    AbsoluteMargin,
+    GrowthBound,
+    NoMargin,
+    PointwiseGrowthBound,
+    StepDoublingMargin,
+    ToleranceMargin,
+)
 from .quantization import Quantization
 from .sets import Box, BoxUnion, lattice_points, min_width
-from .system import RK4, ClosedForm, ControlSystem, SampledSystem, SolveIVP
+from .system import RK4, ClosedForm, CompiledFlow, ControlSystem, SampledSystem, SolveIVP, Vectorized
 
 __version__ = "0.1.0"
 
@@ -36,6 +43,7 @@ __all__ = [
     "BoxUnion",
     "BoundError",
     "ClosedForm",
+    "CompiledFlow",
     "ControlSystem",
     "ControllerDomainError",
     "Cover",
@@ -48,16 +56,20 @@ __all__ = [
     "ModelSizeError",
     "NoMargin",
     "PaperConstruction",
+    "PointwiseGrowthBound",
     "Quantization",
     "QuantizationError",
     "RK4",
+    "SCOTS",
     "SampledSystem",
+    "ScotsProfile",
     "SolveIVP",
     "SpecificationError",
     "StepDoublingMargin",
     "SymbolicModel",
     "SymcontrolError",
     "ToleranceMargin",
+    "Vectorized",
     "build_symbolic_model",
     "falsify",
     "lattice_points",

@@ -46,16 +46,14 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .bounds import DeltaFCBound
-from .construction import Construction, Cover, GrowthBoundConstruction, PaperConstruction, as_cover, covering
-from .errors import InvalidSetError, ModelSizeError
+from .builder import build_symbolic_model, narrow
+from .construction import Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile, as_cover
+from .errors import ArgumentTypeError, InvalidSetError
 from .grid import CellRelation, Grid
-from .growth import GrowthBound, IntegrationMargin
-from .kernels import fixpoint as _fp
-from .kernels import posts as _posts
-from .kernels.threads import run_split
+from .growth import IntegrationMargin
 from .quantization import Quantization
 from .sets import SetLike, lattice_points
-from .system import ControlSystem, Integrator, SampledSystem
+from .system import RK4, ControlSystem, Integrator
 
 __all__ = [
     "PaperConstruction",
@@ -68,11 +66,12 @@ log = logging.getLogger(__name__)
 
 Progress = Callable[[str, float, float], None]
 
-_OFFSET_DTYPES = (np.int8, np.int16, np.int32)
-
 
 class SymbolicModel:
-    """A finite symbolic model with box-shaped posts.
+    """A finite symbolic model with box-shaped posts: a value (arrays, numbers and strings).
+
+    It holds no user callables, so it can be saved, sent to a worker and compared;
+    :mod:`symcontrol.builder` makes it from a system and a construction.
 
     Parameters
     ----------
@@ -87,6 +86,17 @@ class SymbolicModel:
     active
         Boolean array over the cells: states that have outgoing transitions (in D
         and not avoided).
+    tau
+        The sampling time the model was built for (``None`` for hand-made boxes).
+    measurement_error
+        Bound ``z`` on the state measurement error per dimension that the
+        construction assumed (zeros when none).
+    construction
+        Its name (``"paper"``, ``"growth-bound"``, ...).
+    parameters
+        The construction's numbers and settings (radius, cover, profile, ...).
+    provenance
+        Strings saying where the model came from (system, integrator, symcontrol version).
     statistics
         ``(n_enabled_pairs, n_transitions, reach_lower, reach_upper)`` when already
         known; computed from ``post`` otherwise.
@@ -99,21 +109,32 @@ class SymbolicModel:
         post: np.ndarray,
         active: np.ndarray,
         *,
-        construction: Construction | None = None,
-        sampled: SampledSystem | None = None,
+        tau: float | None = None,
+        measurement_error: np.ndarray | None = None,
+        construction: str = "boxes",
+        parameters: dict | None = None,
+        provenance: dict[str, str] | None = None,
         statistics: tuple | None = None,
         seconds: float = 0.0,
     ) -> None:
+        from .kernels import posts as _posts
+
         inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
         expected = (grid.n_cells, inputs.shape[0], 2, grid.ndim)
         if post.shape != expected:
             raise InvalidSetError(f"post must have shape {expected}, got {post.shape}")
+        if tau is not None and not (np.isfinite(tau) and tau > 0):
+            raise InvalidSetError(f"the sampling time tau must be positive, got {tau}")
         self.grid = grid
         self.inputs = inputs
         self.post = post
         self.active = np.asarray(active, dtype=bool).reshape(-1)
+        self.tau = None if tau is None else float(tau)
+        z = np.zeros(grid.ndim) if measurement_error is None else np.asarray(measurement_error, dtype=float)
+        self.measurement_error = np.broadcast_to(z, (grid.ndim,)).copy()
         self.construction = construction
-        self.sampled = sampled
+        self.parameters = dict(parameters or {})
+        self.provenance = dict(provenance or {})
         if statistics is None:
             statistics = _posts.post_statistics(post)
         n_enabled, n_transitions, lower, upper = statistics
@@ -124,11 +145,9 @@ class SymbolicModel:
         self.seconds = seconds
 
     @property
-    def measurement_error(self) -> np.ndarray | None:
-        """Bound on the state measurement error the construction assumed (per dimension), if any."""
-        if isinstance(self.construction, GrowthBoundConstruction):
-            return self.construction.measurement(self.grid.eta)
-        return None
+    def profile(self) -> str | None:
+        """``"scots"`` for a model built with the SCOTS profile, else ``None``."""
+        return self.parameters.get("profile")
 
     # -- sizes -------------------------------------------------------------------------------
     @property
@@ -185,7 +204,7 @@ class SymbolicModel:
     def summary(self) -> dict:
         """Sizes and build time, as plain numbers (for reports and JSON)."""
         return {
-            "construction": None if self.construction is None else self.construction.name,
+            "construction": self.construction,
             "n_states": self.n_states,
             "n_inputs": self.n_inputs,
             "n_enabled_pairs": self.n_enabled_pairs,
@@ -203,10 +222,11 @@ class SymbolicModel:
     # -- factories -------------------------------------------------------------------------------
     @classmethod
     def from_boxes(cls, grid: Grid, inputs: np.ndarray, lower: np.ndarray, upper: np.ndarray,
-                   enabled: np.ndarray | None = None) -> "SymbolicModel":
+                   enabled: np.ndarray | None = None, *, tau: float | None = None) -> "SymbolicModel":
         """A model from explicit successor boxes (absolute multi-indices, shape ``(n_cells, M, n)``).
 
-        Useful for any user-made over-approximation (Remark 4.3) and for tests.
+        Useful for any user-made over-approximation (Remark 4.3) and for tests; ``tau`` is
+        the sampling time the boxes stand for (needed to simulate a controller).
         """
         lower = np.asarray(lower, dtype=np.int64)
         upper = np.asarray(upper, dtype=np.int64)
@@ -224,7 +244,7 @@ class SymbolicModel:
         active = np.ones(n_cells, dtype=bool) if grid.domain_mask is None else grid.domain_mask.ravel()
         post[~active] = 0
         post[~active, :, 0, 0] = 1
-        return cls(grid, inputs, _narrow(post), active)
+        return cls(grid, inputs, narrow(post), active, tau=tau)
 
     @classmethod
     def paper(
@@ -259,7 +279,7 @@ class SymbolicModel:
         >>> bound = DeltaFCBound.linear([[-1.0]], [[1.0]])                      # Section 2.3
         >>> q = Quantization(tau=0.5, eta=0.1, mu=0.5, theta=0.1)
         >>> model = SymbolicModel.paper(sys, bound, q, Box([-1], [1]))
-        >>> model.n_states, model.n_inputs, round(model.construction.radius(), 6)   # beta(theta,tau)+eta
+        >>> model.n_states, model.n_inputs, round(model.parameters["radius"], 6)  # beta(theta,tau)+eta
         (21, 5, 0.160653)
         """
         U = input_set if input_set is not None else system.input_set
@@ -277,24 +297,38 @@ class SymbolicModel:
     def growth_bound(
         cls,
         system: ControlSystem,
-        growth_bound: GrowthBound,
+        growth_bound,
         domain: SetLike,
         eta: float | Sequence[float],
         inputs: np.ndarray,
         tau: float,
         *,
-        cover: Cover | str = Cover.EXACT,
+        profile: ScotsProfile | None = None,
         measurement_error: float | Sequence[float] | None = None,
         integration_margin: IntegrationMargin | None = None,
         integrator: Integrator | None = None,
-        avoid: SetLike | None = None,
+        avoid=None,
         avoid_relation: CellRelation | None = None,
         progress: Progress | None = None,
     ) -> "SymbolicModel":
         """Cell abstraction on the grid of spacing ``eta`` over ``domain`` with a growth bound.
 
-        ``cover="scots"`` also rounds the grid as SCOTS does and, by default, avoids
-        the cells whose centre lies in ``avoid`` grown by ``eta/2 + 1e-10``.
+        Parameters
+        ----------
+        growth_bound
+            A :class:`~symcontrol.growth.GrowthBound` (radii per input, e.g.
+            ``GrowthBound.metzler`` or ``GrowthBound.automatic``), a
+            :class:`~symcontrol.growth.PointwiseGrowthBound` ``r(x_c, r0, u, tau)``
+            or a local bound evaluated per cell.
+        profile
+            ``None``: the exact cover (the fewest closed cells; a stationary input
+            keeps a cell to itself) with an integration margin for RK4.
+            :data:`~symcontrol.construction.SCOTS` (or ``ScotsProfile(substeps=k)``):
+            SCOTS v0.2's grid rounding, cover, padding, RK4 and obstacle rule, for
+            bit-exact parity; synthesis then reads the specification as SCOTS does.
+        avoid
+            A set, or a specification whose obstacles are taken: those cells get no
+            transitions and are never integrated.
 
         Examples
         --------
@@ -305,243 +339,27 @@ class SymbolicModel:
         >>> model.successors(1, 0).tolist(), model.successors(1, 1).tolist()   # stay exactly; half a cell
         ([1], [1, 2])
         """
-        cover = as_cover(cover)
-        grid = Grid(domain, eta, scots_rounding=(cover == Cover.SCOTS))
-        sampled = system.sampled(tau, integrator=integrator)
-        construction = GrowthBoundConstruction(growth_bound, cover, measurement_error, integration_margin)
-        relation = avoid_relation or ("scots-touching" if cover == Cover.SCOTS else "touching")
-        avoid_mask = None if avoid is None else grid.cell_mask(avoid, relation)
-        return build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress)
+        if profile is not None and not isinstance(profile, ScotsProfile):
+            raise ArgumentTypeError(f"profile must be symcontrol.SCOTS (a ScotsProfile) or None, got {profile!r}")
+        scots = profile is not None
+        if scots and integrator is not None:
+            raise InvalidSetError("the SCOTS profile integrates with RK4: set ScotsProfile(substeps=...) instead "
+                                  f"of integrator={integrator!r}")
+        grid = Grid(domain, eta, scots_rounding=scots)
+        sampled = system.sampled(tau, integrator=RK4(profile.substeps) if scots else integrator)
+        construction = GrowthBoundConstruction(growth_bound, Cover.SCOTS if scots else Cover.EXACT,
+                                               measurement_error, integration_margin)
+        relation = avoid_relation or ("scots-touching" if scots else "touching")
+        avoid_set = getattr(avoid, "obstacles", avoid) if not _is_set(avoid) else avoid
+        avoid_mask = None if avoid_set is None else grid.cell_mask(avoid_set, relation)
+        model = build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress)
+        if scots:
+            model.parameters["profile"] = profile.name
+            model.parameters["substeps"] = profile.substeps
+        return model
 
 
-def _narrow(post: np.ndarray) -> np.ndarray:
-    """Smallest signed integer type holding every offset."""
-    lo, hi = (int(post.min()), int(post.max())) if post.size else (0, 0)
-    for dtype in _OFFSET_DTYPES:
-        info = np.iinfo(dtype)
-        if info.min <= lo and hi <= info.max:
-            return post.astype(dtype, copy=False)
-    raise ModelSizeError(f"post-box offsets {lo}..{hi} do not fit 32-bit integers")
+def _is_set(value) -> bool:
+    from .sets import Box, BoxUnion
 
-
-def _offset_bound(
-    final: np.ndarray, inc: np.ndarray, x_ref: np.ndarray, inv_pos: np.ndarray, radius: np.ndarray,
-    margin: np.ndarray, z: np.ndarray, eta: np.ndarray,
-) -> int:
-    """An upper bound on the absolute post-box offsets of a chunk, in grid steps."""
-    disp = np.abs(final - x_ref[:, None, :])
-    if inc.shape[2]:
-        for d in np.flatnonzero(inv_pos >= 0):
-            disp[:, :, d] = np.abs(inc[:, :, :, inv_pos[d]].sum(axis=2))
-    reach = disp + radius[None] + margin + z
-    finite = np.isfinite(reach)
-    if not finite.any():
-        return 1
-    steps = np.max(np.where(finite, reach, 0.0) / eta)
-    return int(np.ceil(min(steps, 2.0**62))) + 3
-
-
-def _fitting_dtype(lo: int, hi: int, current: np.dtype) -> np.dtype:
-    for dtype in _OFFSET_DTYPES:
-        info = np.iinfo(dtype)
-        if info.min <= lo and hi <= info.max and np.dtype(dtype).itemsize >= np.dtype(current).itemsize:
-            return np.dtype(dtype)
-    raise ModelSizeError(f"post-box offsets {lo}..{hi} do not fit 32-bit integers")
-
-
-def build_symbolic_model(
-    sampled: SampledSystem,
-    grid: Grid,
-    inputs: np.ndarray,
-    construction: Construction,
-    *,
-    avoid_mask: np.ndarray | None = None,
-    progress: Progress | None = None,
-    chunk_pairs: int = 1 << 20,
-) -> SymbolicModel:
-    """Compute a :class:`SymbolicModel` chunk by chunk.
-
-    Parameters
-    ----------
-    sampled
-        ``S_tau``: the system, the sampling time and the integrator of the nominal
-        successors ``xi_{x,u}(tau)``.
-    grid, inputs
-        Abstract states and inputs.
-    construction
-        :class:`PaperConstruction` or :class:`GrowthBoundConstruction`.
-    avoid_mask
-        Boolean array over the grid: states given no outgoing transitions.
-    progress
-        Called as ``progress("abstraction", done, total)`` after each chunk.
-    chunk_pairs
-        Approximate number of (state, input) pairs per chunk.
-    """
-    start = time.perf_counter()
-    system = sampled.system
-    inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
-    n, M = grid.ndim, inputs.shape[0]
-    if system.state_dim != n or inputs.shape[1] != system.input_dim:
-        raise InvalidSetError(
-            f"grid dimension {n} / input dimension {inputs.shape[1]} do not match {system!r}"
-        )
-    if M == 0:
-        raise InvalidSetError("the input grid is empty")
-    N = grid.n_cells
-    rule, radius, z = covering(construction, grid, inputs, sampled)
-    margin_fn = construction.margin_for(sampled)
-    active = _active_states(grid, avoid_mask)
-    active_u8 = active.astype(np.uint8)
-    domain_sat, domain_sat_strides = _outside_domain_table(grid)
-    inv_pos = np.full(n, -1, dtype=np.int64)
-    for k, d in enumerate(system.translation_invariant):
-        inv_pos[d] = k
-    reduced = None
-    if system.translation_invariant:
-        reduced = _ReducedFlows.compute(sampled, grid, inputs, list(system.translation_invariant), margin_fn)
-
-    post = np.empty((N, M, 2, n), dtype=np.int8)
-    tally = _Tally(n)
-    first = np.ascontiguousarray(grid.first, dtype=float)
-    eta = np.ascontiguousarray(grid.eta, dtype=float)
-    shape = np.asarray(grid.shape, dtype=np.int64)
-    chunk_states = max(1, chunk_pairs // M)
-    for begin in range(0, N, chunk_states):
-        end = min(N, begin + chunk_states)
-        multi = np.ascontiguousarray(grid.multi_index(np.arange(begin, end, dtype=np.int64)))
-        if reduced is not None:
-            final, inc, margin, x_ref = reduced.final, reduced.inc, reduced.margin, reduced.x_rep
-            rep_row = reduced.rows(multi)
-        else:
-            final, inc, margin = _chunk_flows(sampled, grid, inputs, multi, margin_fn)
-            x_ref = grid.points_of_multi(multi)
-            rep_row = np.arange(end - begin, dtype=np.int64)
-        # Offsets are written straight into the compact storage: widen it first if they may not fit.
-        # Enabled boxes lie in the grid, so no offset exceeds its largest extent.
-        bound = min(_offset_bound(final, inc, x_ref, inv_pos, radius, margin, z, eta), max(grid.shape))
-        needed = _fitting_dtype(-bound, bound, post.dtype)
-        if needed != post.dtype:
-            log.info("widening post-box storage from %s to %s", post.dtype, needed)
-            post = post.astype(needed)
-        stats = np.empty((end - begin, 2 + 2 * n), dtype=np.int64)
-        run_split(
-            _posts.compute_post_boxes, end - begin,
-            multi, rep_row, active_u8[begin:end], final, inc, inv_pos, radius, margin,
-            0 if margin.shape[0] == 1 else 1,
-            first, eta, shape, rule, z, domain_sat, domain_sat_strides, post[begin:end], stats,
-            min_items=256,
-        )
-        tally.add(stats, post.dtype, bound)
-        if progress is not None:
-            progress("abstraction", end, N)
-    seconds = time.perf_counter() - start
-    model = SymbolicModel(grid, inputs, post, active, construction=construction, sampled=sampled,
-                          statistics=tally.result(), seconds=seconds)
-    log.info("built %r in %.2f s", model, seconds)
-    return model
-
-
-def _active_states(grid: Grid, avoid_mask: np.ndarray | None) -> np.ndarray:
-    """States with outgoing transitions: in D and not avoided (flat boolean array)."""
-    active = np.ones(grid.n_cells, dtype=bool) if grid.domain_mask is None else grid.domain_mask.reshape(-1).copy()
-    if avoid_mask is not None:
-        active &= ~np.asarray(avoid_mask, dtype=bool).reshape(-1)
-    return active
-
-
-def _outside_domain_table(grid: Grid) -> tuple[np.ndarray, np.ndarray]:
-    """Summed-area table of the grid points outside D (empty when D fills its bounding box)."""
-    if grid.domain_mask is None:
-        return np.zeros(0, dtype=np.int32), np.zeros(grid.ndim, dtype=np.int64)
-    outside = (~grid.domain_mask).astype(np.uint8).reshape(-1)
-    shape = np.asarray(grid.shape, dtype=np.int64)
-    return _fp.sat_serial(outside, np.asarray(grid.strides, dtype=np.int64), np.zeros_like(shape), shape, 256)
-
-
-class _Tally:
-    """Model statistics accumulated over chunks from the kernel's per-state figures."""
-
-    def __init__(self, n: int) -> None:
-        self.n = n
-        self.n_enabled = 0
-        self.n_transitions = 0
-        self.lower = np.full(n, np.iinfo(np.int64).max, dtype=np.int64)
-        self.upper = np.full(n, np.iinfo(np.int64).min, dtype=np.int64)
-
-    def add(self, stats: np.ndarray, dtype: np.dtype, bound: int) -> None:
-        n = self.n
-        info = np.iinfo(dtype)
-        if stats[:, 2:].min() < info.min or stats[:, 2:].max() > info.max:
-            raise ModelSizeError(f"internal error: post offsets exceed {dtype} (bound {bound})")
-        self.n_transitions += int(stats[:, 1].sum())
-        some = stats[:, 0] > 0
-        if some.any():
-            self.n_enabled += int(stats[:, 0].sum())
-            self.lower = np.minimum(self.lower, stats[some, 2 : 2 + n].min(axis=0))
-            self.upper = np.maximum(self.upper, stats[some, 2 + n :].max(axis=0))
-
-    def result(self) -> tuple[int, int, np.ndarray, np.ndarray]:
-        if self.n_enabled == 0:
-            return 0, self.n_transitions, np.zeros(self.n, dtype=np.int64), np.zeros(self.n, dtype=np.int64)
-        return self.n_enabled, self.n_transitions, self.lower, self.upper
-
-
-def _chunk_flows(
-    sampled: SampledSystem, grid: Grid, inputs: np.ndarray, multi: np.ndarray, margin_fn: IntegrationMargin
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Nominal successors of every (state, input) pair of a chunk ``(S, M, n)``, no increments, margins."""
-    S, M, n = multi.shape[0], inputs.shape[0], grid.ndim
-    x = grid.points_of_multi(multi)
-    x_pairs = np.repeat(x, M, axis=0)
-    u_pairs = np.tile(inputs, (S, 1))
-    final = sampled.post(x_pairs, u_pairs)
-    margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, final), dtype=float)
-    margin = margin.reshape(S, M, n) if margin.shape[0] == S * M else margin.reshape(1, 1, n).repeat(M, axis=1)
-    inc = np.zeros((S, M, 0, 0))
-    return np.ascontiguousarray(final.reshape(S, M, n)), inc, np.ascontiguousarray(margin)
-
-
-@dataclass
-class _ReducedFlows:
-    """Flows of a translation-invariant system, one per value of the other coordinates."""
-
-    final: np.ndarray  # (R, M, n)
-    inc: np.ndarray  # (R, M, K, n_inv)
-    margin: np.ndarray  # (R or 1, M, n)
-    x_rep: np.ndarray  # (R, n): the representative states integrated
-    other_dims: list[int]
-    other_strides: np.ndarray
-
-    @classmethod
-    def compute(cls, sampled, grid, inputs, invariant, margin_fn) -> "_ReducedFlows":
-        n, M = grid.ndim, inputs.shape[0]
-        other = [d for d in range(n) if d not in invariant]
-        other_shape = [grid.shape[d] for d in other]
-        R = int(np.prod(other_shape)) if other else 1
-        reduced_multi = np.zeros((R, n), dtype=np.int64)
-        if other:
-            mesh = np.meshgrid(*[np.arange(s) for s in other_shape], indexing="ij")
-            for k, d in enumerate(other):
-                reduced_multi[:, d] = mesh[k].ravel()
-        x = grid.points_of_multi(reduced_multi)
-        x_pairs = np.repeat(x, M, axis=0)
-        u_pairs = np.tile(inputs, (R, 1))
-        final, inc = sampled.post_increments(x_pairs, u_pairs)
-        margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, final), dtype=float)
-        margin = margin.reshape(R, M, n) if margin.shape[0] == R * M else margin.reshape(1, 1, n).repeat(M, axis=1)
-        strides = np.ones(len(other), dtype=np.int64)
-        for k in range(len(other) - 2, -1, -1):
-            strides[k] = strides[k + 1] * other_shape[k + 1]
-        return cls(
-            np.ascontiguousarray(final.reshape(R, M, n)),
-            np.ascontiguousarray(inc.reshape(R, M, inc.shape[1], inc.shape[2])),
-            np.ascontiguousarray(margin),
-            x,
-            other,
-            strides,
-        )
-
-    def rows(self, multi: np.ndarray) -> np.ndarray:
-        if not self.other_dims:
-            return np.zeros(multi.shape[0], dtype=np.int64)
-        return np.ascontiguousarray(multi[:, self.other_dims] @ self.other_strides)
+    return value is None or isinstance(value, (Box, BoxUnion, list, tuple))

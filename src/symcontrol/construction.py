@@ -18,12 +18,42 @@ import numpy as np
 from .bounds import DeltaFCBound
 from .errors import ArgumentTypeError, BoundError, InvalidSetError
 from .grid import Grid
-from .growth import GrowthBound, IntegrationMargin, NoMargin, default_margin
+from .growth import IntegrationMargin, NoMargin, default_margin
 from .kernels import posts as _posts
 from .quantization import Quantization
 from .system import SampledSystem
 
-__all__ = ["Cover", "PaperConstruction", "GrowthBoundConstruction", "Construction", "covering"]
+__all__ = ["Cover", "Covering", "PaperConstruction", "GrowthBoundConstruction", "Construction", "ScotsProfile",
+           "SCOTS", "covering"]
+
+
+@dataclass(frozen=True)
+class Covering:
+    """What the post kernel needs from a construction.
+
+    Attributes
+    ----------
+    rule
+        ``RULE_LATTICE``, ``RULE_EXACT_COVER`` or ``RULE_SCOTS`` of :mod:`symcontrol.kernels.posts`.
+    radius
+        Half-width of the post box per input ``(M, n)``, measurement error included;
+        ``None`` when the growth bound is evaluated per cell (``radii`` below).
+    z
+        SCOTS's padding of the box by the measurement error (``RULE_SCOTS`` only).
+    r0
+        Cell radius the growth bound starts from (eta/2 + measurement error).
+    radii
+        The growth bound itself when it depends on the cell (a :class:`~symcontrol.growth.Radii`).
+    pad
+        Added to the radius after the growth bound (the measurement error for the exact cover).
+    """
+
+    rule: int
+    radius: np.ndarray | None
+    z: np.ndarray
+    r0: np.ndarray
+    radii: object = None
+    pad: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -64,6 +94,27 @@ class PaperConstruction:
             )
         if not isinstance(self.quantization, Quantization):
             raise ArgumentTypeError(f"quantization must be a Quantization, got {type(self.quantization).__name__}")
+
+    def covering(self, grid: Grid, inputs: np.ndarray, tau: float) -> Covering:
+        """The lattice rule of S_qD with radius ``beta(theta, tau) + eta`` for every input."""
+        q = self.quantization
+        if not np.allclose(grid.eta, q.eta):
+            raise InvalidSetError(f"grid spacing {grid.eta.tolist()} differs from the quantization's eta={q.eta}")
+        if abs(q.tau - tau) > 1e-15 * max(1.0, q.tau):
+            raise InvalidSetError(f"sampling time {tau} differs from the quantization's tau={q.tau}")
+        n = grid.ndim
+        radius = np.full((inputs.shape[0], n), self.radius())
+        return Covering(_posts.RULE_LATTICE, radius, np.zeros(n), grid.eta / 2.0)
+
+    def measurement(self, eta: np.ndarray) -> np.ndarray:
+        """S_qD assumes exact measurements."""
+        return np.zeros_like(eta)
+
+    def parameters(self) -> dict:
+        q = self.quantization
+        return {"tau": q.tau, "eta": q.eta, "mu": q.mu, "theta": q.theta, "epsilon": q.epsilon,
+                "radius": self.radius(), "finite_inputs": self.finite_inputs,
+                "bound": self.bound.description}
 
     def radius(self) -> float:
         """``beta(theta, tau) + gamma(mu, tau) + eta`` (gamma dropped under Remark 4.2)."""
@@ -122,10 +173,10 @@ class GrowthBoundConstruction:
     name: str = field(default="growth-bound", init=False)
 
     def __post_init__(self) -> None:
-        if not isinstance(self.growth_bound, GrowthBound):
+        if not callable(getattr(self.growth_bound, "radii", None)):
             raise ArgumentTypeError(
-                f"growth_bound must be a GrowthBound, got {type(self.growth_bound).__name__}; "
-                "wrap a function r(r0, inputs, tau) as GrowthBound(r)"
+                f"growth_bound must be a GrowthBound, PointwiseGrowthBound or LocalGrowthBound, got "
+                f"{type(self.growth_bound).__name__}; wrap a function r(r0, inputs, tau) as GrowthBound(r)"
             )
         object.__setattr__(self, "cover", as_cover(self.cover))
 
@@ -149,28 +200,53 @@ class GrowthBoundConstruction:
             return self.integration_margin
         return NoMargin() if self.cover == Cover.SCOTS else default_margin(sampled)
 
+    def covering(self, grid: Grid, inputs: np.ndarray, tau: float) -> Covering:
+        """The exact cover of ``[xi - r - z, xi + r + z]`` with ``r`` the growth bound from radius
+        ``eta/2 + z``, or SCOTS's rule (box padded by ``z`` in the kernel)."""
+        z = self.measurement(grid.eta)
+        r0 = grid.eta / 2.0 + z
+        radii = self.growth_bound.radii(r0, inputs, tau)
+        rule = _posts.RULE_SCOTS if self.cover == Cover.SCOTS else _posts.RULE_EXACT_COVER
+        pad = np.zeros_like(z) if self.cover == Cover.SCOTS else z
+        if radii.per_input is None:
+            return Covering(rule, None, z if self.cover == Cover.SCOTS else np.zeros_like(z), r0, radii, pad)
+        radius = np.ascontiguousarray(radii.per_input + pad)
+        return Covering(rule, radius, z if self.cover == Cover.SCOTS else np.zeros_like(z), r0, radii, pad)
+
+    def parameters(self) -> dict:
+        return {"cover": self.cover.value, "growth_bound": self.growth_bound.description}
+
 
 Construction = PaperConstruction | GrowthBoundConstruction
 
 
-def covering(
-    construction: Construction, grid: Grid, inputs: np.ndarray, sampled: SampledSystem
-) -> tuple[int, np.ndarray, np.ndarray]:
-    """The kernel's covering rule, the radius per input ``(M, n)`` and SCOTS's padding ``z``."""
-    n, M = grid.ndim, inputs.shape[0]
-    if isinstance(construction, PaperConstruction):
-        q = construction.quantization
-        if not np.allclose(grid.eta, q.eta):
-            raise InvalidSetError(f"grid spacing {grid.eta.tolist()} differs from the quantization's eta={q.eta}")
-        if abs(q.tau - sampled.tau) > 1e-15 * max(1.0, q.tau):
-            raise InvalidSetError(f"sampling time {sampled.tau} differs from the quantization's tau={q.tau}")
-        radius = np.full((M, n), construction.radius())
-        return _posts.RULE_LATTICE, radius, np.zeros(n)
-    if isinstance(construction, GrowthBoundConstruction):
-        z = construction.measurement(grid.eta)
-        r0 = grid.eta / 2.0 + z
-        radius = construction.growth_bound(r0, inputs, sampled.tau)
-        if construction.cover == Cover.SCOTS:
-            return _posts.RULE_SCOTS, np.ascontiguousarray(radius), z
-        return _posts.RULE_EXACT_COVER, np.ascontiguousarray(radius + z), np.zeros(n)
-    raise InvalidSetError(f"unknown construction {construction!r}")
+def covering(construction: Construction, grid: Grid, inputs: np.ndarray, sampled: SampledSystem) -> Covering:
+    """The kernel's covering rule and radii for ``construction`` (each construction owns its rule)."""
+    if not hasattr(construction, "covering"):
+        raise ArgumentTypeError(f"unknown construction {construction!r}: it has no covering rule")
+    return construction.covering(grid, inputs, sampled.tau)
+
+
+@dataclass(frozen=True)
+class ScotsProfile:
+    """Everything that makes a model SCOTS v0.2's, in one named setting.
+
+    SCOTS rounds the grid with ``llround`` and ``eta/1e10``, pads post boxes by
+    a measurement error of ``eta/1e10`` and rounds their faces up
+    (:attr:`Cover.SCOTS`), integrates with RK4 of ``substeps`` steps and adds no
+    integration margin, avoids the cells whose centre lies in an obstacle grown
+    by ``eta/2 + 1e-10``, and reads targets and obstacles the same way in
+    synthesis (:attr:`~symcontrol.spec.Semantics.SCOTS`). Its examples use 10
+    substeps for the vehicle and 5 for the aircraft.
+    """
+
+    substeps: int = 10
+    name: str = field(default="scots", init=False)
+
+    def __post_init__(self) -> None:
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)) or self.substeps < 1:
+            raise InvalidSetError(f"the SCOTS profile needs an integer number of RK4 substeps >= 1, got {self.substeps!r}")
+
+
+#: SCOTS v0.2's conventions with its vehicle example's 10 RK4 substeps.
+SCOTS = ScotsProfile()

@@ -148,7 +148,7 @@ def run_vehicle_demo(
     controller = simulated.concrete_controller()
     after = config.steps_after_arrival if simulated.spec.kind == "reach-and-stay" else None
     trajectory = simulate(
-        system, controller, x0, tau=config.tau, max_steps=config.max_steps,
+        system, controller, x0, max_steps=config.max_steps,
         target=vehicle.TARGET, steps_after_arrival=after,
     )
     summary = {
@@ -181,14 +181,14 @@ def run_vehicle_demo(
 
 def _run_summary(config: VehicleDemoConfig, semantics, model: SymbolicModel, watch: Stopwatch) -> dict:
     """Parameters, model sizes and timings."""
-    q = model.construction.quantization if config.construction == "paper" else None
+    paper = config.construction == "paper"
     return {
         "construction": config.construction,
         "spec": config.spec,
         "semantics": semantics.value,
         "eta": config.eta,
-        "theta": None if q is None else q.theta,
-        "epsilon": None if q is None else q.epsilon,
+        "theta": model.parameters["theta"] if paper else None,
+        "epsilon": model.parameters["epsilon"] if paper else None,
         "tau": config.tau,
         "mu": config.mu,
         "x0": list(config.x0),

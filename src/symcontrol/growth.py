@@ -41,6 +41,8 @@ from .system import RK4, SampledSystem
 
 __all__ = [
     "GrowthBound",
+    "PointwiseGrowthBound",
+    "Radii",
     "IntegrationMargin",
     "NoMargin",
     "AbsoluteMargin",
@@ -50,6 +52,20 @@ __all__ = [
 ]
 
 RadiusFunction = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
+
+
+@dataclass(frozen=True)
+class Radii:
+    """How a growth bound reaches the post kernel: exactly one field is set.
+
+    ``per_input``: radii ``(M, n)`` shared by every cell; ``per_chunk``: a function
+    of the cell centres of a chunk ``(S, n)`` returning ``(S, M, n)``; ``pointwise``:
+    the user's ``r(x_c, r0, u, tau)``, compiled into the kernel.
+    """
+
+    per_input: np.ndarray | None = None
+    per_chunk: Callable[[np.ndarray], np.ndarray] | None = None
+    pointwise: Callable | None = None
 
 
 class GrowthBound:
@@ -94,18 +110,31 @@ class GrowthBound:
     def __repr__(self) -> str:
         return f"GrowthBound({self.description})"
 
+    def radii(self, r0: np.ndarray, inputs: np.ndarray, tau: float) -> Radii:
+        """The radii per input, once for all cells."""
+        return Radii(per_input=self(r0, inputs, tau))
+
     @classmethod
     def metzler(
         cls,
         L: np.ndarray | Callable[[np.ndarray], np.ndarray],
         w: np.ndarray | None = None,
+        *,
+        substeps: int | None = None,
     ) -> "GrowthBound":
         """Linear growth bound ``r(tau) = e^{L(u) tau} r0 + int_0^tau e^{L(u) s} w ds``.
 
         ``L`` is a constant Metzler matrix or a function of one input returning one.
-        Both terms come from one matrix exponential of ``[[L, w], [0, 0]] tau``.
+        By default both terms come from one matrix exponential of
+        ``[[L, w], [0, 0]] tau``. ``substeps=k`` instead integrates the ODE
+        ``r' = L(u) r + w`` from ``r0`` by RK4 with ``k`` steps, in the arithmetic of
+        SCOTS's examples (``radius_post``), which makes SCOTS's models reproducible;
+        RK4's truncation error is then not bounded.
         """
         from scipy.linalg import expm
+
+        if substeps is not None and (isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1):
+            raise BoundError(f"substeps must be an integer >= 1, got {substeps!r}")
 
         def radius(r0, inputs, tau):
             n = r0.shape[0]
@@ -113,12 +142,10 @@ class GrowthBound:
             out = np.empty((inputs.shape[0], n))
             cache: dict[bytes, np.ndarray] = {}
             for j, u in enumerate(inputs):
-                Lu = np.asarray(L(u) if callable(L) else L, dtype=float)
-                if Lu.shape != (n, n):
-                    raise BoundError(f"Metzler matrix must have shape ({n}, {n}), got {Lu.shape}")
-                off = Lu - np.diag(np.diag(Lu))
-                if np.any(off < 0):
-                    raise BoundError(f"growth-bound matrix L must be Metzler (off-diagonal >= 0), got {Lu.tolist()}")
+                Lu = _metzler_matrix(L, u, n)
+                if substeps is not None:
+                    out[j] = _rk4_linear(Lu, ww, r0, tau, int(substeps))
+                    continue
                 key = Lu.tobytes()
                 if key not in cache:
                     aug = np.zeros((n + 1, n + 1))
@@ -129,7 +156,8 @@ class GrowthBound:
                 out[j] = E[:n, :n] @ r0 + E[:n, n]
             return out
 
-        return cls(radius, description="Metzler linear growth bound")
+        how = "matrix exponential" if substeps is None else f"RK4 with {substeps} substeps"
+        return cls(radius, description=f"Metzler linear growth bound ({how})")
 
     @classmethod
     def from_delta_fc(cls, bound: DeltaFCBound, *, mu: float | None = None) -> "GrowthBound":
@@ -146,6 +174,69 @@ class GrowthBound:
             return np.full((inputs.shape[0], r0.shape[0]), value)
 
         return cls(radius, description=f"from delta-FC bound ({bound.description})")
+
+
+def _metzler_matrix(L, u: np.ndarray, n: int) -> np.ndarray:
+    Lu = np.asarray(L(u) if callable(L) else L, dtype=float)
+    if Lu.shape != (n, n):
+        raise BoundError(f"Metzler matrix must have shape ({n}, {n}), got {Lu.shape}")
+    off = Lu - np.diag(np.diag(Lu))
+    if np.any(off < 0):
+        raise BoundError(f"growth-bound matrix L must be Metzler (off-diagonal >= 0), got {Lu.tolist()}")
+    return Lu
+
+
+def _rk4_linear(L: np.ndarray, w: np.ndarray, r0: np.ndarray, tau: float, substeps: int) -> np.ndarray:
+    """``r' = L r + w`` by RK4, in the operation order of SCOTS's ``runge_kutta_fixed4``."""
+    h = tau / substeps
+    r = np.array(r0, dtype=float)
+    n = r.shape[0]
+
+    def rhs(y):
+        out = np.empty(n)
+        for i in range(n):
+            total = 0.0
+            for k in range(n):
+                total = total + L[i, k] * y[k]
+            out[i] = total + w[i]
+        return out
+
+    for _ in range(substeps):
+        k0 = rhs(r)
+        k1 = rhs(r + h / 2 * k0)
+        k2 = rhs(r + h / 2 * k1)
+        k3 = rhs(r + h * k2)
+        r = r + (h / 6) * (k0 + 2 * k1 + 2 * k2 + k3)
+    return r
+
+
+class PointwiseGrowthBound:
+    """A growth bound that depends on the cell: ``r(x_c, r0, u, tau)``, SCOTS's ``radius_post``.
+
+    ``r`` is plain Python for one cell centre ``x_c``, cell radius ``r0`` and input
+    ``u`` (each indexable), returning ``n`` numbers; symcontrol compiles it into the
+    post kernel (no Python call per pair). Local bounds are much tighter than
+    global ones for nonlinear systems.
+
+    Examples
+    --------
+    >>> import math
+    >>> def r(x_c, r0, u, tau):          # x' = -x^3 + u contracts more where |x| is large
+    ...     return (r0[0] * math.exp(-3.0 * max(abs(x_c[0]) - r0[0], 0.0) ** 2 * tau),)
+    >>> gb = PointwiseGrowthBound(r)
+    """
+
+    def __init__(self, func: Callable, *, description: str = "") -> None:
+        if not callable(func):
+            raise BoundError(f"a pointwise growth bound must be a function r(x_c, r0, u, tau), got {func!r}")
+        self.func = func
+        self.description = description or f"pointwise growth bound {getattr(func, '__name__', 'r')}"
+
+    def radii(self, r0: np.ndarray, inputs: np.ndarray, tau: float) -> Radii:
+        return Radii(pointwise=self.func)
+
+    def __repr__(self) -> str:
+        return f"PointwiseGrowthBound({self.description})"
 
 
 class IntegrationMargin(Protocol):

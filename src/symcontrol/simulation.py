@@ -91,7 +91,6 @@ def simulate(
     controller: ConcreteController,
     x0: Sequence[float],
     *,
-    tau: float | None = None,
     max_steps: int = 10_000,
     target: SetLike | None = None,
     steps_after_arrival: int | None = None,
@@ -108,10 +107,8 @@ def simulate(
         A :class:`~symcontrol.controller.ConcreteController` (a
         :class:`~symcontrol.synthesis.SynthesisResult` is refined first).
     x0
-        Initial state.
-    tau
-        Sampling time; defaults to the one the controller was synthesized for, and
-        must equal it when given (the guarantee holds at that sampling time only).
+        Initial state. The sampling time is the model's own ``tau`` (the guarantee
+        holds at that sampling time only).
     max_steps
         Upper bound on the number of sampling periods.
     target
@@ -146,7 +143,7 @@ def simulate(
     ([0.2, 1.2, 2.2, 3.2, 4.2, 4.2, 4.2, 4.2], 4, 'stayed-after-arrival')
     """
     controller = _as_controller(controller)
-    tau = _sampling_time(controller, tau)
+    tau = _sampling_time(controller)
     x = _initial_state(system, x0)
     for name, value, least in (("max_steps", max_steps, 0), ("dense_points", dense_points, 1),
                                ("steps_after_arrival", steps_after_arrival, 0)):
@@ -210,20 +207,12 @@ def _as_controller(controller) -> ConcreteController:
     raise ArgumentTypeError(f"simulate needs a ConcreteController (or a SynthesisResult), got {type(controller).__name__}")
 
 
-def _sampling_time(controller: ConcreteController, tau: float | None) -> float:
-    sampled = controller.model.sampled
-    own = None if sampled is None else sampled.tau
+def _sampling_time(controller: ConcreteController) -> float:
+    """tau lives on the model: the controller's guarantee holds for that sampling time only."""
+    tau = controller.model.tau
     if tau is None:
-        if own is None:
-            raise InvalidSetError("this controller's model has no sampling time: pass tau=...")
-        return own
-    tau = float(tau)
-    if not (np.isfinite(tau) and tau > 0):
-        raise InvalidSetError(f"the sampling time tau must be positive, got {tau}")
-    if own is not None and abs(tau - own) > 1e-12 * own:
-        raise InvalidSetError(
-            f"the controller was synthesized for tau={own}; simulating it with tau={tau} would void its guarantee"
-        )
+        raise InvalidSetError("this controller's model has no sampling time (it was made from bare boxes): "
+                              "build it with a construction, which records tau")
     return tau
 
 

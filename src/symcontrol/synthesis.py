@@ -43,6 +43,7 @@ Examples
 
 from __future__ import annotations
 
+import enum
 import logging
 import math
 import time
@@ -53,15 +54,36 @@ import numpy as np
 
 from .abstraction import SymbolicModel
 from .errors import ArgumentTypeError, SpecificationError
+from .kernels import counters as _ct
 from .kernels import fixpoint as _fp
 from .kernels.threads import run_split
 from .spec import CellSpec, Semantics, Specification
 
-__all__ = ["SynthesisResult", "synthesize"]
+__all__ = ["SynthesisKernel", "SynthesisResult", "synthesize"]
 
 log = logging.getLogger(__name__)
 
 Progress = Callable[[str, float, float | None], None]
+
+
+class SynthesisKernel(str, enum.Enum):
+    """How :func:`synthesize` evaluates the fixed points (same results, different cost).
+
+    ``FRONTIER``
+        Each iteration re-tests the states whose boxes can reach a changed cell,
+        with summed-area-table box tests: cost per iteration ~ candidates x inputs,
+        whatever the box size.
+    ``COUNTERS``
+        Predecessor counters: each transition is touched at most once, whatever
+        the number of iterations; predecessors come from a CSR table when it fits
+        :data:`CSR_BUDGET_BYTES`, else from scanning windows of states.
+    ``AUTO``
+        Choose per model (:func:`choose_kernel`).
+    """
+
+    AUTO = "auto"
+    FRONTIER = "frontier"
+    COUNTERS = "counters"
 
 
 @dataclass
@@ -137,6 +159,7 @@ def synthesize(
     spec: Specification,
     *,
     semantics: Semantics | str = Semantics.GUARANTEED,
+    solver: SynthesisKernel | str = SynthesisKernel.AUTO,
     progress: Progress | None = None,
 ) -> SynthesisResult:
     """Synthesize a controller for ``spec`` on ``model`` by fixed points.
@@ -150,6 +173,11 @@ def synthesize(
         :class:`~symcontrol.spec.ReachAvoid` or :class:`~symcontrol.spec.ReachAndStay`.
     semantics
         How the specification's sets become abstract states (:mod:`symcontrol.spec`).
+    solver
+        A :class:`SynthesisKernel` (or its value): the frontier solver, predecessor
+        counters, or ``AUTO`` (chosen per model by :func:`choose_kernel`). The
+        results are the same; ``statistics["synthesis_kernel"]`` says which ran and
+        ``statistics["work"]`` how many elementary steps it took.
     progress
         Called as ``progress("synthesis", iteration, None)``.
 
@@ -176,12 +204,13 @@ def synthesize(
         raise ArgumentTypeError(
             f"synthesize needs a specification (Safety, Reach, ReachAvoid, ReachAndStay), got {type(spec).__name__}"
         )
+    kernel = _as_kernel(solver)
     start = time.perf_counter()
     cells = spec.cells(model.grid, semantics, measurement_error=model.measurement_error)
-    solver = _Solver(model, progress)
     safe = cells.safe
     # States that can take part in Cpre: safe, and with outgoing transitions (in D, not avoided).
     controllable = safe & model.active
+    solver = _make_solver(model, kernel, controllable, progress)
     if cells.kind == "safety":
         winning, value, control, stay = solver.safety(controllable)
     elif cells.kind in ("reach", "reach-avoid"):
@@ -201,6 +230,7 @@ def synthesize(
         "n_target_cells": n_target,
         "n_safe_cells": int(safe.sum()),
         "max_value": int(value.max()) if n_win else -1,
+        **solver.statistics(),
     }
     n_steered = n_win if cells.target is None else n_win - int((winning & cells.target).sum())
     stats["n_winning_outside_target"] = n_steered
@@ -244,7 +274,14 @@ def _split_shape(shape: np.ndarray, axis: int) -> tuple[int, int, int]:
 
 
 class _Solver:
-    """Fixed points on a model's post boxes, frontier by frontier."""
+    """Fixed points on a model's post boxes, frontier by frontier (:data:`SynthesisKernel.FRONTIER`).
+
+    The specification-level methods (:meth:`safety`, :meth:`reach_avoid`,
+    :meth:`reach_and_stay`) are written with two primitives, :meth:`attractor`
+    and :meth:`invariant`; :class:`_CounterSolver` replaces only those.
+    """
+
+    kernel = SynthesisKernel.FRONTIER
 
     def __init__(self, model: SymbolicModel, progress: Progress | None) -> None:
         self.model = model
@@ -258,6 +295,11 @@ class _Solver:
         self.progress = progress
         self.iterations = 0
         self.rounds = 0
+        #: Elementary steps: box tests (an upper bound: candidates x inputs) plus region cells swept.
+        self.work = 0
+
+    def statistics(self) -> dict:
+        return {"synthesis_kernel": self.kernel.value, "work": int(self.work)}
 
     # -- building blocks ----------------------------------------------------------------------
     def _candidates(self, frontier: np.ndarray, flag: np.ndarray) -> np.ndarray:
@@ -266,6 +308,7 @@ class _Solver:
         origin, ext = _fp.region_bounds(frontier, self.strides, self.grid_shape,
                                         np.minimum(-self.reach_hi, 0), np.maximum(-self.reach_lo, 0))
         cells = math.prod(int(v) for v in ext)
+        self.work += cells
         if cells < _PARALLEL_CELLS:
             return _fp.candidates_serial(frontier, self.strides, origin, ext, self.reach_lo, self.reach_hi,
                                          flag, _CHUNK)
@@ -295,13 +338,14 @@ class _Solver:
         """Per candidate, an input whose post box holds no bad cell, or -1."""
         origin, ext = _fp.region_bounds(cands, self.strides, self.grid_shape, self.reach_lo, self.reach_hi)
         sat, sat_strides = self._sat(bad, origin, ext)
+        self.work += sat.size + cands.shape[0] * self.post.shape[1]
         out = np.empty(cands.shape[0], dtype=np.int32)
         run_split(_fp.check_states, cands.shape[0],
                   cands, self.post, self.strides, sat, sat_strides, origin, bad, prefer, out, min_items=256)
         return out
 
-    def _tick(self) -> None:
-        self.iterations += 1
+    def _tick(self, count: int = 1) -> None:
+        self.iterations += count
         if self.progress is not None:
             self.progress("synthesis", self.iterations, None)
 
@@ -396,3 +440,141 @@ class _Solver:
             eligible = (eligible_mask & (bad == 1)).astype(np.uint8)
             base = self.attractor(bad, eligible, value, control, stay, base) + 1
         return bad == 0, value, control, stays
+
+
+class _CounterSolver(_Solver):
+    """The same fixed points with predecessor counters (:data:`SynthesisKernel.COUNTERS`).
+
+    Every call of a primitive counts, for each pair of a live state, the bad cells
+    of its box with one summed-area table of the whole grid; then the compiled
+    queue (:mod:`symcontrol.kernels.counters`) flips cells and updates the
+    counters of their predecessor pairs, each transition at most once.
+    ``predecessors`` is ``"csr"`` (a table built on first use over the
+    ``controllable`` states) or ``"window-scan"``.
+    """
+
+    kernel = SynthesisKernel.COUNTERS
+
+    def __init__(self, model: SymbolicModel, progress: Progress | None, controllable: np.ndarray,
+                 predecessors: str) -> None:
+        super().__init__(model, progress)
+        self.controllable = controllable
+        self.predecessors = predecessors
+        self.M = model.n_inputs
+        self.cap = int(_ct.largest_volume(model.post))
+        # Dense over pairs (p = s * M + j), written only for live states' enabled pairs.
+        self.counters = np.empty(self.N * self.M, dtype=_counter_dtype(self.cap))
+        self.n_good = np.empty(self.N, dtype=_counter_dtype(self.M))
+        self.csr: tuple[np.ndarray, np.ndarray] | None = None
+
+    def statistics(self) -> dict:
+        return {**super().statistics(), "predecessors": self.predecessors}
+
+    def _csr(self) -> tuple[np.ndarray, np.ndarray]:
+        """Predecessor pairs of the controllable cells among the controllable states' pairs."""
+        if self.csr is None:
+            listed = self.controllable.astype(np.uint8)
+            flat_lo = int(self.reach_lo @ self.strides)
+            flat_hi = int(self.reach_hi @ self.strides)
+            offsets = np.zeros(self.N + 1, dtype=np.int64)
+            run_split(_ct.csr_count, self.N, self.post, self.strides, listed, flat_lo, flat_hi, offsets,
+                      min_items=4096)
+            np.cumsum(offsets, out=offsets)
+            entries = np.empty(int(offsets[-1]), dtype=_pair_id_dtype(self.N * self.M))
+            run_split(_ct.csr_fill, self.N, self.post, self.strides, listed, flat_lo, flat_hi, offsets, entries,
+                      min_items=4096)
+            self.work += 2 * entries.size
+            self.csr = offsets, entries
+        return self.csr
+
+    def _count(self, live: np.ndarray, bad: np.ndarray, cap: int) -> tuple[np.ndarray, np.ndarray]:
+        """Live states and, per live state, its first input with no bad cell (or -1);
+        ``counters`` and ``n_good`` are filled for them."""
+        states = np.flatnonzero(live).astype(np.int64)
+        sat, sat_strides = self._sat(bad, np.zeros(self.n, dtype=np.int64), self.grid_shape)
+        first = np.empty(states.size, dtype=np.int32)
+        run_split(_ct.count_bad, states.size, states, self.post, self.strides, sat, sat_strides, cap,
+                  self.counters, self.n_good, first, min_items=256)
+        self.work += sat.size + states.size * self.M
+        return states, first
+
+    def _propagate(self, reach: bool, queue, tail, level, live, bad, value, control) -> int:
+        if self.predecessors == "csr":
+            offsets, entries = self._csr()
+            tail, level, visited = _ct.propagate_csr(reach, queue, tail, level, offsets, entries, self.M,
+                                                     self.counters, self.n_good, live, bad, value, control)
+        else:
+            tail, level, visited = _ct.propagate_scan(reach, queue, tail, level, self.post, self.strides,
+                                                      self.grid_shape, self.reach_lo, self.reach_hi,
+                                                      self.counters, self.n_good, live, bad, value, control)
+        self.work += visited
+        return level
+
+    def attractor(self, bad, eligible, value, control, frontier, start_value) -> int:
+        states, first = self._count(eligible, bad, self.cap)
+        won = first >= 0
+        queue = np.empty(states.size, dtype=np.int64)
+        tail = int(won.sum())
+        if tail == 0:
+            return start_value
+        queue[:tail] = states[won]
+        bad[queue[:tail]] = 0
+        eligible[queue[:tail]] = 0
+        value[queue[:tail]] = start_value + 1
+        control[queue[:tail]] = first[won]
+        last = self._propagate(True, queue, tail, start_value + 1, eligible, bad, value, control)
+        self._tick(last - start_value)
+        return last
+
+    def invariant(self, member, bad, control) -> None:
+        states, _ = self._count(member, bad, 1)
+        self._tick()
+        removed = states[self.n_good[states] == 0]
+        member[removed] = 0
+        bad[removed] = 1
+        control[removed] = -1
+        queue = np.empty(states.size, dtype=np.int64)
+        queue[: removed.size] = removed
+        if removed.size:
+            self._propagate(False, queue, removed.size, 0, member, bad, _NO_VALUES, control)
+        survivors = np.flatnonzero(member).astype(np.int64)
+        run_split(_ct.pick_good, survivors.size, survivors, self.post, self.counters, control, min_items=4096)
+
+
+#: Largest CSR table of predecessor pairs the counter solver builds, in bytes (4 or 8 per
+#: transition); above it, predecessors are found by scanning windows of states.
+CSR_BUDGET_BYTES = 1 << 30
+
+#: Stands for the value array where a kernel writes none (greatest fixed points).
+_NO_VALUES = np.empty(0, dtype=np.int32)
+
+
+def _counter_dtype(largest: int) -> np.dtype:
+    """Smallest unsigned type holding ``0 .. largest``."""
+    for dtype in (np.uint8, np.uint16, np.uint32):
+        if largest <= np.iinfo(dtype).max:
+            return np.dtype(dtype)
+    return np.dtype(np.uint64)
+
+
+def _pair_id_dtype(n_pairs: int) -> np.dtype:
+    return np.dtype(np.int32 if n_pairs <= np.iinfo(np.int32).max else np.int64)
+
+
+def _as_kernel(value: SynthesisKernel | str) -> SynthesisKernel:
+    try:
+        return SynthesisKernel(value)
+    except ValueError:
+        names = ", ".join(repr(k.value) for k in SynthesisKernel)
+        raise ArgumentTypeError(f"solver must be a SynthesisKernel ({names}), got {value!r}") from None
+
+
+def _make_solver(model: SymbolicModel, kernel: SynthesisKernel, controllable: np.ndarray,
+                 progress: Progress | None) -> _Solver:
+    if kernel == SynthesisKernel.AUTO:
+        kernel = SynthesisKernel.FRONTIER
+    if kernel == SynthesisKernel.FRONTIER:
+        return _Solver(model, progress)
+    csr_bytes = model.n_transitions * _pair_id_dtype(model.grid.n_cells * model.n_inputs).itemsize
+    predecessors = "csr" if csr_bytes <= CSR_BUDGET_BYTES else "window-scan"
+    return _CounterSolver(model, progress, controllable, predecessors)

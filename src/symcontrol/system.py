@@ -1,9 +1,19 @@
 """Control systems (Definition 2.1) and their sampled-data systems S_tau (Section 4).
 
 A :class:`ControlSystem` is ``Sigma = (R^n, U, U, f)`` with ``x' = f(x, u)``.
-Its right-hand side is *vectorized*: ``f(x, u)`` takes ``x`` of shape
-``(P, n)`` and ``u`` of shape ``(P, m)`` (P state-input pairs) and returns the
-derivatives, shape ``(P, n)``.
+Its right-hand side comes in one of two typed forms:
+
+* a plain function ``f(x, u)`` for **one** state and **one** input (the default):
+  ``x`` and ``u`` are indexable, ``f`` returns ``n`` numbers, and it may use
+  ``math`` or ``numpy`` functions and ``if`` on the input (mode switches).
+  symcontrol compiles it with numba: the abstraction integrates it with no
+  Python call per (cell, input) pair, and terms that depend only on the input
+  are computed once per input (:mod:`symcontrol.tracing`);
+* :class:`Vectorized` ``(rhs)``: numpy code over arrays, ``x`` of shape
+  ``(P, n)`` and ``u`` of shape ``(P, m)`` returning ``(P, n)``.
+
+Either way :attr:`ControlSystem.rhs` is the vectorized form (compiled for a
+pointwise ``f``), which simulation and the reference integrators use.
 
 :meth:`ControlSystem.sampled` gives the sampled-data system ``S_tau`` whose
 transitions are ``x -> xi_{x,u}(tau)`` for inputs held constant over ``tau``.
@@ -17,6 +27,8 @@ How ``xi`` is computed is chosen by an integrator object:
   floating-point rounding.
 * :class:`SolveIVP` -- scipy's adaptive ``solve_ivp`` for accurate reference
   runs; its error is controlled by ``rtol``/``atol`` but not bounded rigorously.
+* :class:`CompiledFlow` -- the user's own ``post(x, u, tau)`` for one state, SCOTS's
+  ``system_post``; compiled into the abstraction kernel and taken as exact.
 
 Translation invariance: if ``f`` does not depend on some coordinates
 (``translation_invariant=(0, 1)`` for a vehicle's position), then
@@ -29,7 +41,9 @@ Examples
 --------
 >>> import numpy as np
 >>> from symcontrol import ControlSystem, RK4, Box
->>> sys = ControlSystem(lambda x, u: u, 1, 1, input_set=Box([-1], [1]), translation_invariant=(0,))
+>>> def f(x, u):
+...     return (u[0],)
+>>> sys = ControlSystem(f, 1, 1, input_set=Box([-1], [1]))
 >>> S = sys.sampled(0.5, integrator=RK4(4))
 >>> S.post(np.array([[1.0]]), np.array([[0.5]])).tolist()
 [[1.25]]
@@ -47,6 +61,8 @@ from .sets import SetLike, as_union, sample_points
 
 __all__ = [
     "ControlSystem",
+    "Vectorized",
+    "CompiledFlow",
     "SampledSystem",
     "Integrator",
     "RK4",
@@ -58,14 +74,52 @@ RightHandSide = Callable[[np.ndarray, np.ndarray], np.ndarray]
 FlowFunction = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
 
 
+@dataclass(frozen=True)
+class Vectorized:
+    """Marks a right-hand side written in numpy over arrays: ``rhs(x (P, n), u (P, m)) -> (P, n)``."""
+
+    rhs: RightHandSide
+
+    def __post_init__(self) -> None:
+        if not callable(self.rhs):
+            raise ArgumentTypeError(f"Vectorized needs a function rhs(x, u), got {type(self.rhs).__name__}")
+
+
+class _CompiledBatch:
+    """The vectorized view of a pointwise function, compiled on first use (and cached on disk)."""
+
+    def __init__(self, func: Callable, state_dim: int) -> None:
+        self.func = func
+        self.state_dim = state_dim
+        self._kernel = None
+
+    def __call__(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        if self._kernel is None:
+            from numba import njit
+
+            from .kernels.generated import load_module
+            from .kernels.templates import BATCH_SOURCE, HEADER
+
+            module = load_module(HEADER + BATCH_SOURCE, {"f": njit(self.func)})
+            self._kernel = module.rhs_batch
+        x = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
+        u = np.ascontiguousarray(np.atleast_2d(u), dtype=float)
+        if u.shape[0] == 1 and x.shape[0] > 1:
+            u = np.ascontiguousarray(np.broadcast_to(u, (x.shape[0], u.shape[1])))
+        out = np.empty((x.shape[0], self.state_dim))
+        self._kernel(x, u, out)
+        return out
+
+
 class ControlSystem:
     """A control system ``x' = f(x, u)`` (Definition 2.1).
 
     Parameters
     ----------
     rhs
-        Vectorized right-hand side ``f(x, u) -> dx/dt`` on arrays of shape ``(P, n)``
-        and ``(P, m)``.
+        The right-hand side: a plain function ``f(x, u)`` for one state and one
+        input returning ``n`` numbers (compiled by numba), or :class:`Vectorized`
+        numpy code over arrays.
     state_dim, input_dim
         ``n`` and ``m``.
     input_set
@@ -91,12 +145,18 @@ class ControlSystem:
         translation_invariant: Sequence[int] = (),
         name: str = "system",
     ) -> None:
-        if not callable(rhs):
-            raise ArgumentTypeError(f"rhs must be a function f(x, u), got {type(rhs).__name__}")
         for label, value in (("state_dim", state_dim), ("input_dim", input_dim)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise InvalidSetError(f"{label} must be an integer >= 1, got {value!r}")
-        self.rhs = rhs
+        if isinstance(rhs, Vectorized):
+            self.pointwise = None
+            self.rhs = rhs.rhs
+        elif callable(rhs):
+            #: The user's function for one state and one input (``None`` for a vectorized system).
+            self.pointwise = getattr(rhs, "py_func", rhs)
+            self.rhs = _CompiledBatch(self.pointwise, int(state_dim))
+        else:
+            raise ArgumentTypeError(f"rhs must be a function f(x, u) or Vectorized(rhs), got {type(rhs).__name__}")
         self.state_dim = int(state_dim)
         self.input_dim = int(input_dim)
         self.input_set = None if input_set is None else as_union(input_set)
@@ -140,6 +200,22 @@ class ControlSystem:
         rng = np.random.default_rng(0)
         x = rng.normal(size=(3, self.state_dim))
         u = self._probe_inputs(3, rng)
+        if self.pointwise is not None:
+            # Called as plain Python: nothing is compiled until the system is used.
+            try:
+                out = np.asarray([np.asarray(self.pointwise(x[p], u[p]), dtype=float).reshape(-1)
+                                  for p in range(3)])
+            except (TypeError, ValueError, IndexError) as exc:
+                raise InvalidSetError(
+                    f"f of {self.name!r} must map one state (length {self.state_dim}) and one input "
+                    f"(length {self.input_dim}) to {self.state_dim} numbers; calling it failed: {exc}"
+                ) from exc
+            if out.shape != (3, self.state_dim):
+                raise InvalidSetError(
+                    f"f of {self.name!r} must return {self.state_dim} numbers for one state and one input, "
+                    f"returned {out.shape[1]}"
+                )
+            return
         out = np.asarray(self.rhs(x, u))
         if out.shape != (3, self.state_dim):
             raise InvalidSetError(
@@ -151,7 +227,7 @@ class ControlSystem:
         rng = np.random.default_rng(12345)
         x = rng.normal(scale=5.0, size=(64, self.state_dim))
         u = self._probe_inputs(64, rng)
-        base = np.asarray(self.rhs(x, u))
+        base = np.asarray(self.rhs(x, u))  # compiles a pointwise f: the hint is only for the numpy path
         for d in self.translation_invariant:
             shifted = x.copy()
             shifted[:, d] += rng.normal(scale=7.0, size=64)
@@ -301,6 +377,49 @@ class SolveIVP:
                 raise BoundError(f"solve_ivp failed on {system.name!r}: {sol.message}")
             out[start : start + p] = sol.y.reshape(p, n, len(times)).transpose(0, 2, 1)
         return out
+
+
+class CompiledFlow:
+    """The user's own flow ``post(x, u, tau)`` for one state and one input (SCOTS's ``system_post``).
+
+    ``post`` is plain Python returning ``n`` numbers; it is compiled by numba into
+    the abstraction kernel. symcontrol takes it as exact (no integration margin):
+    pass ``integration_margin=`` to the construction when it is not.
+    """
+
+    exact = True
+
+    def __init__(self, post: Callable) -> None:
+        if not callable(post):
+            raise ArgumentTypeError(f"CompiledFlow needs a function post(x, u, tau), got {type(post).__name__}")
+        self.post = getattr(post, "py_func", post)
+        self._batch: dict[float, _CompiledBatch] = {}
+
+    def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
+        t = float(t)
+        if t not in self._batch:
+            post = self.post
+            self._batch[t] = _CompiledBatch(_bind_time(post, t), system.state_dim)
+        return self._batch[t](x, u)
+
+    def increments(self, system, x, u, t, dims):
+        final = self.flow(system, x, u, t)
+        inc = (final[:, list(dims)] - np.asarray(x)[:, list(dims)])[:, None, :]
+        return final, inc
+
+    def __repr__(self) -> str:
+        return f"CompiledFlow({getattr(self.post, '__name__', 'post')})"
+
+
+def _bind_time(post: Callable, t: float) -> Callable:
+    from numba import njit
+
+    compiled = njit(post)
+
+    def at_time(x, u):
+        return compiled(x, u, t)
+
+    return at_time
 
 
 class SampledSystem:

@@ -136,87 +136,106 @@ def _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, 
     n = states_multi.shape[1]
     K = inc.shape[2]
     row = rep_row[p]
-    n_enabled = 0
-    n_succ = 0
-    for d in range(n):
-        state_stats[p, 2 + d] = 0
-        state_stats[p, 2 + n + d] = 0
     mrow = row * margin_rows
+    xi = np.empty(n)
+    r = np.empty(n)
+    begin_state(p, state_stats, n)
     for j in range(M):
         enabled = active[p] != 0
         if enabled:
             for d in range(n):
-                i_d = states_multi[p, d]
-                x_c = first[d] + i_d * eta[d]
                 pos = inv_pos[d]
                 if pos >= 0:
-                    xi = x_c
+                    value = first[d] + states_multi[p, d] * eta[d]
                     for k in range(K):
-                        xi = xi + inc[row, j, k, pos]
+                        value = value + inc[row, j, k, pos]
+                    xi[d] = value
                 else:
-                    xi = final[row, j, d]
-                r = radius[j, d] + margin[mrow, j, d]
-                if not (math.isfinite(xi) and math.isfinite(r)):
-                    enabled = False
-                    break
-                if rule == RULE_LATTICE or rule == RULE_EXACT_COVER:
-                    disp = xi - x_c
-                    if rule == RULE_LATTICE:
-                        fv = math.ceil((disp - r) / eta[d] - LATTICE_TOL)
-                        cw = math.floor((disp + r) / eta[d] + LATTICE_TOL)
-                    else:
-                        v = (disp - r) / eta[d] + 0.5
-                        fv = math.floor(v)
-                        if fv != v:
-                            fv = math.floor(v - GUARD)
-                        w = (disp + r) / eta[d] - 0.5
-                        cw = math.ceil(w)
-                        if cw != w:
-                            cw = math.ceil(w + GUARD)
-                    # Leave the grid in floating point, before an integer conversion could overflow.
-                    if i_d + fv < 0.0 or i_d + cw > shape[d] - 1.0:
-                        enabled = False
-                        break
-                    lo[d] = i_d + np.int64(fv)
-                    hi[d] = i_d + np.int64(cw)
-                else:
-                    half = eta[d] / 2.0
-                    left = xi - r - z[d]
-                    right = xi + r + z[d]
-                    upper = first[d] + (shape[d] - 1) * eta[d]
-                    if left <= first[d] - half or right >= upper + half:
-                        enabled = False
-                        break
-                    lo[d] = np.int64(math.floor((left - first[d] + half) / eta[d]))
-                    hi[d] = np.int64(math.floor((right - first[d] + half) / eta[d]))
-                if lo[d] < 0 or hi[d] > shape[d] - 1 or lo[d] > hi[d]:
-                    enabled = False
-                    break
+                    xi[d] = final[row, j, d]
+                r[d] = radius[j, d] + margin[mrow, j, d]
+            enabled = cover_pair(rule, states_multi[p], xi, r, first, eta, shape, z, lo, hi)
         if enabled and check_domain:
-            if _box_count(domain_sat, domain_sat_strides, lo, hi, n) != 0:
-                enabled = False
-        if enabled:
-            count = 1
-            for d in range(n):
-                a = lo[d] - states_multi[p, d]
-                b = hi[d] - states_multi[p, d]
-                out[p, j, 0, d] = a
-                out[p, j, 1, d] = b
-                count *= b - a + 1
-                if n_enabled == 0 or a < state_stats[p, 2 + d]:
-                    state_stats[p, 2 + d] = a
-                if n_enabled == 0 or b > state_stats[p, 2 + n + d]:
-                    state_stats[p, 2 + n + d] = b
-            n_enabled += 1
-            n_succ += count
+            enabled = _box_count(domain_sat, domain_sat_strides, lo, hi, n) == 0
+        record_pair(p, j, enabled, states_multi[p], lo, hi, out, state_stats)
+
+
+@njit(cache=True)
+def begin_state(p, state_stats, n):
+    """Reset the per-state figures of ``state_stats[p]`` before its inputs are recorded."""
+    for k in range(2 + 2 * n):
+        state_stats[p, k] = 0
+
+
+@njit(cache=True)
+def cover_pair(rule, i_multi, xi, r, first, eta, shape, z, lo, hi):
+    """Grid-index box ``[lo, hi]`` covering the successors of the cell ``i_multi`` whose nominal
+    successor is ``xi`` with half-width ``r`` (per dimension); ``False`` when the box leaves the
+    grid or a value is not finite (the pair is then disabled)."""
+    n = i_multi.shape[0]
+    for d in range(n):
+        i_d = i_multi[d]
+        x_c = first[d] + i_d * eta[d]
+        if not (math.isfinite(xi[d]) and math.isfinite(r[d])):
+            return False
+        if rule == RULE_LATTICE or rule == RULE_EXACT_COVER:
+            disp = xi[d] - x_c
+            if rule == RULE_LATTICE:
+                lower_steps = math.ceil((disp - r[d]) / eta[d] - LATTICE_TOL)
+                upper_steps = math.floor((disp + r[d]) / eta[d] + LATTICE_TOL)
+            else:
+                v = (disp - r[d]) / eta[d] + 0.5
+                lower_steps = math.floor(v)
+                if lower_steps != v:
+                    lower_steps = math.floor(v - GUARD)
+                w = (disp + r[d]) / eta[d] - 0.5
+                upper_steps = math.ceil(w)
+                if upper_steps != w:
+                    upper_steps = math.ceil(w + GUARD)
+            # Leave the grid in floating point, before an integer conversion could overflow.
+            if i_d + lower_steps < 0.0 or i_d + upper_steps > shape[d] - 1.0:
+                return False
+            lo[d] = i_d + np.int64(lower_steps)
+            hi[d] = i_d + np.int64(upper_steps)
         else:
-            out[p, j, 0, 0] = 1
-            out[p, j, 1, 0] = 0
-            for d in range(1, n):
-                out[p, j, 0, d] = 0
-                out[p, j, 1, d] = 0
-    state_stats[p, 0] = n_enabled
-    state_stats[p, 1] = n_succ
+            half = eta[d] / 2.0
+            left = xi[d] - r[d] - z[d]
+            right = xi[d] + r[d] + z[d]
+            upper = first[d] + (shape[d] - 1) * eta[d]
+            if left <= first[d] - half or right >= upper + half:
+                return False
+            lo[d] = np.int64(math.floor((left - first[d] + half) / eta[d]))
+            hi[d] = np.int64(math.floor((right - first[d] + half) / eta[d]))
+        if lo[d] < 0 or hi[d] > shape[d] - 1 or lo[d] > hi[d]:
+            return False
+    return True
+
+
+@njit(cache=True)
+def record_pair(p, j, enabled, i_multi, lo, hi, out, state_stats):
+    """Write the box of pair (p, j) as offsets (or the disabled marker) and update the figures of p:
+    enabled inputs, successors, least lower and largest upper offset per dimension."""
+    n = i_multi.shape[0]
+    if not enabled:
+        out[p, j, 0, 0] = 1
+        out[p, j, 1, 0] = 0
+        for d in range(1, n):
+            out[p, j, 0, d] = 0
+            out[p, j, 1, d] = 0
+        return
+    first_enabled = state_stats[p, 0] == 0
+    count = 1
+    for d in range(n):
+        a = lo[d] - i_multi[d]
+        b = hi[d] - i_multi[d]
+        out[p, j, 0, d] = a
+        out[p, j, 1, d] = b
+        count *= b - a + 1
+        if first_enabled or a < state_stats[p, 2 + d]:
+            state_stats[p, 2 + d] = a
+        if first_enabled or b > state_stats[p, 2 + n + d]:
+            state_stats[p, 2 + n + d] = b
+    state_stats[p, 0] += 1
+    state_stats[p, 1] += count
 
 
 @njit(cache=True)

@@ -42,11 +42,12 @@ import numpy as np
 from ..bounds import DeltaFCBound
 from ..growth import GrowthBound
 from ..sets import Box, BoxUnion
-from ..system import ControlSystem
+from ..system import ControlSystem, Vectorized
 
 __all__ = [
     "A",
     "B",
+    "f",
     "rhs",
     "flow",
     "system",
@@ -101,6 +102,16 @@ OBSTACLES = BoxUnion([Box([a, c], [b, d], dims=(0, 1)) for a, b, c, d in OBSTACL
 X0 = (0.4, 0.4, 0.0)
 
 
+def f(x, u):
+    """The right-hand side for one state and one input, in the arithmetic order of SCOTS's example."""
+    tan_delta = math.tan(u[1])
+    alpha = math.atan(A * tan_delta / B)
+    cos_alpha = math.cos(alpha)
+    return (u[0] * math.cos(alpha + x[2]) / cos_alpha,
+            u[0] * math.sin(alpha + x[2]) / cos_alpha,
+            u[0] * tan_delta / B)
+
+
 def rhs(x: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Vectorized right-hand side, in the arithmetic order of SCOTS's vehicle example."""
     theta = x[:, 2]
@@ -134,7 +145,8 @@ def flow(x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
 
 def system() -> ControlSystem:
     """The vehicle as a :class:`~symcontrol.system.ControlSystem` (closed-form flow, invariant in x and y)."""
-    return ControlSystem(rhs, 3, 2, input_set=INPUT_SET, flow=flow, translation_invariant=(0, 1), name="vehicle")
+    return ControlSystem(Vectorized(rhs), 3, 2, input_set=INPUT_SET, flow=flow, translation_invariant=(0, 1),
+                         name="vehicle")
 
 
 def delta_fc_bound() -> DeltaFCBound:

@@ -1,0 +1,471 @@
+"""Building a :class:`~symcontrol.abstraction.SymbolicModel`: from a system and a construction to post boxes.
+
+The builder needs the user's callables (the system, the growth bound); the
+model it returns holds none of them. The work is split into chunks of states,
+and each chunk is a pure function of its bounds (:meth:`BuildPlan.compute_chunk`:
+states in, post boxes and per-state counts out), so chunks can run anywhere.
+
+Two paths compute the nominal successors ``xi_{x,u}(tau)``:
+
+compiled (the default for a pointwise ``f`` with :class:`~symcontrol.system.RK4`, and for a :class:`~symcontrol.system.CompiledFlow`)
+    one generated numba kernel (:mod:`symcontrol.kernels.templates`) integrates
+    each active (cell, input) pair, adds the growth bound and the integration
+    margin and writes the post box; avoided cells are never integrated;
+numpy
+    a :class:`~symcontrol.system.Vectorized` right-hand side, a closed-form
+    flow or ``solve_ivp`` integrate a chunk at a time; a declared translation
+    invariance integrates once per value of the other coordinates.
+
+Both give the same bits for the same arithmetic (tested against each other).
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from .construction import Construction, Covering
+from .errors import InvalidSetError, ModelSizeError
+from .grid import Grid
+from .growth import AbsoluteMargin, IntegrationMargin, NoMargin, StepDoublingMargin
+from .kernels import fixpoint as _fp
+from .kernels import posts as _posts
+from .kernels.threads import run_split
+from .system import RK4, CompiledFlow, SampledSystem
+from .tracing import TraceError, trace
+
+__all__ = ["build_symbolic_model", "BuildPlan"]
+
+log = logging.getLogger(__name__)
+
+Progress = Callable[[str, float, float], None]
+
+_OFFSET_DTYPES = (np.int8, np.int16, np.int32)
+
+
+def narrow(post: np.ndarray) -> np.ndarray:
+    """Smallest signed integer type holding every offset."""
+    lo, hi = (int(post.min()), int(post.max())) if post.size else (0, 0)
+    for dtype in _OFFSET_DTYPES:
+        info = np.iinfo(dtype)
+        if info.min <= lo and hi <= info.max:
+            return post.astype(dtype, copy=False)
+    raise ModelSizeError(f"post-box offsets {lo}..{hi} do not fit 32-bit integers")
+
+
+@dataclass
+class BuildResult:
+    """What the builder hands to :class:`~symcontrol.abstraction.SymbolicModel`."""
+
+    post: np.ndarray
+    active: np.ndarray
+    statistics: tuple
+    seconds: float
+    path: str
+
+
+def build_symbolic_model(
+    sampled: SampledSystem,
+    grid: Grid,
+    inputs: np.ndarray,
+    construction: Construction,
+    *,
+    avoid_mask: np.ndarray | None = None,
+    progress: Progress | None = None,
+    chunk_pairs: int = 1 << 20,
+):
+    """Compute a :class:`~symcontrol.abstraction.SymbolicModel` chunk by chunk.
+
+    Parameters
+    ----------
+    sampled
+        ``S_tau``: the system, the sampling time and the integrator of the nominal
+        successors ``xi_{x,u}(tau)``.
+    grid, inputs
+        Abstract states and inputs.
+    construction
+        :class:`~symcontrol.construction.PaperConstruction` or
+        :class:`~symcontrol.construction.GrowthBoundConstruction`.
+    avoid_mask
+        Boolean array over the grid: states given no outgoing transitions (never integrated).
+    progress
+        Called as ``progress("abstraction", done, total)`` after each chunk.
+    chunk_pairs
+        Approximate number of (state, input) pairs per chunk.
+    """
+    from .abstraction import SymbolicModel
+
+    plan = BuildPlan.prepare(sampled, grid, inputs, construction, avoid_mask)
+    built = plan.run(progress=progress, chunk_pairs=chunk_pairs)
+    model = SymbolicModel(
+        grid, plan.inputs, built.post, built.active, tau=sampled.tau,
+        measurement_error=construction.measurement(grid.eta), construction=construction.name,
+        parameters=construction.parameters(),
+        provenance=_provenance(sampled, construction, built.path),
+        statistics=built.statistics, seconds=built.seconds,
+    )
+    log.info("built %r in %.2f s (%s path)", model, built.seconds, built.path)
+    return model
+
+
+def _provenance(sampled: SampledSystem, construction: Construction, path: str) -> dict[str, str]:
+    from . import __version__
+
+    return {
+        "symcontrol": __version__,
+        "system": sampled.system.name,
+        "integrator": repr(sampled.integrator),
+        "construction": construction.name,
+        "build_path": path,
+    }
+
+
+class BuildPlan:
+    """Everything one chunk of the build needs, prepared once (arrays, the kernel, the rule)."""
+
+    def __init__(self, sampled, grid, inputs, construction, covering: Covering, margin, active) -> None:
+        self.sampled = sampled
+        self.grid = grid
+        self.inputs = inputs
+        self.construction = construction
+        self.covering = covering
+        self.margin = margin
+        self.active = active
+        self.active_u8 = active.astype(np.uint8)
+        self.domain_sat, self.domain_sat_strides = _outside_domain_table(grid)
+        self.first = np.ascontiguousarray(grid.first, dtype=float)
+        self.eta = np.ascontiguousarray(grid.eta, dtype=float)
+        self.shape = np.asarray(grid.shape, dtype=np.int64)
+        self.compiled = _CompiledDynamics.prepare(sampled, inputs, covering, margin)
+        self.reduced = None
+        if self.compiled is None and sampled.system.translation_invariant:
+            self.reduced = _ReducedFlows.compute(sampled, grid, inputs, list(sampled.system.translation_invariant),
+                                                 margin)
+        if self.compiled is None and covering.radius is None and covering.radii.pointwise is not None:
+            raise InvalidSetError(
+                "a PointwiseGrowthBound is compiled into the kernel of a pointwise f integrated by RK4 (or a "
+                f"CompiledFlow); {sampled.system.name!r} with {sampled.integrator!r} takes the numpy path"
+            )
+
+    @classmethod
+    def prepare(cls, sampled, grid, inputs, construction, avoid_mask) -> "BuildPlan":
+        system = sampled.system
+        inputs = np.ascontiguousarray(np.atleast_2d(np.asarray(inputs, dtype=float)))
+        if system.state_dim != grid.ndim or inputs.shape[1] != system.input_dim:
+            raise InvalidSetError(
+                f"grid dimension {grid.ndim} / input dimension {inputs.shape[1]} do not match {system!r}"
+            )
+        if inputs.shape[0] == 0:
+            raise InvalidSetError("the input grid is empty")
+        covering = construction.covering(grid, inputs, sampled.tau)
+        margin = construction.margin_for(sampled)
+        return cls(sampled, grid, inputs, construction, covering, margin, _active_states(grid, avoid_mask))
+
+    @property
+    def path(self) -> str:
+        if self.compiled is not None:
+            return f"compiled ({self.compiled.kind})"
+        return "numpy (translation invariant)" if self.reduced is not None else "numpy"
+
+    def run(self, *, progress: Progress | None = None, chunk_pairs: int = 1 << 20) -> BuildResult:
+        start = time.perf_counter()
+        grid, n, M = self.grid, self.grid.ndim, self.inputs.shape[0]
+        N = grid.n_cells
+        if max(grid.shape) >= 2**31:
+            raise ModelSizeError(f"grid of shape {grid.shape} has an axis too long for 32-bit offsets")
+        # Offsets are computed into an int32 buffer per chunk and stored in the smallest type that
+        # holds every offset seen so far (int8 for most models: 1 byte per corner coordinate).
+        post = np.empty((N, M, 2, n), dtype=np.int8)
+        chunk_states = max(1, min(N, chunk_pairs // M))
+        scratch = np.empty((chunk_states, M, 2, n), dtype=np.int32)
+        tally = _Tally(n)
+        for begin in range(0, N, chunk_states):
+            end = min(N, begin + chunk_states)
+            buffer = scratch[: end - begin]
+            stats = self.compute_chunk(begin, end, buffer)
+            needed = _fitting_dtype(stats, post.dtype, n)
+            if needed != post.dtype:
+                log.info("widening post-box storage from %s to %s", post.dtype, needed)
+                post = post.astype(needed)
+            post[begin:end] = buffer
+            tally.add(stats)
+            if progress is not None:
+                progress("abstraction", end, N)
+        return BuildResult(post, self.active, tally.result(), time.perf_counter() - start, self.path)
+
+    def compute_chunk(self, begin: int, end: int, out: np.ndarray) -> np.ndarray:
+        """Post boxes of the states ``begin .. end - 1`` into ``out`` (int32 offsets, shape
+        ``(end - begin, M, 2, n)``); returns the per-state counts ``(end - begin, 2 + 2 n)``:
+        enabled inputs, successors, least lower and largest upper offset per dimension."""
+        n = self.grid.ndim
+        multi = np.ascontiguousarray(self.grid.multi_index(np.arange(begin, end, dtype=np.int64)))
+        stats = np.empty((end - begin, 2 + 2 * n), dtype=np.int64)
+        cov = self.covering
+        if self.compiled is not None:
+            self.compiled.run(self, multi, self.active_u8[begin:end], out, stats)
+            return stats
+        final, inc, margin, rep_row = self._numpy_flows(multi)
+        radius = cov.radius
+        if radius is None:
+            # A growth bound per cell rides in the kernel's per-pair margin (radius + margin is all it uses).
+            local = cov.radii.per_chunk(self.grid.points_of_multi(multi)) + cov.pad
+            margin = np.ascontiguousarray(margin + local.reshape(end - begin, -1, n))
+            rep_row = np.arange(end - begin, dtype=np.int64) if self.reduced is None else rep_row
+            radius = np.zeros((self.inputs.shape[0], n))
+            if self.reduced is not None:
+                raise InvalidSetError("a growth bound per cell cannot be combined with a translation-invariance hint")
+        run_split(
+            _posts.compute_post_boxes, end - begin,
+            multi, rep_row, self.active_u8[begin:end], final, inc, _invariant_positions(self.sampled, n),
+            radius, margin, 0 if margin.shape[0] == 1 else 1,
+            self.first, self.eta, self.shape, cov.rule, cov.z, self.domain_sat, self.domain_sat_strides,
+            out, stats, min_items=256,
+        )
+        return stats
+
+    def _numpy_flows(self, multi):
+        if self.reduced is not None:
+            r = self.reduced
+            return r.final, r.inc, r.margin, r.rows(multi)
+        final, inc, margin = _chunk_flows(self.sampled, self.grid, self.inputs, multi, self.margin)
+        return final, inc, margin, np.arange(multi.shape[0], dtype=np.int64)
+
+
+def _fitting_dtype(stats: np.ndarray, current: np.dtype, n: int) -> np.dtype:
+    """The smallest offset type, no narrower than ``current``, holding the chunk's offsets."""
+    some = stats[:, 0] > 0
+    if not some.any():
+        return np.dtype(current)
+    lo = int(stats[some, 2 : 2 + n].min())
+    hi = int(stats[some, 2 + n :].max())
+    for dtype in _OFFSET_DTYPES:
+        info = np.iinfo(dtype)
+        if info.min <= lo and hi <= info.max and np.dtype(dtype).itemsize >= np.dtype(current).itemsize:
+            return np.dtype(dtype)
+    raise ModelSizeError(f"post-box offsets {lo}..{hi} do not fit 32-bit integers")
+
+
+def _invariant_positions(sampled: SampledSystem, n: int) -> np.ndarray:
+    inv_pos = np.full(n, -1, dtype=np.int64)
+    for k, d in enumerate(sampled.system.translation_invariant):
+        inv_pos[d] = k
+    return inv_pos
+
+
+class _CompiledDynamics:
+    """The generated kernel of a pointwise ``f`` (or compiled flow) and the arrays it reads."""
+
+    def __init__(self, kind, module, groups, constants, h, substeps, margin_mode, margin_value, safety):
+        self.kind = kind
+        self.module = module
+        self.groups = groups
+        self.constants = constants
+        self.h = h
+        self.substeps = substeps
+        self.margin_mode = margin_mode
+        self.margin_value = margin_value
+        self.safety = safety
+
+    @classmethod
+    def prepare(cls, sampled: SampledSystem, inputs: np.ndarray, covering: Covering,
+                margin: IntegrationMargin) -> "_CompiledDynamics | None":
+        system, integ = sampled.system, sampled.integrator
+        n = system.state_dim
+        if isinstance(integ, CompiledFlow):
+            kind, objects, traces = "flow", {"flow": integ.post}, None
+            h, substeps = sampled.tau, 1
+        elif isinstance(integ, RK4) and system.pointwise is not None and not system.translation_invariant:
+            h, substeps = sampled.tau / integ.substeps, integ.substeps
+            traces = _trace_inputs(system, inputs)
+            if traces is None:
+                kind, objects = "direct", {"f": _jit(system.pointwise)}
+            else:
+                kind, objects = "traced", {}
+        else:
+            return None
+        margin_mode, margin_value, safety = _margin_mode(margin, n)
+        pointwise_radius = covering.radius is None and covering.radii.pointwise is not None
+        if pointwise_radius:
+            objects["radius"] = _jit(covering.radii.pointwise)
+        from .kernels.generated import load_module
+        from .kernels.templates import module_source
+
+        if kind == "traced":
+            representatives, groups, constants = traces
+        else:
+            representatives, groups = None, np.zeros(inputs.shape[0], dtype=np.int64)
+            constants = np.zeros((inputs.shape[0], 1))
+        module = load_module(module_source(n, kind, representatives, pointwise_radius), objects)
+        return cls(kind, module, groups, constants, h, substeps, margin_mode, margin_value, safety)
+
+    def run(self, plan: BuildPlan, multi, active, out, stats) -> None:
+        cov = plan.covering
+        n = plan.grid.ndim
+        if cov.radius is not None:
+            radius, rows = cov.radius[None], 0
+        elif cov.radii.per_chunk is not None:
+            radius = cov.radii.per_chunk(plan.grid.points_of_multi(multi)) + cov.pad
+            radius, rows = np.ascontiguousarray(radius.reshape(multi.shape[0], -1, n)), 1
+        else:
+            radius, rows = np.zeros((1, 1, n)), 0
+        run_split(
+            self.module.posts, multi.shape[0],
+            multi, active, self.groups, self.constants, plan.inputs, plan.first, plan.eta, plan.shape,
+            plan.sampled.tau, self.h, self.substeps, self.margin_mode, self.margin_value, self.safety,
+            radius, rows, cov.r0, cov.rule, cov.z, plan.domain_sat, plan.domain_sat_strides, out, stats,
+            min_items=64,
+        )
+
+
+def _jit(func):
+    from numba import njit
+
+    return func if hasattr(func, "py_func") else njit(func)
+
+
+def _trace_inputs(system, inputs: np.ndarray):
+    """Trace ``f`` once per input: representatives per structure, each input's group and constants;
+    ``None`` when ``f`` cannot be traced (it is then compiled as written)."""
+    structures: dict[tuple, int] = {}
+    representatives = []
+    groups = np.empty(inputs.shape[0], dtype=np.int64)
+    rows = []
+    for j, u in enumerate(inputs):
+        try:
+            t = trace(system.pointwise, system.state_dim, u)
+        except TraceError as exc:
+            log.info("f of %r is compiled as written (%s)", system.name, exc)
+            return None
+        g = structures.setdefault(t.structure, len(structures))
+        if g == len(representatives):
+            representatives.append(t)
+        groups[j] = g
+        rows.append(t.constants)
+    width = max(1, max(len(r) for r in rows))
+    constants = np.zeros((inputs.shape[0], width))
+    for j, r in enumerate(rows):
+        constants[j, : len(r)] = r
+    return representatives, groups, constants
+
+
+def _margin_mode(margin: IntegrationMargin, n: int) -> tuple[int, np.ndarray, float]:
+    """The compiled kernel's margin: 0 none, 1 fixed, 2 step doubling."""
+    if isinstance(margin, NoMargin):
+        return 0, np.zeros(n), 0.0
+    if isinstance(margin, AbsoluteMargin):
+        value = np.broadcast_to(np.asarray(margin.value, dtype=float), (n,)).copy()
+        if np.any(value < 0) or not np.all(np.isfinite(value)):
+            raise InvalidSetError(f"an integration margin must be finite and >= 0, got {margin.value}")
+        return 1, value, 0.0
+    if isinstance(margin, StepDoublingMargin):
+        return 2, np.zeros(n), float(margin.safety)
+    raise InvalidSetError(
+        f"the compiled path supports NoMargin, AbsoluteMargin and StepDoublingMargin, got {margin!r}"
+    )
+
+
+def _active_states(grid: Grid, avoid_mask: np.ndarray | None) -> np.ndarray:
+    """States with outgoing transitions: in D and not avoided (flat boolean array)."""
+    active = np.ones(grid.n_cells, dtype=bool) if grid.domain_mask is None else grid.domain_mask.reshape(-1).copy()
+    if avoid_mask is not None:
+        active &= ~np.asarray(avoid_mask, dtype=bool).reshape(-1)
+    return active
+
+
+def _outside_domain_table(grid: Grid) -> tuple[np.ndarray, np.ndarray]:
+    """Summed-area table of the grid points outside D (empty when D fills its bounding box)."""
+    if grid.domain_mask is None:
+        return np.zeros(0, dtype=np.int32), np.zeros(grid.ndim, dtype=np.int64)
+    outside = (~grid.domain_mask).astype(np.uint8).reshape(-1)
+    shape = np.asarray(grid.shape, dtype=np.int64)
+    return _fp.sat_serial(outside, np.asarray(grid.strides, dtype=np.int64), np.zeros_like(shape), shape, 256)
+
+
+class _Tally:
+    """Model statistics accumulated over chunks from the kernel's per-state figures."""
+
+    def __init__(self, n: int) -> None:
+        self.n = n
+        self.n_enabled = 0
+        self.n_transitions = 0
+        self.lower = np.full(n, np.iinfo(np.int64).max, dtype=np.int64)
+        self.upper = np.full(n, np.iinfo(np.int64).min, dtype=np.int64)
+
+    def add(self, stats: np.ndarray) -> None:
+        n = self.n
+        self.n_transitions += int(stats[:, 1].sum())
+        some = stats[:, 0] > 0
+        if some.any():
+            self.n_enabled += int(stats[:, 0].sum())
+            self.lower = np.minimum(self.lower, stats[some, 2 : 2 + n].min(axis=0))
+            self.upper = np.maximum(self.upper, stats[some, 2 + n :].max(axis=0))
+
+    def result(self) -> tuple[int, int, np.ndarray, np.ndarray]:
+        if self.n_enabled == 0:
+            return 0, self.n_transitions, np.zeros(self.n, dtype=np.int64), np.zeros(self.n, dtype=np.int64)
+        return self.n_enabled, self.n_transitions, self.lower, self.upper
+
+
+def _chunk_flows(
+    sampled: SampledSystem, grid: Grid, inputs: np.ndarray, multi: np.ndarray, margin_fn: IntegrationMargin
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nominal successors of every (state, input) pair of a chunk ``(S, M, n)``, no increments, margins."""
+    S, M, n = multi.shape[0], inputs.shape[0], grid.ndim
+    x = grid.points_of_multi(multi)
+    x_pairs = np.repeat(x, M, axis=0)
+    u_pairs = np.tile(inputs, (S, 1))
+    final = sampled.post(x_pairs, u_pairs)
+    margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, final), dtype=float)
+    margin = margin.reshape(S, M, n) if margin.shape[0] == S * M else margin.reshape(1, 1, n).repeat(M, axis=1)
+    inc = np.zeros((S, M, 0, 0))
+    return np.ascontiguousarray(final.reshape(S, M, n)), inc, np.ascontiguousarray(margin)
+
+
+@dataclass
+class _ReducedFlows:
+    """Flows of a translation-invariant system, one per value of the other coordinates."""
+
+    final: np.ndarray  # (R, M, n)
+    inc: np.ndarray  # (R, M, K, n_inv)
+    margin: np.ndarray  # (R or 1, M, n)
+    x_rep: np.ndarray  # (R, n): the representative states integrated
+    other_dims: list[int]
+    other_strides: np.ndarray
+
+    @classmethod
+    def compute(cls, sampled, grid, inputs, invariant, margin_fn) -> "_ReducedFlows":
+        n, M = grid.ndim, inputs.shape[0]
+        other = [d for d in range(n) if d not in invariant]
+        other_shape = [grid.shape[d] for d in other]
+        R = int(np.prod(other_shape)) if other else 1
+        reduced_multi = np.zeros((R, n), dtype=np.int64)
+        if other:
+            mesh = np.meshgrid(*[np.arange(s) for s in other_shape], indexing="ij")
+            for k, d in enumerate(other):
+                reduced_multi[:, d] = mesh[k].ravel()
+        x = grid.points_of_multi(reduced_multi)
+        x_pairs = np.repeat(x, M, axis=0)
+        u_pairs = np.tile(inputs, (R, 1))
+        final, inc = sampled.post_increments(x_pairs, u_pairs)
+        margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, final), dtype=float)
+        margin = margin.reshape(R, M, n) if margin.shape[0] == R * M else margin.reshape(1, 1, n).repeat(M, axis=1)
+        strides = np.ones(len(other), dtype=np.int64)
+        for k in range(len(other) - 2, -1, -1):
+            strides[k] = strides[k + 1] * other_shape[k + 1]
+        return cls(
+            np.ascontiguousarray(final.reshape(R, M, n)),
+            np.ascontiguousarray(inc.reshape(R, M, inc.shape[1], inc.shape[2])),
+            np.ascontiguousarray(margin),
+            x,
+            other,
+            strides,
+        )
+
+    def rows(self, multi: np.ndarray) -> np.ndarray:
+        if not self.other_dims:
+            return np.zeros(multi.shape[0], dtype=np.int64)
+        return np.ascontiguousarray(multi[:, self.other_dims] @ self.other_strides)
