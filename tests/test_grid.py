@@ -27,9 +27,20 @@ def test_scots_grid_matches_scots():
     assert grid.shape == (51, 51, 35) and grid.n_cells == 91_035
     assert grid.first[2] == -17 * 0.2 == -3.4000000000000004
     assert grid.last[2] == -3.4000000000000004 + 34 * 0.2
-    # SCOTS rounds an exact positive multiple up (llround(1 + 0.5) = 2): its grid starts one point later
-    assert Grid(Box([0.2], [1.0]), 0.2, scots_rounding=True).first[0] == pytest.approx(0.4)
-    assert Grid(Box([0.2], [1.0]), 0.2).first[0] == pytest.approx(0.2)
+
+
+@pytest.mark.parametrize("lower, upper, first, last", [
+    # SCOTS: llround(|lb|/eta + sign*(0.5 - eta/1e10)); for lb = 0.2 that is llround(1.49999999998) = 1, so the
+    # bounds that are exact multiples of eta are grid points: 0.2, 0.4, ..., 1.0 (5 points, as SCOTS prints).
+    (0.2, 1.0, 0.2, 1.0),
+    (-1.0, -0.2, -1.0, -0.2),
+    (-0.2, 1.0, -0.2, 1.0),
+    (0.1, 0.9, 0.2, 0.8),          # not multiples: the inner points, as without the heuristic
+])
+def test_scots_rounding_keeps_exact_multiples(lower, upper, first, last):
+    grid = Grid(Box([lower], [upper]), 0.2, scots_rounding=True)
+    assert grid.first[0] == pytest.approx(first) and grid.last[0] == pytest.approx(last)
+    assert grid.shape == (round((last - first) / 0.2) + 1,)
 
 
 def test_index_round_trip():

@@ -32,9 +32,6 @@ from .construction import Construction, Covering
 from .errors import InvalidSetError, ModelSizeError
 from .grid import Grid
 from .growth import AbsoluteMargin, IntegrationMargin, NoMargin, StepDoublingMargin
-from .kernels import fixpoint as _fp
-from .kernels import posts as _posts
-from .kernels.threads import run_split
 from .system import RK4, CompiledFlow, SampledSystem
 from .tracing import TraceError, trace
 
@@ -208,6 +205,9 @@ class BuildPlan:
         if self.compiled is not None:
             self.compiled.run(self, multi, self.active_u8[begin:end], out, stats)
             return stats
+        from .kernels import posts as _posts
+        from .kernels.threads import run_split
+
         final, inc, margin, rep_row = self._numpy_flows(multi)
         radius = cov.radius
         if radius is None:
@@ -303,6 +303,8 @@ class _CompiledDynamics:
         return cls(kind, module, groups, constants, h, substeps, margin_mode, margin_value, safety)
 
     def run(self, plan: BuildPlan, multi, active, out, stats) -> None:
+        from .kernels.threads import run_split
+
         cov = plan.covering
         n = plan.grid.ndim
         if cov.radius is not None:
@@ -380,6 +382,8 @@ def _outside_domain_table(grid: Grid) -> tuple[np.ndarray, np.ndarray]:
     """Summed-area table of the grid points outside D (empty when D fills its bounding box)."""
     if grid.domain_mask is None:
         return np.zeros(0, dtype=np.int32), np.zeros(grid.ndim, dtype=np.int64)
+    from .kernels import fixpoint as _fp
+
     outside = (~grid.domain_mask).astype(np.uint8).reshape(-1)
     shape = np.asarray(grid.shape, dtype=np.int64)
     return _fp.sat_serial(outside, np.asarray(grid.strides, dtype=np.int64), np.zeros_like(shape), shape, 256)

@@ -19,7 +19,7 @@ from .bounds import DeltaFCBound
 from .errors import ArgumentTypeError, BoundError, InvalidSetError
 from .grid import Grid
 from .growth import IntegrationMargin, NoMargin, default_margin
-from .kernels import posts as _posts
+from .kernels import rules as _posts
 from .quantization import Quantization
 from .system import SampledSystem
 

@@ -327,11 +327,14 @@ class Grid:
 
 
 def _scots_range(lower: float, upper: float, eta: float) -> tuple[int, int]:
-    """First and last lattice index as SCOTS v0.2's UniformGrid computes them."""
+    """First and last lattice index as SCOTS v0.2's UniformGrid computes them:
+    ``llround(|lb|/eta + sign(lb) (0.5 - eta/1e10))`` and ``llround(|ub|/eta - sign(ub) (0.5 - eta/1e10))``
+    (``delta = eta/1e10`` is SCOTS's rounding heuristic, in the units of eta as SCOTS writes it)."""
+    delta = eta / 1e10
     sign_l = 1 if lower > 0 else (-1 if lower < 0 else 0)
-    no_l = int(_llround(abs(lower) / eta + sign_l * 0.5))
+    no_l = int(_llround(abs(lower) / eta + sign_l * (0.5 - delta)))
     sign_u = 1 if upper > 0 else (-1 if upper < 0 else 0)
-    no_u = int(_llround(abs(upper) / eta - sign_u * 0.5))
+    no_u = int(_llround(abs(upper) / eta - sign_u * (0.5 - delta)))
     return sign_l * no_l, sign_u * no_u
 
 

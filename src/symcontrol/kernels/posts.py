@@ -30,14 +30,7 @@ import math
 import numpy as np
 from numba import njit
 
-RULE_LATTICE = 0
-RULE_EXACT_COVER = 1
-RULE_SCOTS = 2
-
-#: Inclusive slack of RULE_LATTICE, in grid spacings (same value as sets.LATTICE_TOL).
-LATTICE_TOL = 1e-9
-#: Outward push of RULE_EXACT_COVER faces that do not fall exactly on a cell face.
-GUARD = 1e-9
+from .rules import GUARD, LATTICE_TOL, RULE_EXACT_COVER, RULE_LATTICE, RULE_SCOTS  # noqa: F401 (re-exported)
 
 
 @njit(cache=True)
