@@ -276,7 +276,7 @@ class _CompiledDynamics:
         system, integ = sampled.system, sampled.integrator
         n = system.state_dim
         if isinstance(integ, CompiledFlow):
-            kind, objects, traces = "flow", {"flow": integ.post}, None
+            kind, objects, traces = "flow", {"flow": _jit(integ.post)}, None
             h, substeps = sampled.tau, 1
         elif isinstance(integ, RK4) and system.pointwise is not None and not system.translation_invariant:
             h, substeps = sampled.tau / integ.substeps, integ.substeps
