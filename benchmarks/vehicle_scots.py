@@ -1,12 +1,14 @@
 """SCOTS v0.2's vehicle example in symcontrol, against SCOTS's measured figures.
 
-SCOTS profile: state grid [0,10]^2 x [-3.5,3.5] with eta 0.2, inputs [-1,1]^2 with
-eta 0.3, tau 0.3, RK4 with 10 substeps, SCOTS's cover and padding, the 15
-obstacles (cell avoided when its centre lies in an obstacle grown by
-eta/2 + 1e-10), target [9,9.5] x [0,0.5], reach-avoid. The vehicle is declared
-translation invariant in (x, y), so the flow is integrated once per heading and
-input and replayed bit for bit (the model is identical to the one integrated per
-state; the generic path is timed too).
+SCOTS profile (``profile=sc.SCOTS``): state grid [0,10]^2 x [-3.5,3.5] with eta
+0.2, inputs [-1,1]^2 with eta 0.3, tau 0.3, RK4 with 10 substeps, SCOTS's cover
+and padding, the 15 obstacles (cell avoided when its centre lies in an obstacle
+grown by eta/2 + 1e-10), target [9,9.5] x [0,0.5], reach-avoid.
+
+The headline figures use the vehicle as a user brings it: ``f`` written for one
+state (``vehicle.f``), no structure hint, compiled into one fused kernel. Also
+timed: the vectorized numpy rhs with the translation-invariance hint (integrated
+once per heading) and without it; all three give the same model bit for bit.
 
 Figures printed:
   * warm: abstraction + synthesis with compiled kernels loaded (best of --repeat);
@@ -31,10 +33,11 @@ import sys
 import tempfile
 import time
 
+#: SCOTS v0.2 (C++, one thread) on this 2-core machine, as issue 6 reports it (runs interleaved).
 SCOTS = {
-    "abstraction_seconds": 2.2,
-    "synthesis_seconds": 0.17,
-    "peak_memory_mb": 266.0,
+    "abstraction_seconds": 2.14,
+    "synthesis_seconds": 0.154,
+    "peak_memory_mb": 260.0,
     "bytes_per_transition": 7.2,
     "n_states": 91_035,
     "n_transitions": 35_772_302,
@@ -43,19 +46,26 @@ SCOTS = {
 }
 
 
-def scots_run(invariant: bool = True) -> dict:
-    """Build the SCOTS-profile model and solve reach-avoid; returns figures and timings."""
+def scots_run(kind: str = "generic") -> dict:
+    """Build the SCOTS-profile model and solve reach-avoid; returns figures and timings.
+
+    ``kind``: ``generic`` (pointwise f, no hint), ``invariant`` (numpy rhs, translation invariance
+    declared) or ``numpy`` (numpy rhs, no hint).
+    """
     import symcontrol as sc
     from symcontrol.spec import ReachAvoid
     from symcontrol.synthesis import synthesize
     from symcontrol.systems import vehicle
 
-    system = sc.ControlSystem(vehicle.rhs, 3, 2, input_set=vehicle.INPUT_SET,
-                              translation_invariant=(0, 1) if invariant else ())
+    if kind == "generic":
+        system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
+    else:
+        system = sc.ControlSystem(sc.Vectorized(vehicle.rhs), 3, 2, input_set=vehicle.INPUT_SET,
+                                  translation_invariant=(0, 1) if kind == "invariant" else ())
     inputs = sc.lattice_points(vehicle.INPUT_SET, 0.3)
     start = time.perf_counter()
     model = sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2, inputs, 0.3,
-                                          cover="scots", integrator=sc.RK4(10), avoid=vehicle.OBSTACLES)
+                                          profile=sc.SCOTS, avoid=vehicle.OBSTACLES)
     abstraction = time.perf_counter() - start
     start = time.perf_counter()
     result = synthesize(model, ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES), semantics="scots")
@@ -73,6 +83,8 @@ def scots_run(invariant: bool = True) -> dict:
         "synthesis_seconds": synthesis,
         "stored_abstraction_mb": model.nbytes / 2**20,
         "bytes_per_transition": model.nbytes / model.n_transitions,
+        "synthesis_kernel": result.statistics.get("synthesis_kernel"),
+        "post_checksum": int(model.post.astype("int64").sum() * 31 + model.post[:, :, 1].astype("int64").sum()),
     }
 
 
@@ -82,7 +94,7 @@ def exact_cover_run() -> dict:
     from symcontrol.synthesis import synthesize
     from symcontrol.systems import vehicle
 
-    system = sc.ControlSystem(vehicle.rhs, 3, 2, input_set=vehicle.INPUT_SET, translation_invariant=(0, 1))
+    system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
     inputs = sc.lattice_points(vehicle.INPUT_SET, 0.3)
     start = time.perf_counter()
     # Same integrator as SCOTS (RK4, 10 substeps) and no margin, so only the cover differs.
@@ -139,7 +151,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--child", help=argparse.SUPPRESS)
-    parser.add_argument("--skip-generic", action="store_true", help="do not time the non-invariant path")
+    parser.add_argument("--skip-numpy", action="store_true", help="do not time the numpy paths")
     args = parser.parse_args()
     if args.child:
         child(args.child)
@@ -154,8 +166,9 @@ def main() -> None:
     scots_run()  # load kernels in this process
     runs = [scots_run() for _ in range(args.repeat)]
     best = min(runs, key=lambda r: r["abstraction_seconds"] + r["synthesis_seconds"])
+    totals = sorted(r["abstraction_seconds"] + r["synthesis_seconds"] for r in runs)
     peak = peak_memory_mb()
-    generic = None if args.skip_generic else scots_run(invariant=False)
+    numpy_runs = {} if args.skip_numpy else {kind: scots_run(kind) for kind in ("invariant", "numpy")}
     exact = exact_cover_run()
 
     total = best["abstraction_seconds"] + best["synthesis_seconds"]
@@ -176,9 +189,10 @@ def main() -> None:
           f"transition (SCOTS about {SCOTS['bytes_per_transition'] * SCOTS['n_transitions'] / 2**20:.0f} MB, "
           f"{SCOTS['bytes_per_transition']} B per transition)")
     print(f"  peak memory of this process {peak:.0f} MB (SCOTS {SCOTS['peak_memory_mb']:.0f} MB)")
-    if generic is not None:
-        print(f"  without the translation invariance (integrating every state): abstraction "
-              f"{generic['abstraction_seconds']:.2f} s, same model: {generic['n_transitions'] == best['n_transitions']}")
+    for kind, run in numpy_runs.items():
+        label = "numpy rhs with the translation-invariance hint" if kind == "invariant" else "numpy rhs, no hint"
+        print(f"  {label}: abstraction {run['abstraction_seconds']:.2f} s, same model bit for bit: "
+              f"{run['post_checksum'] == best['post_checksum']}")
     print("Exact cover, same grid and integrator")
     print(f"  reach-avoid: {exact['reach_avoid_n_winning_outside_target']:,} winning outside the target; "
           f"reach-and-stay: {exact['reach_and_stay_n_winning']:,} winning, x0 winning {exact['reach_and_stay_x0_winning']}")
@@ -193,13 +207,20 @@ def main() -> None:
         "abstraction_seconds": round(best["abstraction_seconds"], 4),
         "synthesis_seconds": round(best["synthesis_seconds"], 4),
         "total_seconds": round(total, 4),
+        "total_seconds_median": round(totals[len(totals) // 2], 4),
+        "total_seconds_max": round(totals[-1], 4),
+        "ratio_to_scots": round(scots_total / total, 2),
         "first_call_cached_seconds": round(first_cached["run_seconds"], 3),
         "numba_runtime_start_seconds": round(first_cached["runtime_start_seconds"], 3),
         "first_run_seconds": round(first_ever["run_seconds"] + first_ever["runtime_start_seconds"], 3),
         "stored_abstraction_mb": round(best["stored_abstraction_mb"], 2),
         "bytes_per_transition": round(best["bytes_per_transition"], 3),
         "peak_memory_mb": round(peak, 1),
-        "generic_abstraction_seconds": None if generic is None else round(generic["abstraction_seconds"], 3),
+        "synthesis_kernel": best["synthesis_kernel"],
+        "invariant_hint_abstraction_seconds": round(numpy_runs["invariant"]["abstraction_seconds"], 3)
+        if numpy_runs else None,
+        "numpy_no_hint_abstraction_seconds": round(numpy_runs["numpy"]["abstraction_seconds"], 3)
+        if numpy_runs else None,
         "exact_cover_n_winning_outside_target": exact["reach_avoid_n_winning_outside_target"],
         "exact_cover_reach_and_stay_x0_winning": exact["reach_and_stay_x0_winning"],
     }))

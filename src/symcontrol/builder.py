@@ -231,7 +231,8 @@ class BuildPlan:
         if self.reduced is not None:
             r = self.reduced
             return r.final, r.inc, r.margin, r.rows(multi)
-        final, inc, margin = _chunk_flows(self.sampled, self.grid, self.inputs, multi, self.margin)
+        active = self.active[self.grid.flat_index(multi)]
+        final, inc, margin = _chunk_flows(self.sampled, self.grid, self.inputs, multi, active, self.margin)
         return final, inc, margin, np.arange(multi.shape[0], dtype=np.int64)
 
 
@@ -415,18 +416,28 @@ class _Tally:
 
 
 def _chunk_flows(
-    sampled: SampledSystem, grid: Grid, inputs: np.ndarray, multi: np.ndarray, margin_fn: IntegrationMargin
+    sampled: SampledSystem, grid: Grid, inputs: np.ndarray, multi: np.ndarray, active: np.ndarray,
+    margin_fn: IntegrationMargin,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Nominal successors of every (state, input) pair of a chunk ``(S, M, n)``, no increments, margins."""
+    """Nominal successors of the (state, input) pairs of a chunk ``(S, M, n)``, no increments, margins.
+
+    Only active states are integrated; the others get NaN (the kernel disables them anyway)."""
     S, M, n = multi.shape[0], inputs.shape[0], grid.ndim
-    x = grid.points_of_multi(multi)
-    x_pairs = np.repeat(x, M, axis=0)
-    u_pairs = np.tile(inputs, (S, 1))
-    final = sampled.post(x_pairs, u_pairs)
-    margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, final), dtype=float)
-    margin = margin.reshape(S, M, n) if margin.shape[0] == S * M else margin.reshape(1, 1, n).repeat(M, axis=1)
+    rows = np.flatnonzero(active)
+    x_pairs = np.repeat(grid.points_of_multi(multi[rows]), M, axis=0)
+    u_pairs = np.tile(inputs, (rows.size, 1))
+    final = np.full((S, M, n), np.nan)
+    margin = np.zeros((S, M, n))
+    if rows.size:
+        computed = sampled.post(x_pairs, u_pairs)
+        final[rows] = computed.reshape(rows.size, M, n)
+        pair_margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, computed), dtype=float)
+        if pair_margin.shape[0] == rows.size * M:
+            margin[rows] = pair_margin.reshape(rows.size, M, n)
+        else:
+            margin[:] = pair_margin.reshape(1, 1, n)
     inc = np.zeros((S, M, 0, 0))
-    return np.ascontiguousarray(final.reshape(S, M, n)), inc, np.ascontiguousarray(margin)
+    return final, inc, margin
 
 
 @dataclass
