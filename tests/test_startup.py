@@ -1,0 +1,53 @@
+"""A fresh process pays only for what it uses (imports are measured in benchmarks, checked here)."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+PROBE = """
+import json, sys
+{code}
+heavy = ["numpy", "numba", "scipy", "scipy.linalg", "matplotlib", "rich", "typer"]
+print(json.dumps({{name: name in sys.modules for name in heavy}}))
+"""
+
+
+def loaded_after(code: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", PROBE.format(code=code)], capture_output=True, text=True, check=True)
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_import_symcontrol_loads_nothing_heavy():
+    assert not any(loaded_after("import symcontrol").values())
+
+
+def test_building_and_solving_a_model_loads_neither_scipy_nor_plotting():
+    loaded = loaded_after("""
+import numpy as np
+import symcontrol as sc
+from symcontrol.spec import Reach
+from symcontrol.synthesis import synthesize
+def f(x, u):
+    return (u[0],)
+system = sc.ControlSystem(f, 1, 1)
+model = sc.SymbolicModel.growth_bound(system, sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1))),
+                                      sc.Box([0], [4]), 1.0, np.array([[-1.0], [1.0]]), 1.0, integrator=sc.RK4(4),
+                                      integration_margin=sc.NoMargin())   # RK4 is exact for x' = u
+assert synthesize(model, Reach(sc.Box([3.5], [4.5]))).n_winning == 5
+""")
+    assert loaded["numba"] and not loaded["scipy.linalg"] and not loaded["matplotlib"] and not loaded["rich"]
+
+
+def test_numba_linear_algebra_still_works_after_the_quick_start():
+    loaded = loaded_after("""
+import numpy as np
+from numba import njit
+import symcontrol.kernels
+@njit
+def inner(a, b):
+    return np.dot(a, b)
+assert inner(np.ones(3), np.arange(3.0)) == 3.0
+""")
+    assert loaded["scipy.linalg"]
