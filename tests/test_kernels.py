@@ -10,7 +10,7 @@ import pytest
 from symcontrol.kernels import fixpoint as fp
 from symcontrol.kernels import posts
 from symcontrol.kernels.threads import run_split
-from symcontrol.synthesis import _Solver
+from symcontrol.solvers import _Solver
 
 
 def strides_of(shape):

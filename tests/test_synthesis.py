@@ -7,9 +7,31 @@ import pytest
 
 import bruteforce as bf
 import symcontrol as sc
+from symcontrol import solvers
+from symcontrol.errors import ArgumentTypeError
 from symcontrol.spec import Reach, ReachAndStay, ReachAvoid, Safety
-from symcontrol.synthesis import synthesize
+from symcontrol.synthesis import SynthesisKernel, synthesize
 from symcontrol.systems import vehicle
+
+#: Every way to run the fixed points: the two kernels, the counters with each way of finding
+#: predecessors, AUTO as it decides, and AUTO handing over to counters after its first iteration.
+SOLVERS = ["frontier", "counters-csr", "counters-scan", "auto", "auto-hand-over"]
+
+
+@pytest.fixture
+def solver(request, monkeypatch):
+    """``(name, solver= argument)`` for a name of SOLVERS, with the module's cost rules bent to force it."""
+    name = request.param
+    if name == "counters-csr":
+        monkeypatch.setitem(solvers._COST, "scan_pair", 1e30)
+    if name == "counters-scan":
+        monkeypatch.setattr(solvers, "CSR_BUDGET_BYTES", 0)
+    if name == "auto-hand-over":
+        monkeypatch.setattr(solvers, "_HAND_OVER_MARGIN", 0.0)
+        monkeypatch.setattr(solvers, "_COST", dict.fromkeys(solvers._COST, 0.0))
+    kernel = SynthesisKernel.FRONTIER if name == "frontier" else (
+        SynthesisKernel.AUTO if name.startswith("auto") else SynthesisKernel.COUNTERS)
+    return name, kernel
 
 
 def random_model(rng, shape, n_inputs, p_disabled=0.1):
@@ -33,39 +55,96 @@ def random_cells(rng, grid, fraction):
     return rng.choice(grid.n_cells, size=count, replace=False)
 
 
-CASES = [((25,), 3), ((8, 9), 4), ((6, 5, 6), 5), ((4, 4, 3, 4), 6)]
+def wide_model(rng, shape, n_inputs, p_disabled=0.2):
+    """Boxes of every size up to the whole grid, anywhere, overlapping: a third local (as in
+    random_model), a third spanning most of the grid, a third inside the region of low indices
+    (so that boxes of all sizes can fit in a target there)."""
+    grid = sc.Grid(sc.Box([0.0] * len(shape), [float(s - 1) for s in shape]), 1.0)
+    n, top = len(shape), np.array(shape) - 1
+    size = (grid.n_cells, n_inputs, n)
+    multi = grid.multi_index(np.arange(grid.n_cells))[:, None, :]
+    kind = rng.integers(0, 3, size=size[:2])[..., None]
+    local_lower = np.clip(multi + rng.integers(-1, 2, size=size), 0, top)
+    local_upper = np.minimum(local_lower + (rng.random(size) < 0.5 / n), top)
+    wide_lower = rng.integers(0, np.maximum(top // 4, 1) + 1, size=size)
+    wide_upper = top - rng.integers(0, np.maximum(top // 4, 1) + 1, size=size)
+    low_upper = rng.integers(0, np.maximum(top // 2, 1) + 1, size=size)
+    low_lower = rng.integers(0, low_upper + 1)
+    lower = np.select([kind == 0, kind == 1], [local_lower, wide_lower], low_lower)
+    upper = np.select([kind == 0, kind == 1], [local_upper, wide_upper], low_upper)
+    enabled = rng.random(size[:2]) > p_disabled
+    return sc.SymbolicModel.from_boxes(grid, np.zeros((n_inputs, 1)), lower, upper, enabled)
 
 
-@pytest.mark.parametrize("shape, n_inputs", CASES)
-@pytest.mark.parametrize("seed", range(6))
-def test_fixed_points_match_brute_force(shape, n_inputs, seed):
-    rng = np.random.default_rng(seed)
-    model = random_model(rng, shape, n_inputs)
+def check_against_brute_force(model, target, obstacles, solver):
+    """Safety, reach-avoid and reach-and-stay on ``model`` against the textbook fixed points,
+    solved as ``solver`` (a fixture value) says."""
+    name, solver = solver
     grid = model.grid
     succ = bf.explicit(model)
     states = set(range(grid.n_cells))
-    target = random_cells(rng, grid, 0.12)
-    obstacles = random_cells(rng, grid, 0.05)
-    target = np.setdiff1d(target, obstacles[:1])
     safe = states - set(obstacles.tolist())
     T, O = cells_as_set(grid, target), cells_as_set(grid, obstacles)
+    results = []
 
-    res = synthesize(model, Safety(obstacles=O), semantics="epsilon-close")
+    res = synthesize(model, Safety(obstacles=O), semantics="epsilon-close", solver=solver)
     expected = bf.safety(succ, states, model.n_inputs, safe)
     assert set(np.flatnonzero(res.winning).tolist()) == expected
     check_controller(model, res, succ)
+    results.append(res)
 
-    res = synthesize(model, ReachAvoid(T, obstacles=O), semantics="epsilon-close")
+    res = synthesize(model, ReachAvoid(T, obstacles=O), semantics="epsilon-close", solver=solver)
     win, value = bf.reach_avoid(succ, states, model.n_inputs, set(target.tolist()), safe)
     assert set(np.flatnonzero(res.winning).tolist()) == win
     assert {s: int(res.value[s]) for s in win} == value
     assert np.all(res.value[~res.winning] == -1)
     check_controller(model, res, succ)
+    results.append(res)
 
-    res = synthesize(model, ReachAndStay(T, obstacles=O), semantics="epsilon-close")
+    res = synthesize(model, ReachAndStay(T, obstacles=O), semantics="epsilon-close", solver=solver)
     expected = bf.reach_and_stay(succ, states, model.n_inputs, set(target.tolist()), safe)
     assert set(np.flatnonzero(res.winning).tolist()) == expected
     check_controller(model, res, succ)
+    results.append(res)
+    ran = [r.statistics["synthesis_kernel"] for r in results]
+    if solver != SynthesisKernel.AUTO:
+        assert ran == [solver.value] * 3
+    if name.startswith("counters"):
+        assert {r.statistics["predecessors"] for r in results} == {"csr" if name == "counters-csr" else "window-scan"}
+    if name == "auto-hand-over":     # every fixed point that iterates more than once ends with counters
+        assert all(k == "counters" for r, k in zip(results, ran) if r.statistics["iterations"] > 1)
+
+
+CASES = [((25,), 3), ((8, 9), 4), ((6, 5, 6), 5), ((4, 4, 3, 4), 6)]
+
+
+@pytest.mark.parametrize("solver", SOLVERS, indirect=True)
+@pytest.mark.parametrize("shape, n_inputs", CASES)
+@pytest.mark.parametrize("seed", range(6))
+def test_fixed_points_match_brute_force(shape, n_inputs, seed, solver):
+    rng = np.random.default_rng(seed)
+    model = random_model(rng, shape, n_inputs)
+    target = random_cells(rng, model.grid, 0.12)
+    obstacles = random_cells(rng, model.grid, 0.05)
+    check_against_brute_force(model, np.setdiff1d(target, obstacles[:1]), obstacles, solver)
+
+
+WIDE_CASES = [((30,), 4), ((11, 12), 4), ((6, 7, 5), 5)]
+
+
+@pytest.mark.parametrize("solver", SOLVERS, indirect=True)
+@pytest.mark.parametrize("shape, n_inputs", WIDE_CASES)
+@pytest.mark.parametrize("seed", range(4))
+def test_wide_boxes_match_brute_force(shape, n_inputs, seed, solver):
+    """Boxes up to the whole grid and disabled pairs; the target is the low-index region and some cells."""
+    rng = np.random.default_rng(100 + seed)
+    model = wide_model(rng, shape, n_inputs)
+    grid = model.grid
+    low = np.flatnonzero(np.all(grid.multi_index(np.arange(grid.n_cells)) <= (np.array(shape) - 1) // 2, axis=1))
+    target = np.union1d(rng.choice(low, size=int(0.8 * low.size), replace=False), random_cells(rng, grid, 0.05))
+    outside = np.setdiff1d(np.arange(grid.n_cells), target)
+    obstacles = rng.choice(outside, size=max(1, int(0.04 * grid.n_cells)), replace=False)
+    check_against_brute_force(model, target, obstacles, solver)
 
 
 def check_controller(model, res, succ):
@@ -84,6 +163,43 @@ def check_controller(model, res, succ):
             assert np.all(res.value[post] < res.value[s])
 
 
+def chain_with_a_far_jump(length=2000, jump=500):
+    """States 0..length-1; input 0 steps one cell left, input 1 (enabled only near the right end)
+    jumps ``jump`` cells left: the model's reach window is ``jump`` wide, every box one cell."""
+    grid = sc.Grid(sc.Box([0], [length - 1]), 1.0)
+    x = np.arange(length)
+    lower = np.stack([x - 1, x - jump], axis=1)[:, :, None]
+    enabled = np.stack([x >= 1, x >= length - 10], axis=1)
+    return sc.SymbolicModel.from_boxes(grid, np.zeros((2, 1)), lower, lower, enabled)
+
+
+def test_counter_work_is_bounded_by_the_transitions_not_iterations_times_window():
+    model = chain_with_a_far_jump()
+    spec = Reach(sc.Box([0], [0]))
+    frontier = synthesize(model, spec, semantics="epsilon-close", solver="frontier")
+    counters = synthesize(model, spec, semantics="epsilon-close", solver=SynthesisKernel.COUNTERS)
+    x = np.arange(model.grid.n_cells)
+    steps = np.where(x >= x.size - 10, x - 499, x)       # the jump saves 499 steps where it is enabled
+    assert np.array_equal(frontier.value, steps) and np.array_equal(counters.value, steps)
+    n, pairs = model.grid.n_cells, model.grid.n_cells * model.n_inputs
+    # counting (a table of the grid, each pair slot once), the CSR (twice per entry), the queue (once)
+    assert counters.statistics["work"] <= 3 * model.n_transitions + n + pairs
+    # each of the ~1500 iterations re-tests the states of a window 500 cells wide
+    assert frontier.statistics["work"] > 1000 * 500
+    auto = synthesize(model, spec, semantics="epsilon-close")
+    assert auto.statistics["synthesis_kernel"] == "counters" and auto.statistics["predecessors"] == "csr"
+    assert 0 < auto.statistics["frontier_iterations"] < 100
+    assert np.array_equal(auto.value, frontier.value)
+
+
+def test_solver_option_is_checked():
+    model = chain_with_a_far_jump(20, 5)
+    res = synthesize(model, Reach(sc.Box([0], [0])), semantics="epsilon-close", solver="frontier")
+    assert res.statistics["synthesis_kernel"] == "frontier" and "predecessors" not in res.statistics
+    with pytest.raises(ArgumentTypeError, match="solver must be a SynthesisKernel"):
+        synthesize(model, Reach(sc.Box([0], [0])), solver="gauss-seidel")
+
+
 def test_reach_and_stay_is_the_nested_fixed_point_not_reach_an_invariant_set():
     """a=0 goes to {a, c}, c=1 goes to b, b=2 stays; T = {a, b}. The invariant part of T is {b} and
     its attractor {b, c}; but a wins <>[]T (either it stays at a, or it passes c and stays at b)."""
@@ -98,13 +214,17 @@ def test_reach_and_stay_is_the_nested_fixed_point_not_reach_an_invariant_set():
     assert invariant.winning.tolist() == [False, False, True]
 
 
-def test_scots_parity_winning_set_and_value(scots_model):
+@pytest.mark.parametrize("solver", [SynthesisKernel.AUTO, SynthesisKernel.COUNTERS])
+def test_scots_parity_winning_set_and_value(scots_model, solver):
     """SCOTS v0.2: 48,018 winning states outside the 140 target cells; value 462 at the cell of (0.6, 0.6, 0)."""
-    res = synthesize(scots_model, ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES), semantics="scots")
+    spec = ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
+    res = synthesize(scots_model, spec, semantics="scots", solver=solver)
     assert res.statistics["n_target_cells"] == 140
     assert res.statistics["n_winning_outside_target"] == 48_018
     cell = scots_model.grid.containing_cells([0.6, 0.6, 0.0])
     assert cell.size == 1 and res.value[cell[0]] == 462
+    if solver == SynthesisKernel.AUTO:    # small boxes, a 5-cell reach window: the frontier is the cheaper
+        assert res.statistics["synthesis_kernel"] == "frontier"
     summary = res.summary()
     assert summary["status"] == "realizable" and summary["spec"] == "reach-avoid" and summary["semantics"] == "scots"
     assert summary["n_winning"] == 48_018 + 140
@@ -185,14 +305,17 @@ def test_large_models_match_dense_brute_force(name):
     res = synthesize(model, ReachAvoid(target, obstacles=obstacles))
     controllable = res.cells.safe & model.active
     win, value = game.reach_avoid(res.cells.target & res.cells.safe, controllable)
-    assert np.array_equal(res.winning, win) and np.array_equal(res.value, value)
-    assert res.statistics["n_winning_outside_target"] > 2000
-    stay = synthesize(model, ReachAndStay(target, obstacles=obstacles))
-    if name == "paper":            # nothing can stay: the literal nested iteration ends at once
-        assert np.array_equal(stay.winning, game.reach_and_stay(res.cells.target & res.cells.safe, controllable))
-        assert stay.n_winning == 0
-    else:                          # u = 0 keeps each cell to itself, so <>[]T wins exactly where reach does
-        assert np.array_equal(stay.winning, res.winning) and stay.n_winning > 100_000
-    safety = synthesize(model, Safety(obstacles=obstacles))
-    assert np.array_equal(safety.winning, game.safety(controllable))
-    assert not safety.winning[~model.active].any()
+    stay_win = game.reach_and_stay(res.cells.target & res.cells.safe, controllable) if name == "paper" else win
+    safe_win = game.safety(controllable)
+    for solver in (SynthesisKernel.AUTO, SynthesisKernel.COUNTERS):
+        res = synthesize(model, ReachAvoid(target, obstacles=obstacles), solver=solver)
+        assert np.array_equal(res.winning, win) and np.array_equal(res.value, value)
+        assert res.statistics["n_winning_outside_target"] > 2000
+        stay = synthesize(model, ReachAndStay(target, obstacles=obstacles), solver=solver)
+        # paper: nothing can stay, the literal nested iteration ends at once; exact cover: u = 0 keeps
+        # each cell to itself, so <>[]T wins exactly where reach does
+        assert np.array_equal(stay.winning, stay_win)
+        assert stay.n_winning == 0 if name == "paper" else stay.n_winning > 100_000
+        safety = synthesize(model, Safety(obstacles=obstacles), solver=solver)
+        assert np.array_equal(safety.winning, safe_win)
+        assert not safety.winning[~model.active].any()

@@ -44,6 +44,7 @@ _EXPORTS = {
     "SpecificationError": "errors",
     "StepDoublingMargin": "growth",
     "SymbolicModel": "abstraction",
+    "SynthesisKernel": "solvers",
     "SymcontrolError": "errors",
     "ToleranceMargin": "growth",
     "Vectorized": "system",
@@ -55,6 +56,7 @@ _EXPORTS = {
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from .abstraction import SymbolicModel, build_symbolic_model
+    from .solvers import SynthesisKernel
     from .construction import SCOTS, Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile
     from .bounds import DeltaFCBound, FalsificationReport, falsify
     from .errors import (
@@ -128,6 +130,7 @@ __all__ = [
     "StepDoublingMargin",
     "SymbolicModel",
     "SymcontrolError",
+    "SynthesisKernel",
     "ToleranceMargin",
     "Vectorized",
     "build_symbolic_model",

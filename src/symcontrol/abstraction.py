@@ -39,15 +39,13 @@ Examples
 from __future__ import annotations
 
 import logging
-import time
-from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
 
 from .bounds import DeltaFCBound
 from .builder import build_symbolic_model, narrow
-from .construction import Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile, as_cover
+from .construction import Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile
 from .errors import ArgumentTypeError, InvalidSetError
 from .grid import CellRelation, Grid
 from .growth import IntegrationMargin

@@ -166,7 +166,7 @@ class GrowthBoundConstruction:
         margin for ``cover="scots"`` (SCOTS adds none).
     """
 
-    growth_bound: GrowthBound
+    growth_bound: object  # GrowthBound, PointwiseGrowthBound or LocalGrowthBound: anything with .radii()
     cover: Cover | str = Cover.EXACT
     measurement_error: float | Sequence[float] | None = None
     integration_margin: IntegrationMargin | None = None

@@ -18,9 +18,17 @@ invariant subset of T": a target state from which the environment may push the
 system out of T, but only into states that surely come back and stay, wins
 ``<>[] T`` without being in any invariant subset of T.
 
-All solvers work on the post boxes: "Post_u(x) subset of Z" is a constant-time
-summed-area-table query, and each iteration re-tests only the states whose
-boxes can reach the cells that changed (:mod:`symcontrol.kernels.fixpoint`).
+Two kernels evaluate these fixed points on the post boxes (:class:`SynthesisKernel`):
+the *frontier* solver, where "Post_u(x) subset of Z" is a constant-time
+summed-area-table query and each iteration re-tests only the states whose
+boxes can reach the cells that changed (:mod:`symcontrol.kernels.fixpoint`),
+and *predecessor counters* (Gallo et al.'s hyperpath counters, SCOTS's
+``GameSolver``), which touch each transition at most once
+(:mod:`symcontrol.kernels.counters`). The frontier's cost grows with the
+iterations times the frontier dilated by the model's reach window, but not with
+the box size; the counters' grows with the transitions, but not with the
+iterations. ``AUTO`` (the default) starts with the frontier and hands over to
+counters when they are clearly cheaper for the rest.
 
 Values: for reach-avoid, ``value[x]`` is the worst-case number of steps to the
 target (0 on the target); the controller's input makes it decrease strictly.
@@ -43,9 +51,7 @@ Examples
 
 from __future__ import annotations
 
-import enum
 import logging
-import math
 import time
 from dataclasses import dataclass, field
 from typing import Callable
@@ -54,9 +60,7 @@ import numpy as np
 
 from .abstraction import SymbolicModel
 from .errors import ArgumentTypeError, SpecificationError
-from .kernels import counters as _ct
-from .kernels import fixpoint as _fp
-from .kernels.threads import run_split
+from .solvers import SynthesisKernel, make_solver
 from .spec import CellSpec, Semantics, Specification
 
 __all__ = ["SynthesisKernel", "SynthesisResult", "synthesize"]
@@ -64,26 +68,6 @@ __all__ = ["SynthesisKernel", "SynthesisResult", "synthesize"]
 log = logging.getLogger(__name__)
 
 Progress = Callable[[str, float, float | None], None]
-
-
-class SynthesisKernel(str, enum.Enum):
-    """How :func:`synthesize` evaluates the fixed points (same results, different cost).
-
-    ``FRONTIER``
-        Each iteration re-tests the states whose boxes can reach a changed cell,
-        with summed-area-table box tests: cost per iteration ~ candidates x inputs,
-        whatever the box size.
-    ``COUNTERS``
-        Predecessor counters: each transition is touched at most once, whatever
-        the number of iterations; predecessors come from a CSR table when it fits
-        :data:`CSR_BUDGET_BYTES`, else from scanning windows of states.
-    ``AUTO``
-        Choose per model (:func:`choose_kernel`).
-    """
-
-    AUTO = "auto"
-    FRONTIER = "frontier"
-    COUNTERS = "counters"
 
 
 @dataclass
@@ -109,7 +93,8 @@ class SynthesisResult:
         Boolean array: winning states whose input keeps the value constant (all of
         them for safety, the sets ``Z_r`` for reach-and-stay, none for reach).
     statistics
-        Counts and timings (``iterations``, ``seconds``, ``n_winning``, ...).
+        Counts and timings (``iterations``, ``seconds``, ``n_winning``,
+        ``synthesis_kernel``, ``work``, ...).
     message
         Why the result is what it is, in words.
     """
@@ -158,7 +143,7 @@ def synthesize(
     model: SymbolicModel,
     spec: Specification,
     *,
-    semantics: Semantics | str = Semantics.GUARANTEED,
+    semantics: Semantics | str | None = None,
     solver: SynthesisKernel | str = SynthesisKernel.AUTO,
     progress: Progress | None = None,
 ) -> SynthesisResult:
@@ -172,12 +157,16 @@ def synthesize(
         :class:`~symcontrol.spec.Safety`, :class:`~symcontrol.spec.Reach`,
         :class:`~symcontrol.spec.ReachAvoid` or :class:`~symcontrol.spec.ReachAndStay`.
     semantics
-        How the specification's sets become abstract states (:mod:`symcontrol.spec`).
+        How the specification's sets become abstract states (:mod:`symcontrol.spec`);
+        ``None`` means ``"scots"`` for a model built with the SCOTS profile and
+        ``"guaranteed"`` otherwise.
     solver
         A :class:`SynthesisKernel` (or its value): the frontier solver, predecessor
-        counters, or ``AUTO`` (chosen per model by :func:`choose_kernel`). The
-        results are the same; ``statistics["synthesis_kernel"]`` says which ran and
-        ``statistics["work"]`` how many elementary steps it took.
+        counters, or ``AUTO`` (the frontier, handing over to counters when they are
+        clearly cheaper). The winning set and values are the same (the chosen inputs
+        may differ); ``statistics["synthesis_kernel"]`` says which kernel finished,
+        ``statistics["work"]`` how many elementary steps (box tests, cells swept,
+        predecessor pairs visited) the run took.
     progress
         Called as ``progress("synthesis", iteration, None)``.
 
@@ -206,11 +195,14 @@ def synthesize(
         )
     kernel = _as_kernel(solver)
     start = time.perf_counter()
+    if semantics is None:
+        # The SCOTS profile is one setting: a model built with it is read as SCOTS reads specifications.
+        semantics = Semantics.SCOTS if model.profile == "scots" else Semantics.GUARANTEED
     cells = spec.cells(model.grid, semantics, measurement_error=model.measurement_error)
     safe = cells.safe
     # States that can take part in Cpre: safe, and with outgoing transitions (in D, not avoided).
     controllable = safe & model.active
-    solver = _make_solver(model, kernel, controllable, progress)
+    solver = make_solver(model, kernel, controllable, progress)
     if cells.kind == "safety":
         winning, value, control, stay = solver.safety(controllable)
     elif cells.kind in ("reach", "reach-avoid"):
@@ -261,320 +253,9 @@ def _explain_empty(cells: CellSpec, n_target: int | None) -> str:
             "enter the target also sticks out of it")
 
 
-#: Columns one task of an axis sweep handles together (contiguous in memory).
-_CHUNK = 256
-#: Regions smaller than this are swept on one thread (threads would cost more than they save).
-_PARALLEL_CELLS = 1 << 17
-
-
-def _split_shape(shape: np.ndarray, axis: int) -> tuple[int, int, int]:
-    """A C-ordered array of ``shape`` seen as ``(outer, shape[axis], inner)``."""
-    dims = [int(v) for v in shape]
-    return math.prod(dims[:axis]), dims[axis], math.prod(dims[axis + 1 :])
-
-
-class _Solver:
-    """Fixed points on a model's post boxes, frontier by frontier (:data:`SynthesisKernel.FRONTIER`).
-
-    The specification-level methods (:meth:`safety`, :meth:`reach_avoid`,
-    :meth:`reach_and_stay`) are written with two primitives, :meth:`attractor`
-    and :meth:`invariant`; :class:`_CounterSolver` replaces only those.
-    """
-
-    kernel = SynthesisKernel.FRONTIER
-
-    def __init__(self, model: SymbolicModel, progress: Progress | None) -> None:
-        self.model = model
-        self.post = model.post
-        self.grid_shape = np.asarray(model.grid.shape, dtype=np.int64)
-        self.strides = np.asarray(model.grid.strides, dtype=np.int64)
-        self.n = model.grid.ndim
-        self.N = model.grid.n_cells
-        self.reach_lo = model.reach_lower
-        self.reach_hi = model.reach_upper
-        self.progress = progress
-        self.iterations = 0
-        self.rounds = 0
-        #: Elementary steps: box tests (an upper bound: candidates x inputs) plus region cells swept.
-        self.work = 0
-
-    def statistics(self) -> dict:
-        return {"synthesis_kernel": self.kernel.value, "work": int(self.work)}
-
-    # -- building blocks ----------------------------------------------------------------------
-    def _candidates(self, frontier: np.ndarray, flag: np.ndarray) -> np.ndarray:
-        """Flagged states whose post boxes can reach a frontier cell."""
-        # The region must hold the candidates and the frontier itself (offsets need not contain 0).
-        origin, ext = _fp.region_bounds(frontier, self.strides, self.grid_shape,
-                                        np.minimum(-self.reach_hi, 0), np.maximum(-self.reach_lo, 0))
-        cells = math.prod(int(v) for v in ext)
-        self.work += cells
-        if cells < _PARALLEL_CELLS:
-            return _fp.candidates_serial(frontier, self.strides, origin, ext, self.reach_lo, self.reach_hi,
-                                         flag, _CHUNK)
-        mark = _fp.mark_frontier(frontier, self.strides, origin, ext)
-        for axis in range(self.n):
-            outer, length, inner = _split_shape(ext, axis)
-            run_split(_fp.dilate_axis, outer * -(-inner // _CHUNK), mark, outer, length, inner, _CHUNK,
-                      self.reach_lo[axis], self.reach_hi[axis], min_items=1)
-        return _fp.collect_marked(mark, self.strides, origin, ext, flag)
-
-    def _sat(self, bad: np.ndarray, origin: np.ndarray, ext: np.ndarray):
-        """Padded summed-area table of ``bad`` over the region ``[origin, origin + ext)``."""
-        padded = ext + 1
-        cells = math.prod(int(v) for v in padded)
-        if cells < _PARALLEL_CELLS:
-            return _fp.sat_serial(bad, self.strides, origin, ext, _CHUNK)
-        sat_strides = _fp.local_strides(padded)
-        sat = np.zeros(cells, dtype=np.int32)
-        run_split(_fp.sat_fill, math.prod(int(v) for v in ext[:-1]), bad, self.strides, origin, ext,
-                  sat_strides, sat, min_items=1)
-        for axis in range(self.n):
-            outer, length, inner = _split_shape(padded, axis)
-            run_split(_fp.sweep_sum, outer * -(-inner // _CHUNK), sat, outer, length, inner, _CHUNK, min_items=1)
-        return sat, sat_strides
-
-    def _check(self, cands: np.ndarray, bad: np.ndarray, prefer: np.ndarray) -> np.ndarray:
-        """Per candidate, an input whose post box holds no bad cell, or -1."""
-        origin, ext = _fp.region_bounds(cands, self.strides, self.grid_shape, self.reach_lo, self.reach_hi)
-        sat, sat_strides = self._sat(bad, origin, ext)
-        self.work += sat.size + cands.shape[0] * self.post.shape[1]
-        out = np.empty(cands.shape[0], dtype=np.int32)
-        run_split(_fp.check_states, cands.shape[0],
-                  cands, self.post, self.strides, sat, sat_strides, origin, bad, prefer, out, min_items=256)
-        return out
-
-    def _tick(self, count: int = 1) -> None:
-        self.iterations += count
-        if self.progress is not None:
-            self.progress("synthesis", self.iterations, None)
-
-    def attractor(self, bad, eligible, value, control, frontier, start_value) -> int:
-        """Add eligible states whose boxes avoid ``bad`` until nothing changes.
-
-        ``bad`` marks the cells not (yet) winning; it, ``eligible``, ``value`` and
-        ``control`` are updated in place. Returns the last value assigned.
-        """
-        k = start_value
-        while frontier.size:
-            cands = self._candidates(frontier, eligible)
-            if cands.size == 0:
-                break
-            self._tick()
-            found = self._check(cands, bad, control)
-            new = cands[found >= 0]
-            if new.size == 0:
-                break
-            k += 1
-            bad[new] = 0
-            eligible[new] = 0
-            value[new] = k
-            control[new] = found[found >= 0]
-            frontier = new
-        return k
-
-    def invariant(self, member, bad, control) -> None:
-        """Greatest subset Z of ``member`` whose states have an input keeping them in
-        the cells where ``bad == 0``; ``member`` cells must start with ``bad == 0``.
-        Removed states get ``member = 0`` and ``bad = 1``; survivors keep a witness in
-        ``control``."""
-        cands = np.flatnonzero(member).astype(np.int64)
-        while cands.size:
-            self._tick()
-            found = self._check(cands, bad, control)
-            ok = found >= 0
-            control[cands[ok]] = found[ok]
-            removed = cands[~ok]
-            if removed.size == 0:
-                break
-            member[removed] = 0
-            bad[removed] = 1
-            control[removed] = -1
-            cands = self._candidates(removed, member)
-
-    # -- specifications -------------------------------------------------------------------------
-    def _arrays(self):
-        value = np.full(self.N, -1, dtype=np.int32)
-        control = np.full(self.N, -1, dtype=np.int32)
-        return value, control
-
-    def safety(self, safe: np.ndarray):
-        value, control = self._arrays()
-        member = safe.astype(np.uint8)
-        bad = (1 - member).astype(np.uint8)
-        self.invariant(member, bad, control)
-        self.rounds = 1
-        winning = member.astype(bool)
-        value[winning] = 0
-        return winning, value, control, winning.copy()
-
-    def reach_avoid(self, target: np.ndarray, eligible_mask: np.ndarray):
-        value, control = self._arrays()
-        win = target.copy()
-        bad = (~win).astype(np.uint8)
-        eligible = (eligible_mask & ~win).astype(np.uint8)
-        value[win] = 0
-        frontier = np.flatnonzero(win).astype(np.int64)
-        self.attractor(bad, eligible, value, control, frontier, 0)
-        self.rounds = 1
-        return bad == 0, value, control, np.zeros(self.N, dtype=bool)
-
-    def reach_and_stay(self, target: np.ndarray, eligible_mask: np.ndarray):
-        value, control = self._arrays()
-        bad = np.ones(self.N, dtype=np.uint8)
-        stays = np.zeros(self.N, dtype=bool)
-        in_target = (target & eligible_mask).astype(np.uint8)
-        base = 0
-        while True:
-            self.rounds += 1
-            member = in_target & bad  # target states not yet winning
-            if not member.any():
-                break
-            bad[member.astype(bool)] = 0
-            self.invariant(member, bad, control)
-            stay = np.flatnonzero(member).astype(np.int64)
-            if stay.size == 0:
-                break
-            value[stay] = base
-            stays[stay] = True
-            eligible = (eligible_mask & (bad == 1)).astype(np.uint8)
-            base = self.attractor(bad, eligible, value, control, stay, base) + 1
-        return bad == 0, value, control, stays
-
-
-class _CounterSolver(_Solver):
-    """The same fixed points with predecessor counters (:data:`SynthesisKernel.COUNTERS`).
-
-    Every call of a primitive counts, for each pair of a live state, the bad cells
-    of its box with one summed-area table of the whole grid; then the compiled
-    queue (:mod:`symcontrol.kernels.counters`) flips cells and updates the
-    counters of their predecessor pairs, each transition at most once.
-    ``predecessors`` is ``"csr"`` (a table built on first use over the
-    ``controllable`` states) or ``"window-scan"``.
-    """
-
-    kernel = SynthesisKernel.COUNTERS
-
-    def __init__(self, model: SymbolicModel, progress: Progress | None, controllable: np.ndarray,
-                 predecessors: str) -> None:
-        super().__init__(model, progress)
-        self.controllable = controllable
-        self.predecessors = predecessors
-        self.M = model.n_inputs
-        self.cap = int(_ct.largest_volume(model.post))
-        # Dense over pairs (p = s * M + j), written only for live states' enabled pairs.
-        self.counters = np.empty(self.N * self.M, dtype=_counter_dtype(self.cap))
-        self.n_good = np.empty(self.N, dtype=_counter_dtype(self.M))
-        self.csr: tuple[np.ndarray, np.ndarray] | None = None
-
-    def statistics(self) -> dict:
-        return {**super().statistics(), "predecessors": self.predecessors}
-
-    def _csr(self) -> tuple[np.ndarray, np.ndarray]:
-        """Predecessor pairs of the controllable cells among the controllable states' pairs."""
-        if self.csr is None:
-            listed = self.controllable.astype(np.uint8)
-            flat_lo = int(self.reach_lo @ self.strides)
-            flat_hi = int(self.reach_hi @ self.strides)
-            offsets = np.zeros(self.N + 1, dtype=np.int64)
-            run_split(_ct.csr_count, self.N, self.post, self.strides, listed, flat_lo, flat_hi, offsets,
-                      min_items=4096)
-            np.cumsum(offsets, out=offsets)
-            entries = np.empty(int(offsets[-1]), dtype=_pair_id_dtype(self.N * self.M))
-            run_split(_ct.csr_fill, self.N, self.post, self.strides, listed, flat_lo, flat_hi, offsets, entries,
-                      min_items=4096)
-            self.work += 2 * entries.size
-            self.csr = offsets, entries
-        return self.csr
-
-    def _count(self, live: np.ndarray, bad: np.ndarray, cap: int) -> tuple[np.ndarray, np.ndarray]:
-        """Live states and, per live state, its first input with no bad cell (or -1);
-        ``counters`` and ``n_good`` are filled for them."""
-        states = np.flatnonzero(live).astype(np.int64)
-        sat, sat_strides = self._sat(bad, np.zeros(self.n, dtype=np.int64), self.grid_shape)
-        first = np.empty(states.size, dtype=np.int32)
-        run_split(_ct.count_bad, states.size, states, self.post, self.strides, sat, sat_strides, cap,
-                  self.counters, self.n_good, first, min_items=256)
-        self.work += sat.size + states.size * self.M
-        return states, first
-
-    def _propagate(self, reach: bool, queue, tail, level, live, bad, value, control) -> int:
-        if self.predecessors == "csr":
-            offsets, entries = self._csr()
-            tail, level, visited = _ct.propagate_csr(reach, queue, tail, level, offsets, entries, self.M,
-                                                     self.counters, self.n_good, live, bad, value, control)
-        else:
-            tail, level, visited = _ct.propagate_scan(reach, queue, tail, level, self.post, self.strides,
-                                                      self.grid_shape, self.reach_lo, self.reach_hi,
-                                                      self.counters, self.n_good, live, bad, value, control)
-        self.work += visited
-        return level
-
-    def attractor(self, bad, eligible, value, control, frontier, start_value) -> int:
-        states, first = self._count(eligible, bad, self.cap)
-        won = first >= 0
-        queue = np.empty(states.size, dtype=np.int64)
-        tail = int(won.sum())
-        if tail == 0:
-            return start_value
-        queue[:tail] = states[won]
-        bad[queue[:tail]] = 0
-        eligible[queue[:tail]] = 0
-        value[queue[:tail]] = start_value + 1
-        control[queue[:tail]] = first[won]
-        last = self._propagate(True, queue, tail, start_value + 1, eligible, bad, value, control)
-        self._tick(last - start_value)
-        return last
-
-    def invariant(self, member, bad, control) -> None:
-        states, _ = self._count(member, bad, 1)
-        self._tick()
-        removed = states[self.n_good[states] == 0]
-        member[removed] = 0
-        bad[removed] = 1
-        control[removed] = -1
-        queue = np.empty(states.size, dtype=np.int64)
-        queue[: removed.size] = removed
-        if removed.size:
-            self._propagate(False, queue, removed.size, 0, member, bad, _NO_VALUES, control)
-        survivors = np.flatnonzero(member).astype(np.int64)
-        run_split(_ct.pick_good, survivors.size, survivors, self.post, self.counters, control, min_items=4096)
-
-
-#: Largest CSR table of predecessor pairs the counter solver builds, in bytes (4 or 8 per
-#: transition); above it, predecessors are found by scanning windows of states.
-CSR_BUDGET_BYTES = 1 << 30
-
-#: Stands for the value array where a kernel writes none (greatest fixed points).
-_NO_VALUES = np.empty(0, dtype=np.int32)
-
-
-def _counter_dtype(largest: int) -> np.dtype:
-    """Smallest unsigned type holding ``0 .. largest``."""
-    for dtype in (np.uint8, np.uint16, np.uint32):
-        if largest <= np.iinfo(dtype).max:
-            return np.dtype(dtype)
-    return np.dtype(np.uint64)
-
-
-def _pair_id_dtype(n_pairs: int) -> np.dtype:
-    return np.dtype(np.int32 if n_pairs <= np.iinfo(np.int32).max else np.int64)
-
-
 def _as_kernel(value: SynthesisKernel | str) -> SynthesisKernel:
     try:
         return SynthesisKernel(value)
     except ValueError:
         names = ", ".join(repr(k.value) for k in SynthesisKernel)
         raise ArgumentTypeError(f"solver must be a SynthesisKernel ({names}), got {value!r}") from None
-
-
-def _make_solver(model: SymbolicModel, kernel: SynthesisKernel, controllable: np.ndarray,
-                 progress: Progress | None) -> _Solver:
-    if kernel == SynthesisKernel.AUTO:
-        kernel = SynthesisKernel.FRONTIER
-    if kernel == SynthesisKernel.FRONTIER:
-        return _Solver(model, progress)
-    csr_bytes = model.n_transitions * _pair_id_dtype(model.grid.n_cells * model.n_inputs).itemsize
-    predecessors = "csr" if csr_bytes <= CSR_BUDGET_BYTES else "window-scan"
-    return _CounterSolver(model, progress, controllable, predecessors)

@@ -201,6 +201,8 @@ def _hit(reach, s, p, counters, n_good):
 
 @njit(cache=True)
 def _flip(reach, s, j, level, live, bad, value, control, queue, tail):
+    """State ``s`` is decided (wins with input ``j`` at ``level + 1``, or leaves the set): record it
+    and queue it as a flipped cell; returns the new queue tail."""
     live[s] = 0
     queue[tail] = s
     if reach:
