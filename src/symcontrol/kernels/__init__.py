@@ -12,36 +12,3 @@ Array conventions shared by all kernels:
   corner) and ``post[s, j, 1, :]`` (upper corner), both as offsets from the
   multi-index of ``s``; a disabled pair has ``post[s, j, 0, 0] > post[s, j, 1, 0]``.
 """
-
-import importlib.abc
-import sys
-
-
-class _SkipScipyLinalg(importlib.abc.MetaPathFinder):
-    def find_spec(self, name, path=None, target=None):
-        if name == "scipy.linalg" or name.startswith("scipy.linalg."):
-            raise ImportError("skipped while numba loads its array-math registry")
-        return None
-
-
-def _load_numba_registry() -> None:
-    """Load numba's array-math registry without its BLAS probe.
-
-    On the first compile or cache load of a process, numba imports
-    ``numba.np.arraymath``, whose module-level ``_check_blas()`` imports
-    ``scipy.linalg`` only to set a flag for ``np.convolve``/``np.correlate``
-    (about 0.4 s of a fresh process). symcontrol's kernels use no BLAS, so the
-    probe is skipped; ``np.dot`` and friends in a user's ``f`` still work, because
-    numba's linear algebra imports scipy itself when such code is compiled.
-    """
-    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
-        return
-    finder = _SkipScipyLinalg()
-    sys.meta_path.insert(0, finder)
-    try:
-        import numba.np.arraymath  # noqa: F401
-    finally:
-        sys.meta_path.remove(finder)
-
-
-_load_numba_registry()

@@ -24,6 +24,8 @@ live states that can reach the cell (:func:`propagate_scan`: the window
 
 from __future__ import annotations
 
+from . import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
+
 import numpy as np
 from numba import njit
 

@@ -17,6 +17,8 @@ summed-area table of the cells that are *not* allowed, built over the region
 
 from __future__ import annotations
 
+from . import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
+
 import numpy as np
 from numba import njit
 

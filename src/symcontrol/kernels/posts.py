@@ -25,6 +25,8 @@ Translation-invariant coordinates are reconstructed from increments:
 
 from __future__ import annotations
 
+from . import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
+
 import math
 
 import numpy as np

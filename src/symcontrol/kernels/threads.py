@@ -9,6 +9,8 @@ parallel lowering adds seconds per kernel to the first run).
 
 from __future__ import annotations
 
+from . import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
+
 import os
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable

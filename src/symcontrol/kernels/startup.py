@@ -1,0 +1,46 @@
+"""numba's start in a fresh process, without the parts symcontrol never uses.
+
+On the first compile or cache load of a process numba loads its registries:
+``numba.np.arraymath`` probes for BLAS by importing ``scipy.linalg`` (only to
+pick an inner product for ``np.convolve``/``np.correlate``), and the typing
+registry imports ``cffi`` (with ``pycparser``) for cffi function support.
+Together that is about half a second of every fresh process, for nothing a
+symcontrol kernel does. Every kernel module imports this one first, which loads
+the registries with those two imports skipped. ``np.dot`` and the rest of
+numba's linear algebra still work in a user's ``f``: numba imports scipy itself
+when such code is compiled. cffi functions in a user's ``f`` need
+``SYMCONTROL_FULL_NUMBA=1`` in the environment (or cffi imported first).
+"""
+
+from __future__ import annotations
+
+import importlib.abc
+import os
+import sys
+
+_SKIPPED = ("scipy.linalg", "cffi")
+
+
+class _Skip(importlib.abc.MetaPathFinder):
+    def find_spec(self, name, path=None, target=None):
+        if any(name == skipped or name.startswith(skipped + ".") for skipped in _SKIPPED):
+            raise ImportError(f"{name} is skipped while numba loads its registries (symcontrol.kernels.startup)")
+        return None
+
+
+def load_registries() -> None:
+    """Load numba's CPU registries now, skipping the BLAS probe and cffi (see the module docstring)."""
+    if os.environ.get("SYMCONTROL_FULL_NUMBA") or "numba.np.arraymath" in sys.modules:
+        return
+    finder = _Skip()
+    sys.meta_path.insert(0, finder)
+    try:
+        from numba.core.registry import cpu_target
+
+        cpu_target.target_context.refresh()
+        cpu_target.typing_context.refresh()
+    finally:
+        sys.meta_path.remove(finder)
+
+
+load_registries()
