@@ -51,3 +51,28 @@ def inner(a, b):
 assert inner(np.ones(3), np.arange(3.0)) == 3.0
 """)
     assert loaded["scipy.linalg"]
+
+
+def test_a_fresh_process_loads_the_generated_kernel_from_the_disk_cache(tmp_path):
+    """The kernel generated for a user's f is compiled once; later processes load it (no compilation)."""
+    code = """
+import json, os
+import numpy as np
+import symcontrol as sc
+from symcontrol.kernels import generated
+def f(x, u):
+    return (-x[0] + u[0] * x[1], -x[1] * 0.5 + u[0])
+model = sc.SymbolicModel.growth_bound(sc.ControlSystem(f, 2, 1), sc.GrowthBound.metzler(np.array([[0.0, 1.0], [0.0, 0.0]])),
+                                      sc.Box([-1, -1], [1, 1]), 0.1, np.array([[-1.0], [1.0]]), 0.2)
+(module,) = generated._MODULES.values()
+print(json.dumps({"hits": sum(module.posts.stats.cache_hits.values()),
+                  "misses": sum(module.posts.stats.cache_misses.values()), "file": module.__file__}))
+"""
+    env = {**__import__("os").environ, "SYMCONTROL_CACHE_DIR": str(tmp_path)}
+    runs = []
+    for _ in range(2):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=env)
+        runs.append(json.loads(out.stdout.strip().splitlines()[-1]))
+    assert runs[0]["misses"] == 1 and runs[0]["hits"] == 0          # compiled in the first process
+    assert runs[1]["misses"] == 0 and runs[1]["hits"] == 1          # loaded in the second
+    assert runs[0]["file"] == runs[1]["file"] and runs[0]["file"].startswith(str(tmp_path))

@@ -119,6 +119,15 @@ def _feed_code(digest, code: types.CodeType, function: types.FunctionType, seen:
             digest.update(f"attr:{name}".encode())
 
 
+def _dependencies_digest() -> bytes:
+    """A hash of the symcontrol kernel sources that generated modules call (and numba inlines)."""
+    here = Path(__file__).parent
+    digest = hashlib.sha256()
+    for name in ("posts.py", "rules.py", "templates.py", "startup.py"):
+        digest.update((here / name).read_bytes())
+    return digest.digest()
+
+
 def load_module(source: str, objects: dict[str, Callable]) -> types.ModuleType:
     """Import the generated ``source`` (which may call ``lookup(f"{__MODULE_KEY__}:name")``).
 
@@ -126,6 +135,8 @@ def load_module(source: str, objects: dict[str, Callable]) -> types.ModuleType:
     fingerprints are part of the module's key.
     """
     digest = hashlib.sha256(source.encode())
+    # numba's cache checks only the generated file's own stamp, so the kernels it inlines are part of the key.
+    digest.update(_dependencies_digest())
     for name in sorted(objects):
         digest.update(f"{name}={fingerprint(objects[name])}".encode())
     key = "symcontrol_gen_" + digest.hexdigest()[:24]
