@@ -13,7 +13,8 @@ derivations of the paper:
 * :meth:`DeltaFCBound.lipschitz` -- a Gronwall bound from global Lipschitz constants.
 
 A claimed bound can be tested with :func:`falsify`, which searches for pairs of
-trajectories violating (2.1).
+trajectories violating (2.1); a growth bound (:mod:`symcontrol.growth`,
+:mod:`symcontrol.jacobian`) with :func:`falsify_growth`.
 
 Examples
 --------
@@ -37,7 +38,7 @@ from .errors import BoundError
 from .sets import SetLike, as_union, sample_points
 from .system import ClosedForm, ControlSystem, Integrator, SolveIVP
 
-__all__ = ["DeltaFCBound", "FalsificationReport", "falsify"]
+__all__ = ["DeltaFCBound", "FalsificationReport", "GrowthFalsificationReport", "falsify", "falsify_growth"]
 
 ScalarBound = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
@@ -448,3 +449,166 @@ def _refine(system, bound, integ, x, x2, u, u2, t, x_bounds, u_bounds, t_max, sa
     xa, xb, ua, ub, tt = unpack(result.x)
     lhs, rhs = _both_sides(system, bound, integ, xa[None], xb[None], ua[None], ub[None], np.array([tt]))
     return (xa, xb, ua, ub, tt, float(lhs[0]), float(rhs[0])), count
+
+
+# -- falsification of growth bounds ---------------------------------------------------------------
+
+
+@dataclass
+class GrowthFalsificationReport(FalsificationReport):
+    """Outcome of :func:`falsify_growth`.
+
+    ``max_ratio`` is the largest ``|xi_x(tau) - xi_{x_c}(tau)|_i / r_i`` over the sampled
+    points ``x`` of the cells, inputs and components ``i`` (1 means the bound is attained);
+    ``max_violation`` the largest ``|xi_x(tau) - xi_{x_c}(tau)|_i - r_i``. ``worst`` holds the
+    witness. ``n_unbounded`` counts the (cell, input) pairs the bound gave no finite radius
+    (nothing is claimed there, so they are not tested).
+    """
+
+    n_unbounded: int = 0
+
+    def __str__(self) -> str:
+        verdict = "VIOLATED" if self.violated else "no violation found"
+        w = self.worst
+        return (
+            f"{verdict}: max deviation/radius = {self.max_ratio:.9f} after {self.n_evaluations} trajectories "
+            f"({self.n_unbounded} pairs without a bound); worst at centre {w.get('centre')}, point {w.get('x')}, "
+            f"u={w.get('u')}, component {w.get('component')}: deviation {w.get('deviation')} > radius {w.get('radius')}"
+            if self.violated else
+            f"{verdict}: max deviation/radius = {self.max_ratio:.9f} after {self.n_evaluations} trajectories "
+            f"({self.n_unbounded} pairs without a bound)"
+        )
+
+
+def falsify_growth(
+    f_vectorized: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    growth_bound,
+    region: SetLike,
+    r0,
+    inputs: np.ndarray,
+    tau: float,
+    *,
+    n_samples: int = 1000,
+    n_random: int = 4,
+    tolerance: float = 1e-6,
+    seed: int = 0,
+) -> GrowthFalsificationReport:
+    """Search for trajectories that leave the box a growth bound claims for them.
+
+    A growth bound claims that every trajectory from the cell ``[x_c - r0, x_c + r0]``
+    under the constant input ``u`` ends, after ``tau``, within ``r(x_c, u)`` of the
+    centre's (componentwise). This samples ``n_samples`` (centre, input) pairs --
+    centres uniform in ``region``, inputs taken in turn from ``inputs`` -- and in each
+    cell its corners (all of them for ``n <= 6``, else 64 at random) and ``n_random``
+    uniform points; all trajectories are integrated accurately by scipy's DOP853
+    (``rtol=1e-11``, ``atol=1e-12``, pairs stacked into one ODE in batches of 2048).
+
+    Parameters
+    ----------
+    f_vectorized
+        Right-hand side ``f(x (P, n), u (P, m)) -> (P, n)``.
+    growth_bound
+        A :class:`~symcontrol.growth.GrowthBound` (radii per input), or a per-cell bound
+        such as :class:`~symcontrol.jacobian.LocalGrowthBound`, called as
+        ``bound(centres (S, n), r0, inputs, tau) -> (S, M, n)``; infinite radii mean
+        "no bound" and are skipped.
+    region
+        Box or union of boxes the centres are drawn from.
+    r0
+        Cell radius, shape ``(n,)``.
+    inputs
+        The finite input set, shape ``(M, m)``.
+    tolerance
+        Relative slack (of the radius) below which an excess is attributed to the
+        integrator.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from symcontrol import Box, GrowthBound
+    >>> f = lambda x, u: -x + u                                    # |e(t)| = e^{-t} |e(0)|
+    >>> exact = GrowthBound(lambda r0, inputs, tau: np.exp(-tau) * r0 + 0 * inputs)
+    >>> falsify_growth(f, exact, Box([-1], [1]), [0.1], np.array([[0.0], [1.0]]), 1.0, n_samples=40).violated
+    False
+    >>> small = GrowthBound(lambda r0, inputs, tau: 0.9 * np.exp(-tau) * r0 + 0 * inputs)
+    >>> falsify_growth(f, small, Box([-1], [1]), [0.1], np.array([[0.0], [1.0]]), 1.0, n_samples=40).violated
+    True
+    """
+    from .growth import GrowthBound
+
+    rng = np.random.default_rng(seed)
+    r0 = np.asarray(r0, dtype=float).reshape(-1)
+    n = r0.shape[0]
+    inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
+    tau = float(tau)
+    if not (np.all(np.isfinite(r0)) and np.all(r0 >= 0)):
+        raise BoundError(f"r0 must be finite and >= 0, got {r0.tolist()}")
+    if not tau > 0:
+        raise BoundError(f"tau must be positive, got {tau}")
+    centres, _ = sample_points(as_union(region), n_samples, rng, n, every_box=True)
+    which = rng.permutation(np.arange(n_samples) % len(inputs))
+    if isinstance(growth_bound, GrowthBound):
+        radius = growth_bound(r0, inputs, tau)[which]
+    else:
+        radii = np.asarray(growth_bound(centres, r0, inputs, tau), dtype=float)
+        if radii.shape != (n_samples, len(inputs), n):
+            expected = (n_samples, len(inputs), n)
+            raise BoundError(f"a per-cell growth bound must return shape {expected}, got {radii.shape}")
+        radius = radii[np.arange(n_samples), which]
+    bounded = np.all(np.isfinite(radius), axis=1)
+    centres, which, radius = centres[bounded], which[bounded], radius[bounded]
+    offsets = _cell_offsets(n, n_random, rng)
+    S, Q = len(centres), len(offsets)
+    points = centres[:, None, :] + offsets[None, :, :] * r0
+    states = np.concatenate([centres, points.reshape(-1, n)])
+    controls = np.concatenate([inputs[which], np.repeat(inputs[which], Q, axis=0)])
+    final = _flow_vectorized(f_vectorized, states, controls, tau)
+    deviation = np.abs(final[S:].reshape(S, Q, n) - final[:S, None, :])
+    bound = np.broadcast_to(radius[:, None, :], deviation.shape)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(deviation == 0, 0.0, deviation / bound)
+    worst_ratio = float(ratio.max()) if ratio.size else 0.0
+    s, q, i = np.unravel_index(int(np.argmax(ratio)), ratio.shape) if ratio.size else (0, 0, 0)
+    worst = {} if not ratio.size else {
+        "centre": centres[s].tolist(), "x": points[s, q].tolist(), "u": inputs[which[s]].tolist(),
+        "component": int(i), "deviation": float(deviation[s, q, i]), "radius": float(bound[s, q, i]),
+        "t": tau, "r_state": float(np.abs(points[s, q] - centres[s]).max()), "r_input": 0.0,
+    }
+    return GrowthFalsificationReport(
+        violated=bool(worst_ratio > 1.0 + tolerance),
+        max_violation=float((deviation - bound).max()) if ratio.size else -np.inf,
+        max_ratio=worst_ratio,
+        worst=worst,
+        n_evaluations=len(states),
+        tolerance=tolerance,
+        n_unbounded=int((~bounded).sum()),
+    )
+
+
+def _cell_offsets(n: int, n_random: int, rng: np.random.Generator) -> np.ndarray:
+    """Points of the cell ``[-1, 1]^n`` (in units of r0): its corners, then uniform ones."""
+    if n <= 6:
+        corners = np.array(np.meshgrid(*[[-1.0, 1.0]] * n, indexing="ij")).reshape(n, -1).T
+    else:
+        corners = np.where(rng.random((64, n)) < 0.5, -1.0, 1.0)
+    return np.concatenate([corners, rng.uniform(-1.0, 1.0, size=(n_random, n))])
+
+
+def _flow_vectorized(f, x: np.ndarray, u: np.ndarray, tau: float, batch: int = 2048) -> np.ndarray:
+    """``xi_{x,u}(tau)`` per pair by DOP853 (rtol 1e-11, atol 1e-12), pairs stacked in batches."""
+    from scipy.integrate import solve_ivp
+
+    n = x.shape[1]
+    out = np.empty_like(x)
+    for start in range(0, len(x), batch):
+        xb, ub = x[start : start + batch], u[start : start + batch]
+        p = len(xb)
+
+        def rhs(_t, y, ub=ub, p=p):
+            return np.asarray(f(y.reshape(p, n), ub), dtype=float).ravel()
+
+        sol = solve_ivp(rhs, (0.0, tau), xb.ravel(), method="DOP853", rtol=1e-11, atol=1e-12)
+        if not sol.success:
+            raise BoundError(f"solve_ivp failed while falsifying a growth bound: {sol.message}")
+        out[start : start + p] = sol.y[:, -1].reshape(p, n)
+    return out

@@ -115,6 +115,31 @@ class GrowthBound:
         return Radii(per_input=self(r0, inputs, tau))
 
     @classmethod
+    def automatic(cls, system, domain, *, local: bool = False):
+        """A sound growth bound derived from ``f`` alone (Dionysos.jl and ROCS do the same).
+
+        The Jacobian of the system's pointwise ``f`` is bounded by interval
+        arithmetic with outward rounding over an a-priori enclosure of the
+        trajectories over ``[0, tau]``, for each input; its Metzler bound ``L(u)``
+        gives ``r = e^{L tau} r0`` (:mod:`symcontrol.jacobian`). ``local=False``:
+        one bound per input over the domain's bounding box (cheap); ``local=True``:
+        one per cell and input over the cell's own enclosure (tighter for
+        nonlinear systems; pairs without an enclosure get no transitions).
+
+        Raises :class:`~symcontrol.errors.BoundError` when ``f`` branches on the state
+        (it cannot be traced) or the system is :class:`~symcontrol.system.Vectorized`.
+        """
+        from .jacobian import automatic_growth_bound
+
+        f = getattr(system, "pointwise", None)
+        if f is None:
+            raise BoundError(
+                f"GrowthBound.automatic needs f written for one state and one input (ControlSystem(f, ...)); "
+                f"{getattr(system, 'name', system)!r} is Vectorized: write a GrowthBound for it"
+            )
+        return automatic_growth_bound(f, system.state_dim, domain, local=local)
+
+    @classmethod
     def metzler(
         cls,
         L: np.ndarray | Callable[[np.ndarray], np.ndarray],
@@ -126,35 +151,31 @@ class GrowthBound:
 
         ``L`` is a constant Metzler matrix or a function of one input returning one.
         By default both terms come from one matrix exponential of
-        ``[[L, w], [0, 0]] tau``. ``substeps=k`` instead integrates the ODE
+        ``[[L, w], [0, 0]] tau``, bounded from above in floating point (a Taylor sum
+        with a rigorous remainder, every operation rounded up:
+        :func:`symcontrol.jacobian.metzler_exponential`). ``substeps=k`` instead integrates the ODE
         ``r' = L(u) r + w`` from ``r0`` by RK4 with ``k`` steps, in the arithmetic of
         SCOTS's examples (``radius_post``), which makes SCOTS's models reproducible;
         RK4's truncation error is then not bounded.
         """
-        from scipy.linalg import expm
-
         if substeps is not None and (isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1):
             raise BoundError(f"substeps must be an integer >= 1, got {substeps!r}")
 
         def radius(r0, inputs, tau):
             n = r0.shape[0]
             ww = np.zeros(n) if w is None else np.broadcast_to(np.asarray(w, dtype=float), (n,))
-            out = np.empty((inputs.shape[0], n))
-            cache: dict[bytes, np.ndarray] = {}
-            for j, u in enumerate(inputs):
-                Lu = _metzler_matrix(L, u, n)
-                if substeps is not None:
-                    out[j] = _rk4_linear(Lu, ww, r0, tau, int(substeps))
-                    continue
-                key = Lu.tobytes()
-                if key not in cache:
-                    aug = np.zeros((n + 1, n + 1))
-                    aug[:n, :n] = Lu
-                    aug[:n, n] = ww
-                    cache[key] = expm(aug * tau)
-                E = cache[key]
-                out[j] = E[:n, :n] @ r0 + E[:n, n]
-            return out
+            if np.any(ww < 0) or not np.all(np.isfinite(ww)):
+                raise BoundError(f"the disturbance bound w must be finite and >= 0, got {ww.tolist()}")
+            matrices = np.stack([_metzler_matrix(L, u, n) for u in inputs])
+            if substeps is not None:
+                return np.stack([_rk4_linear(Lu, ww, r0, tau, int(substeps)) for Lu in matrices])
+            from .jacobian import metzler_exponential
+
+            # [[L, w], [0, 0]] is Metzler too, and its exponential applied to (r0, 1) gives both terms at once.
+            augmented = np.zeros((len(matrices), n + 1, n + 1))
+            augmented[:, :n, :n] = matrices
+            augmented[:, :n, n] = ww
+            return metzler_exponential(augmented, np.append(r0, 1.0), tau)[:, :n]
 
         how = "matrix exponential" if substeps is None else f"RK4 with {substeps} substeps"
         return cls(radius, description=f"Metzler linear growth bound ({how})")

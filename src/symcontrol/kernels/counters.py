@@ -24,12 +24,14 @@ live states that can reach the cell (:func:`propagate_scan`: the window
 
 from __future__ import annotations
 
-from . import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
+from . import startup  # numba's registries, loaded lean, before any kernel
 
 import numpy as np
 from numba import njit
 
 from .posts import _box_count
+
+startup.invalidate_stale_cache(__file__, "posts.py", "rules.py", "fixpoint.py")
 
 
 @njit(cache=True)

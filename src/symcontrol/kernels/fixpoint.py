@@ -17,12 +17,14 @@ summed-area table of the cells that are *not* allowed, built over the region
 
 from __future__ import annotations
 
-from . import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
+from . import startup  # numba's registries, loaded lean, before any kernel
 
 import numpy as np
 from numba import njit
 
 from .posts import _box_count
+
+startup.invalidate_stale_cache(__file__, "posts.py", "rules.py")
 
 
 @njit(cache=True)

@@ -25,7 +25,7 @@ Translation-invariant coordinates are reconstructed from increments:
 
 from __future__ import annotations
 
-from . import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
+from . import startup  # numba's registries, loaded lean, before any kernel
 
 import math
 
@@ -33,6 +33,8 @@ import numpy as np
 from numba import njit
 
 from .rules import GUARD, LATTICE_TOL, RULE_EXACT_COVER, RULE_LATTICE, RULE_SCOTS  # noqa: F401 (re-exported)
+
+startup.invalidate_stale_cache(__file__, "rules.py")
 
 
 @njit(cache=True)

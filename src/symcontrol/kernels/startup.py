@@ -14,9 +14,11 @@ when such code is compiled. cffi functions in a user's ``f`` need
 
 from __future__ import annotations
 
+import hashlib
 import importlib.abc
 import os
 import sys
+from pathlib import Path
 
 _SKIPPED = ("scipy.linalg", "cffi")
 
@@ -41,6 +43,38 @@ def load_registries() -> None:
         cpu_target.typing_context.refresh()
     finally:
         sys.meta_path.remove(finder)
+
+
+def invalidate_stale_cache(module_file: str, *dependencies: str) -> None:
+    """Drop numba's on-disk cache of ``module_file`` when a file its kernels call into changed.
+
+    numba checks only a module's own source stamp, but it inlines the kernels a
+    module calls from other files (and freezes their module constants), so an
+    edit there would leave stale compiled code. A marker named after the hash of
+    the dependencies sits beside the cache; when it is missing the module's cache
+    files go. Only numba's default cache location (``__pycache__`` beside the
+    source) is handled; with ``NUMBA_CACHE_DIR`` set, clear that directory after
+    editing symcontrol's kernels.
+    """
+    if os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    source = Path(module_file)
+    cache = source.parent / "__pycache__"
+    digest = hashlib.sha256()
+    for name in dependencies:
+        digest.update((source.parent / name).read_bytes())
+    marker = cache / f"{source.stem}.deps-{digest.hexdigest()[:16]}"
+    try:
+        if marker.exists():
+            return
+        cache.mkdir(exist_ok=True)
+        for stale in list(cache.glob(f"{source.stem}.*.nbi")) + list(cache.glob(f"{source.stem}.*.nbc")):
+            stale.unlink(missing_ok=True)
+        for old in cache.glob(f"{source.stem}.deps-*"):
+            old.unlink(missing_ok=True)
+        marker.write_text("")
+    except OSError:  # a read-only install: numba cannot write its cache there either
+        return
 
 
 load_registries()
