@@ -170,3 +170,66 @@ def test_scots_profile_settings_are_checked(vehicle_inputs):
     with pytest.raises(sc.ArgumentTypeError, match="profile must be symcontrol.SCOTS"):
         sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, 0.2, vehicle_inputs, 0.3,
                                       profile="scots")
+
+
+def test_pointwise_growth_bound_gets_the_measurement_error_pad():
+    """Exact cover with z: the post covers [xi - r - z, xi + r + z] whatever form the bound takes."""
+    def same_pointwise(x_c, r0, u, tau):
+        return (r0[0],)
+
+    system = sc.ControlSystem(lambda x, u: (u[0],), 1, 1, flow=lambda x, u, t: x + u * t)
+    inputs = np.array([[0.85]])
+    D = sc.Box([-3.0], [3.0])
+    models = [sc.SymbolicModel.growth_bound(system, gb, D, 1.0, inputs, 1.0, measurement_error=0.1,
+                                            integrator=sc.RK4(1), integration_margin=sc.NoMargin())
+              for gb in (sc.PointwiseGrowthBound(same_pointwise), sc.GrowthBound(lambda r0, u, t: r0[None, :]))]
+    assert np.array_equal(models[0].post, models[1].post)
+    centre = int(models[0].grid.flat_index(np.array([[3]]))[0])          # the cell at 0
+    # xi = 0.85, r = 0.5 + 0.1 (cell and measurement error) + 0.1 (pad): [0.15, 1.55] -> cells 0, 1, 2
+    assert models[0].grid.point(models[0].successors(centre, 0))[:, 0].tolist() == [0.0, 1.0, 2.0]
+
+
+def test_negative_pointwise_radius_is_an_error():
+    system = sc.ControlSystem(lambda x, u: (u[0],), 1, 1)
+    with pytest.raises(sc.BoundError, match="negative or NaN radius at the cell centred at"):
+        sc.SymbolicModel.growth_bound(system, sc.PointwiseGrowthBound(lambda x_c, r0, u, tau: (x_c[0],)),
+                                      sc.Box([-1.0], [1.0]), 0.5, np.array([[0.0]]), 1.0, integrator=sc.RK4(1))
+
+
+def test_fingerprints_follow_defaults_and_module_attributes():
+    from symcontrol.kernels.generated import fingerprint
+
+    fs = [lambda x, u, a=a: (-a * x[0],) for a in (1.0, 5.0)]
+    assert fingerprint(fs[0]) != fingerprint(fs[1])
+    systems = [sc.ControlSystem(f, 1, 1) for f in fs]
+    assert systems[0].rhs(np.ones((1, 1)), np.zeros((1, 1)))[0, 0] == -1.0
+    assert systems[1].rhs(np.ones((1, 1)), np.zeros((1, 1)))[0, 0] == -5.0
+
+
+def test_system_arguments_of_the_compiled_path_are_checked():
+    import functools
+
+    with pytest.raises(sc.ArgumentTypeError, match="wrap other callables"):
+        sc.ControlSystem(functools.partial(lambda x, u, a: (a,), a=1.0), 1, 1)
+    system = sc.ControlSystem(lambda x, u: (x[0] + u[0],), 1, 1)
+    with pytest.raises(sc.InvalidSetError, match="as many rows"):
+        system.rhs(np.ones((3, 1)), np.ones((2, 1)))
+    sqrt_system = sc.ControlSystem(lambda x, u: (math.sqrt(x[0]),), 1, 1)    # defined for x >= 0 only
+    assert sqrt_system.rhs(np.array([[4.0]]), np.zeros((1, 1)))[0, 0] == 2.0
+    with pytest.raises(sc.BoundError, match="StepDoublingMargin needs an RK4 integrator"):
+        sc.SymbolicModel.growth_bound(system, sc.GrowthBound(lambda r0, u, t: r0[None, :]), sc.Box([0.0], [1.0]),
+                                      0.5, np.array([[0.0]]), 1.0, integrator=sc.CompiledFlow(lambda x, u, t: (x[0],)),
+                                      integration_margin=sc.StepDoublingMargin())
+
+
+def plain_helper(v):
+    return [v * 2.0]          # a list: numba cannot type f as written
+
+
+def uses_helper(x, u):
+    return (plain_helper(x[0])[0] - x[0] + u[0],)
+
+
+def test_an_f_numba_cannot_compile_still_evaluates():
+    system = sc.ControlSystem(uses_helper, 1, 1)
+    assert system.rhs(np.array([[1.0]]), np.array([[0.5]]))[0, 0] == 1.5

@@ -74,3 +74,20 @@ def test_equal_numbers_in_different_places_stay_apart():
 def test_untraceable_functions_are_refused(f, message):
     with pytest.raises(TraceError, match=message):
         trace(f, 1, [0.0])
+
+
+def sliced(x, u):
+    s = x[0:2] + x[2:4]                      # elementwise, as on the ndarray f gets elsewhere
+    return (x[1], -x[0], s[0] * u[0], s[1])
+
+
+def log_base(x, u):
+    return (math.log(x[0] * x[0] + 1.0, 2),)
+
+
+@pytest.mark.parametrize("f, n", [(sliced, 4), (log_base, 1)])
+def test_slices_and_two_argument_log_trace_like_python(f, n):
+    rng = np.random.default_rng(5)
+    t = trace(f, n, [0.5])
+    for x in rng.uniform(-2, 2, size=(10, n)):
+        assert t.evaluate(x) == pytest.approx(tuple(float(v) for v in f(x, [0.5])), rel=1e-15)

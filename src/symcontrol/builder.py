@@ -29,7 +29,7 @@ from typing import Callable
 import numpy as np
 
 from .construction import Construction, Covering
-from .errors import InvalidSetError, ModelSizeError
+from .errors import ArgumentTypeError, BoundError, InvalidSetError, ModelSizeError
 from .grid import Grid
 from .growth import AbsoluteMargin, IntegrationMargin, NoMargin, StepDoublingMargin
 from .system import RK4, CompiledFlow, SampledSystem
@@ -288,7 +288,12 @@ class _CompiledDynamics:
                 kind, objects = "traced", {}
         else:
             return None
-        margin_mode, margin_value, safety = _margin_mode(margin, n)
+        if kind == "flow" and isinstance(margin, StepDoublingMargin):
+            raise BoundError(f"StepDoublingMargin needs an RK4 integrator, got {integ!r}")
+        modes = _margin_mode(margin, n)
+        if modes is None:   # a user's own margin function: the numpy path calls it
+            return None
+        margin_mode, margin_value, safety = modes
         pointwise_radius = covering.radius is None and covering.radii.pointwise is not None
         if pointwise_radius:
             objects["radius"] = _jit(covering.radii.pointwise)
@@ -304,8 +309,6 @@ class _CompiledDynamics:
         return cls(kind, module, groups, constants, h, substeps, margin_mode, margin_value, safety)
 
     def run(self, plan: BuildPlan, multi, active, out, stats) -> None:
-        from .kernels.threads import run_split
-
         cov = plan.covering
         n = plan.grid.ndim
         if cov.radius is not None:
@@ -315,12 +318,37 @@ class _CompiledDynamics:
             radius, rows = np.ascontiguousarray(radius.reshape(multi.shape[0], -1, n)), 1
         else:
             radius, rows = np.zeros((1, 1, n)), 0
+        from numba.core.errors import NumbaError
+
+        bad_radius = np.zeros(multi.shape[0], dtype=np.uint8)
+        pad = np.zeros(n) if cov.pad is None else np.ascontiguousarray(cov.pad, dtype=float)
+        try:
+            self._posts(plan, multi, active, out, stats, radius, rows, pad, bad_radius)
+        except NumbaError as exc:
+            raise ArgumentTypeError(
+                f"numba cannot compile the user function(s) of {plan.sampled.system.name!r} ({self.kind} path): "
+                f"{str(exc).splitlines()[0]}. Write f (and a pointwise growth bound) with math and numpy "
+                "functions only, or give the system as Vectorized(rhs)"
+            ) from exc
+        if bad_radius.any():
+            p = int(np.flatnonzero(bad_radius)[0])
+            centre = plan.grid.points_of_multi(multi[p])
+            raise BoundError(
+                f"the pointwise growth bound returned a negative or NaN radius at the cell centred at "
+                f"{centre.tolist()}: a growth bound must be a radius >= 0"
+            )
+
+
+    def _posts(self, plan, multi, active, out, stats, radius, rows, pad, bad_radius) -> None:
+        from .kernels.threads import run_split
+
+        cov = plan.covering
         run_split(
             self.module.posts, multi.shape[0],
             multi, active, self.groups, self.constants, plan.inputs, plan.first, plan.eta, plan.shape,
             plan.sampled.tau, self.h, self.substeps, self.margin_mode, self.margin_value, self.safety,
-            radius, rows, cov.r0, cov.rule, cov.z, plan.domain_sat, plan.domain_sat_strides, out, stats,
-            min_items=64,
+            radius, rows, cov.r0, pad, cov.rule, cov.z, plan.domain_sat, plan.domain_sat_strides, out, stats,
+            bad_radius, min_items=64,
         )
 
 
@@ -355,8 +383,8 @@ def _trace_inputs(system, inputs: np.ndarray):
     return representatives, groups, constants
 
 
-def _margin_mode(margin: IntegrationMargin, n: int) -> tuple[int, np.ndarray, float]:
-    """The compiled kernel's margin: 0 none, 1 fixed, 2 step doubling."""
+def _margin_mode(margin: IntegrationMargin, n: int) -> tuple[int, np.ndarray, float] | None:
+    """The compiled kernel's margin: 0 none, 1 fixed, 2 step doubling; ``None`` for any other margin."""
     if isinstance(margin, NoMargin):
         return 0, np.zeros(n), 0.0
     if isinstance(margin, AbsoluteMargin):
@@ -366,9 +394,7 @@ def _margin_mode(margin: IntegrationMargin, n: int) -> tuple[int, np.ndarray, fl
         return 1, value, 0.0
     if isinstance(margin, StepDoublingMargin):
         return 2, np.zeros(n), float(margin.safety)
-    raise InvalidSetError(
-        f"the compiled path supports NoMargin, AbsoluteMargin and StepDoublingMargin, got {margin!r}"
-    )
+    return None
 
 
 def _active_states(grid: Grid, avoid_mask: np.ndarray | None) -> np.ndarray:

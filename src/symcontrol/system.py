@@ -51,6 +51,8 @@ Examples
 
 from __future__ import annotations
 
+import logging
+import types
 from dataclasses import dataclass
 from typing import Callable, Protocol, Sequence
 
@@ -70,6 +72,8 @@ __all__ = [
     "SolveIVP",
 ]
 
+log = logging.getLogger(__name__)
+
 RightHandSide = Callable[[np.ndarray, np.ndarray], np.ndarray]
 FlowFunction = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
 
@@ -88,27 +92,48 @@ class Vectorized:
 class _CompiledBatch:
     """The vectorized view of a pointwise function, compiled on first use (and cached on disk)."""
 
-    def __init__(self, func: Callable, state_dim: int) -> None:
+    def __init__(self, func: Callable, state_dim: int, input_dim: int = 1) -> None:
         self.func = func
         self.state_dim = state_dim
+        self._input_dim = input_dim
         self._kernel = None
 
     def __call__(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
+        u = np.ascontiguousarray(np.atleast_2d(u), dtype=float)
+        if x.shape[0] != u.shape[0]:
+            if min(x.shape[0], u.shape[0]) != 1:
+                raise InvalidSetError(f"x and u must have as many rows (or one), got {x.shape[0]} and {u.shape[0]}")
+            rows = max(x.shape[0], u.shape[0])
+            x = np.ascontiguousarray(np.broadcast_to(x, (rows, x.shape[1])))
+            u = np.ascontiguousarray(np.broadcast_to(u, (rows, u.shape[1])))
+        out = np.empty((x.shape[0], self.state_dim))
+        self._compiled()(x, u, out)
+        return out
+
+    def _compiled(self) -> Callable:
         if self._kernel is None:
             from numba import njit
+            from numba.core.errors import NumbaError
 
             from .kernels.generated import load_module
             from .kernels.templates import BATCH_SOURCE, HEADER
 
             module = load_module(HEADER + BATCH_SOURCE, {"f": njit(self.func)})
-            self._kernel = module.rhs_batch
-        x = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
-        u = np.ascontiguousarray(np.atleast_2d(u), dtype=float)
-        if u.shape[0] == 1 and x.shape[0] > 1:
-            u = np.ascontiguousarray(np.broadcast_to(u, (x.shape[0], u.shape[1])))
-        out = np.empty((x.shape[0], self.state_dim))
-        self._kernel(x, u, out)
-        return out
+            probe = np.zeros((1, self.state_dim))
+            try:
+                module.rhs_batch(probe, np.zeros((1, max(1, self._input_dim))), np.empty((1, self.state_dim)))
+                self._kernel = module.rhs_batch
+            except NumbaError as exc:
+                # f calls plain Python numba cannot compile: evaluate it in Python (slow, but right).
+                log.warning("f cannot be compiled by numba as written (%s); it is evaluated in Python",
+                            str(exc).splitlines()[0])
+                self._kernel = self._python_batch
+        return self._kernel
+
+    def _python_batch(self, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
+        for p in range(x.shape[0]):
+            out[p] = np.asarray(self.func(x[p], u[p]), dtype=float).reshape(-1)
 
 
 class ControlSystem:
@@ -151,12 +176,15 @@ class ControlSystem:
         if isinstance(rhs, Vectorized):
             self.pointwise = None
             self.rhs = rhs.rhs
-        elif callable(rhs):
+        elif isinstance(getattr(rhs, "py_func", rhs), types.FunctionType):
             #: The user's function for one state and one input (``None`` for a vectorized system).
             self.pointwise = getattr(rhs, "py_func", rhs)
-            self.rhs = _CompiledBatch(self.pointwise, int(state_dim))
+            self.rhs = _CompiledBatch(self.pointwise, int(state_dim), int(input_dim))
         else:
-            raise ArgumentTypeError(f"rhs must be a function f(x, u) or Vectorized(rhs), got {type(rhs).__name__}")
+            raise ArgumentTypeError(
+                f"rhs must be a function f(x, u) (a def or lambda, compiled by numba) or Vectorized(rhs), got "
+                f"{type(rhs).__name__}; wrap other callables (functools.partial, objects) in a def"
+            )
         self.state_dim = int(state_dim)
         self.input_dim = int(input_dim)
         self.input_set = None if input_set is None else as_union(input_set)
@@ -205,7 +233,10 @@ class ControlSystem:
             try:
                 out = np.asarray([np.asarray(self.pointwise(x[p], u[p]), dtype=float).reshape(-1)
                                   for p in range(3)])
-            except (TypeError, ValueError, IndexError) as exc:
+            except (ValueError, ZeroDivisionError, OverflowError):
+                # e.g. sqrt(x[0]) at a random negative probe: f may be defined only on its domain.
+                return
+            except (TypeError, IndexError) as exc:
                 raise InvalidSetError(
                     f"f of {self.name!r} must map one state (length {self.state_dim}) and one input "
                     f"(length {self.input_dim}) to {self.state_dim} numbers; calling it failed: {exc}"
@@ -399,7 +430,7 @@ class CompiledFlow:
         t = float(t)
         if t not in self._batch:
             post = self.post
-            self._batch[t] = _CompiledBatch(_bind_time(post, t), system.state_dim)
+            self._batch[t] = _CompiledBatch(_bind_time(post, t), system.state_dim, system.input_dim)
         return self._batch[t](x, u)
 
     def increments(self, system, x, u, t, dims):

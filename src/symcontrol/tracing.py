@@ -129,7 +129,7 @@ def _evaluate_node(node: TraceNode, values: list, x: Sequence[float], constants:
     if node.op == "const":
         return float(constants[node.arg])
     if node.op == "powi":
-        return values[node.args[0]] ** node.arg
+        return values[node.args[0]] ** float(node.arg)
     if node.op in UNARY:
         return UNARY[node.op](values[node.args[0]])
     return BINARY[node.op](values[node.args[0]], values[node.args[1]])
@@ -234,6 +234,43 @@ class Symbol:
     def __abs__(self):
         return self.tape.add(TraceNode("abs", (self.index,)))
 
+    # numpy's ufuncs on object arrays call these methods element by element.
+    def sin(self):
+        return _apply("sin", self)
+
+    def cos(self):
+        return _apply("cos", self)
+
+    def tan(self):
+        return _apply("tan", self)
+
+    def exp(self):
+        return _apply("exp", self)
+
+    def log(self):
+        return _apply("log", self)
+
+    def sqrt(self):
+        return _apply("sqrt", self)
+
+    def arctan(self):
+        return _apply("atan", self)
+
+    def arcsin(self):
+        return _apply("asin", self)
+
+    def arccos(self):
+        return _apply("acos", self)
+
+    def sinh(self):
+        return _apply("sinh", self)
+
+    def cosh(self):
+        return _apply("cosh", self)
+
+    def tanh(self):
+        return _apply("tanh", self)
+
     def _refuse(self, *_args):
         raise TraceError(
             "f compares or branches on the state; such an f is compiled as written "
@@ -266,6 +303,10 @@ _UFUNCS = {
 
 
 def _apply(name: str, *args):
+    if name in UNARY and len(args) != 1:
+        if name == "log" and len(args) == 2:   # math.log(x, base) is log(x) / log(base) in CPython too
+            return _apply("div", _apply("log", args[0]), _apply("log", args[1]))
+        raise TraceError(f"{name} takes one argument here, got {len(args)}")
     symbols = [a for a in args if isinstance(a, Symbol)]
     if not symbols:
         if name == "square":
@@ -338,7 +379,9 @@ def trace(f: Callable, state_dim: int, u: Sequence[float]) -> Trace:
         or uses an operation the tracer does not support.
     """
     tape = _Tape()
-    x = [tape.add(TraceNode("x", (), d)) for d in range(state_dim)]
+    # An object array, as f gets an ndarray everywhere else: slices add elementwise, `@` works.
+    x = np.empty(state_dim, dtype=object)
+    x[:] = [tape.add(TraceNode("x", (), d)) for d in range(state_dim)]
     traced = _rebind(f)
     u_arr = np.array(u, dtype=float)
     try:

@@ -56,9 +56,8 @@ def cache_dir() -> Path:
             return path
         except OSError:
             continue
-    path = Path(tempfile.gettempdir()) / f"symcontrol-kernels-{os.getuid() if hasattr(os, 'getuid') else 'user'}"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+    # Never reuse a shared temporary directory: another user could have put modules there.
+    return Path(tempfile.mkdtemp(prefix="symcontrol-kernels-"))
 
 
 def fingerprint(obj: Any, _seen: set[int] | None = None) -> str:
@@ -82,6 +81,8 @@ def _feed(digest, obj: Any, seen: set[int]) -> None:
         _feed_code(digest, obj.__code__, obj, seen)
         for cell in obj.__closure__ or ():
             _feed(digest, cell.cell_contents, seen)
+        _feed(digest, obj.__defaults__, seen)
+        _feed(digest, sorted((obj.__kwdefaults__ or {}).items()), seen)
         return
     if isinstance(obj, types.ModuleType):
         digest.update(f"module:{obj.__name__}".encode())
@@ -112,11 +113,17 @@ def _feed_code(digest, code: types.CodeType, function: types.FunctionType, seen:
             digest.update(repr(const).encode())
     scope = function.__globals__
     builtins = scope.get("__builtins__", {})
+    modules = [scope[name] for name in code.co_names if isinstance(scope.get(name), types.ModuleType)]
     for name in code.co_names:
         if name in scope:
             _feed(digest, scope[name], seen)
         elif not (isinstance(builtins, dict) and name in builtins) and not hasattr(builtins, name):
             digest.update(f"attr:{name}".encode())
+        # `params.K` or `helpers.g`: the values of the attributes f reads from modules it uses.
+        for module in modules:
+            if name in vars(module) and not isinstance(vars(module)[name], types.ModuleType):
+                digest.update(f"{module.__name__}.{name}".encode())
+                _feed(digest, vars(module)[name], seen)
 
 
 def _dependencies_digest() -> bytes:

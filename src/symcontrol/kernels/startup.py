@@ -18,13 +18,21 @@ import hashlib
 import importlib.abc
 import os
 import sys
+import threading
 from pathlib import Path
 
 _SKIPPED = ("scipy.linalg", "cffi")
 
 
 class _Skip(importlib.abc.MetaPathFinder):
+    """Refuses the skipped imports in the loading thread only: other threads import as usual."""
+
+    def __init__(self) -> None:
+        self.thread = threading.get_ident()
+
     def find_spec(self, name, path=None, target=None):
+        if threading.get_ident() != self.thread:
+            return None
         if any(name == skipped or name.startswith(skipped + ".") for skipped in _SKIPPED):
             raise ImportError(f"{name} is skipped while numba loads its registries (symcontrol.kernels.startup)")
         return None

@@ -67,7 +67,9 @@ def traced_rhs(trace: Trace, name: str, n: int) -> str:
         elif node.op == "const":
             expr = f"w[{node.arg}]"
         elif node.op == "powi":
-            expr = f"t{node.args[0]} ** {node.arg}"
+            # Python computes x ** k with pow(); x * x is the same correctly rounded square.
+            base = f"t{node.args[0]}"
+            expr = f"{base} * {base}" if node.arg == 2 else f"{base} ** {float(node.arg)!r}"
         elif node.op in _BINARY_SYMBOL:
             expr = f"t{node.args[0]} {_BINARY_SYMBOL[node.op]} t{node.args[1]}"
         elif node.op == "atan2":
@@ -157,8 +159,8 @@ def posts_kernel(n: int, pointwise_radius: bool) -> str:
     lines += [
         "@njit(cache=True, nogil=True, error_model=\"numpy\")",
         "def posts(begin, end, states_multi, active, groups, W, inputs, first, eta, shape, tau, h, substeps,",
-        "          margin_mode, margin_value, safety, radius, radius_rows, r0, rule, z, domain_sat,",
-        "          domain_sat_strides, out, state_stats):",
+        "          margin_mode, margin_value, safety, radius, radius_rows, r0, pad, rule, z, domain_sat,",
+        "          domain_sat_strides, out, state_stats, bad_radius):",
         f"    n = {n}",
         "    M = inputs.shape[0]",
         "    check_domain = domain_sat.shape[0] > 0",
@@ -187,8 +189,13 @@ def posts_kernel(n: int, pointwise_radius: bool) -> str:
     ]
     lines += [f"            xi[{d}] = {y[d]}" for d in range(n)]
     if pointwise_radius:
+        # A negative or NaN radius from the user's bound disables the pair and is reported (the builder raises).
         lines += ["            value = radius_user(centre, r0, u, tau)"]
-        lines += [f"            r[{d}] = value[{d}]" for d in range(n)]
+        for d in range(n):
+            lines += [f"            r[{d}] = value[{d}] + pad[{d}]",
+                      f"            if not value[{d}] >= 0.0:",
+                      f"                r[{d}] = np.nan",
+                      "                bad_radius[p] = 1"]
     else:
         lines += [f"            r[{d}] = radius[row, j, {d}]" for d in range(n)]
     lines += [
