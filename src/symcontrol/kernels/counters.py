@@ -29,6 +29,7 @@ from . import startup  # numba's registries, loaded lean, before any kernel
 import numpy as np
 from numba import njit
 
+from .fixpoint import _unravel
 from .posts import _box_count
 
 startup.invalidate_stale_cache(__file__, "posts.py", "rules.py", "fixpoint.py")
@@ -96,14 +97,6 @@ def pick_good(begin, end, states, post, counters, control):
             if post[s, j, 0, 0] <= post[s, j, 1, 0] and counters[s * M + j] == 0:
                 control[s] = j
                 break
-
-
-@njit(cache=True)
-def _unravel(flat, strides, out):
-    rem = flat
-    for d in range(strides.shape[0]):
-        out[d] = rem // strides[d]
-        rem -= out[d] * strides[d]
 
 
 @njit(cache=True)

@@ -169,6 +169,26 @@ def _unravel(flat, strides, out):
         rem -= out[d] * strides[d]
 
 
+@njit(cache=True)
+def _unravel_by_inverse(flat, strides, inverse, out):
+    """:func:`_unravel` with a multiplication by ``inverse = 1 / strides`` and an exact correction
+    instead of integer divisions, which dominate the box tests of wide-box models."""
+    rem = flat
+    n = strides.shape[0]
+    for d in range(n - 1):
+        q = np.int64(rem * inverse[d])
+        r = rem - q * strides[d]
+        while r < 0:
+            q -= 1
+            r += strides[d]
+        while r >= strides[d]:
+            q += 1
+            r -= strides[d]
+        out[d] = q
+        rem = r
+    out[n - 1] = rem  # C order: the last stride is 1
+
+
 @njit(cache=True, nogil=True)
 def check_states(begin, end, cands, post, grid_strides, sat, sat_strides, sat_origin, bad_full, prefer, out):
     """For candidates ``begin .. end - 1``, an input whose post box holds no bad cell, else -1.
@@ -180,16 +200,18 @@ def check_states(begin, end, cands, post, grid_strides, sat, sat_strides, sat_or
     multi = np.empty(n, dtype=np.int64)
     lo = np.empty(n, dtype=np.int64)
     hi = np.empty(n, dtype=np.int64)
+    inverse = 1.0 / grid_strides
     for q in range(begin, end):
-        out[q] = _first_good_input(cands[q], post, grid_strides, sat, sat_strides, sat_origin, bad_full,
+        out[q] = _first_good_input(cands[q], post, grid_strides, inverse, sat, sat_strides, sat_origin, bad_full,
                                    prefer, multi, lo, hi)
 
 
 @njit(cache=True)
-def _first_good_input(s, post, grid_strides, sat, sat_strides, sat_origin, bad_full, prefer, multi, lo, hi):
+def _first_good_input(s, post, grid_strides, inverse, sat, sat_strides, sat_origin, bad_full, prefer, multi,
+                      lo, hi):
     n = grid_strides.shape[0]
     M = post.shape[1]
-    _unravel(s, grid_strides, multi)
+    _unravel_by_inverse(s, grid_strides, inverse, multi)
     first_try = prefer[s]
     for t in range(M + 1):
         if t == 0:
@@ -225,18 +247,18 @@ def region_bounds(cells, grid_strides, grid_shape, grow_lo, grow_hi):
     n = grid_strides.shape[0]
     lo = np.empty(n, dtype=np.int64)
     hi = np.empty(n, dtype=np.int64)
+    multi = np.empty(n, dtype=np.int64)
+    inverse = 1.0 / grid_strides
     for d in range(n):
         lo[d] = grid_shape[d]
         hi[d] = -1
     for q in range(cells.shape[0]):
-        rem = cells[q]
+        _unravel_by_inverse(cells[q], grid_strides, inverse, multi)
         for d in range(n):
-            i_d = rem // grid_strides[d]
-            rem -= i_d * grid_strides[d]
-            if i_d < lo[d]:
-                lo[d] = i_d
-            if i_d > hi[d]:
-                hi[d] = i_d
+            if multi[d] < lo[d]:
+                lo[d] = multi[d]
+            if multi[d] > hi[d]:
+                hi[d] = multi[d]
     for d in range(n):
         lo[d] += grow_lo[d]
         if lo[d] < 0:
