@@ -366,6 +366,27 @@ def exp_radius(L, r0, tau, A, T, W, P, w, total, out):
 
 
 @njit(**NO_REFCOUNT)
+def _pair_metzler(p, groups, codes, first, second, integer, outputs, columns, constants, box_lo, box_hi, tau,
+                  max_tries, x_lo, x_hi, b_lo, b_hi, work, w, value_lo, value_hi, grad_lo, grad_hi, L):
+    """Enclosure ``B`` and Metzler bound ``L`` of pair ``p`` (box ``p // groups``, group input ``p % groups``);
+    ``False`` when there is no enclosure or no finite bound."""
+    n = outputs.shape[0]
+    s = p // groups
+    g = p % groups
+    for d in range(n):
+        x_lo[d] = box_lo[s, d]
+        x_hi[d] = box_hi[s, d]
+    for k in range(constants.shape[1]):
+        w[k] = constants[g, k]
+    ok = enclose(codes, first, second, integer, outputs, columns, w, x_lo, x_hi, tau,
+                 max_tries, b_lo, b_hi, work, value_lo, value_hi, grad_lo, grad_hi)
+    if ok:
+        ok = metzler(codes, first, second, integer, outputs, columns, w, b_lo, b_hi,
+                     value_lo, value_hi, grad_lo, grad_hi, L)
+    return ok
+
+
+@njit(**NO_REFCOUNT)
 def _radii_loop(begin, end, codes, first, second, integer, outputs, columns, constants, members,
                 box_lo, box_hi, r0, tau, max_tries, out,
                 x_lo, x_hi, b_lo, b_hi, work, w, vector, total, radius, value_lo, value_hi, grad_lo, grad_hi,
@@ -375,18 +396,9 @@ def _radii_loop(begin, end, codes, first, second, integer, outputs, columns, con
     groups = members.shape[0]
     for p in range(begin, end):
         s = p // groups
-        g = p % groups
-        j = members[g]
-        for d in range(n):
-            x_lo[d] = box_lo[s, d]
-            x_hi[d] = box_hi[s, d]
-        for k in range(constants.shape[1]):
-            w[k] = constants[g, k]
-        ok = enclose(codes, first, second, integer, outputs, columns, w, x_lo, x_hi, tau,
-                     max_tries, b_lo, b_hi, work, value_lo, value_hi, grad_lo, grad_hi)
-        if ok:
-            ok = metzler(codes, first, second, integer, outputs, columns, w, b_lo, b_hi,
-                         value_lo, value_hi, grad_lo, grad_hi, L)
+        j = members[p % groups]
+        ok = _pair_metzler(p, groups, codes, first, second, integer, outputs, columns, constants, box_lo, box_hi,
+                           tau, max_tries, x_lo, x_hi, b_lo, b_hi, work, w, value_lo, value_hi, grad_lo, grad_hi, L)
         if ok:
             exp_radius(L, r0, tau, A, T, W, P, vector, total, radius)
             for d in range(n):
@@ -418,18 +430,9 @@ def _metzler_loop(begin, end, codes, first, second, integer, outputs, columns, c
     groups = members.shape[0]
     for p in range(begin, end):
         s = p // groups
-        g = p % groups
-        j = members[g]
-        for d in range(n):
-            x_lo[d] = box_lo[s, d]
-            x_hi[d] = box_hi[s, d]
-        for k in range(constants.shape[1]):
-            w[k] = constants[g, k]
-        ok = enclose(codes, first, second, integer, outputs, columns, w, x_lo, x_hi, tau,
-                     max_tries, b_lo, b_hi, work, value_lo, value_hi, grad_lo, grad_hi)
-        if ok:
-            ok = metzler(codes, first, second, integer, outputs, columns, w, b_lo, b_hi,
-                         value_lo, value_hi, grad_lo, grad_hi, L)
+        j = members[p % groups]
+        ok = _pair_metzler(p, groups, codes, first, second, integer, outputs, columns, constants, box_lo, box_hi,
+                           tau, max_tries, x_lo, x_hi, b_lo, b_hi, work, w, value_lo, value_hi, grad_lo, grad_hi, L)
         out_ok[s, j] = ok
         for d in range(n):
             out_b_lo[s, j, d] = b_lo[d]
