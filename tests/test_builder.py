@@ -233,3 +233,15 @@ def uses_helper(x, u):
 def test_an_f_numba_cannot_compile_still_evaluates():
     system = sc.ControlSystem(uses_helper, 1, 1)
     assert system.rhs(np.array([[1.0]]), np.array([[0.5]]))[0, 0] == 1.5
+
+
+def test_avoid_takes_the_obstacles_of_a_specification(vehicle_inputs):
+    from symcontrol.spec import ReachAvoid
+
+    spec = ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
+    system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
+    by_spec, by_set = (sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, 0.2, vehicle_inputs,
+                                                     0.3, profile=sc.SCOTS, avoid=avoid)
+                       for avoid in (spec, vehicle.OBSTACLES))
+    assert np.array_equal(by_spec.active, by_set.active) and not by_spec.active.all()
+    assert np.array_equal(by_spec.post, by_set.post)

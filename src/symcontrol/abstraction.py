@@ -266,8 +266,9 @@ class SymbolicModel:
         Parameters
         ----------
         avoid
-            Optional set whose cells get no outgoing transitions (``avoid_relation``
-            picks which cells: ``touching`` by default, as for guaranteed obstacles).
+            Optional set (or a specification, whose obstacles are taken) whose cells get
+            no outgoing transitions and are never integrated (``avoid_relation`` picks
+            which cells: ``touching`` by default, as for guaranteed obstacles).
 
         Examples
         --------
@@ -288,7 +289,8 @@ class SymbolicModel:
         inputs = lattice_points(U, quantization.mu, ndim=system.input_dim)
         sampled = system.sampled(quantization.tau, integrator=integrator)
         construction = PaperConstruction(bound, quantization, finite_inputs, integration_margin)
-        avoid_mask = None if avoid is None else grid.cell_mask(avoid, avoid_relation)
+        avoid_set = avoid if _is_set(avoid) else getattr(avoid, "obstacles", avoid)
+        avoid_mask = None if avoid_set is None else grid.cell_mask(avoid_set, avoid_relation)
         return build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress)
 
     @classmethod
@@ -348,7 +350,7 @@ class SymbolicModel:
         construction = GrowthBoundConstruction(growth_bound, Cover.SCOTS if scots else Cover.EXACT,
                                                measurement_error, integration_margin)
         relation = avoid_relation or ("scots-touching" if scots else "touching")
-        avoid_set = getattr(avoid, "obstacles", avoid) if not _is_set(avoid) else avoid
+        avoid_set = avoid if _is_set(avoid) else getattr(avoid, "obstacles", avoid)
         avoid_mask = None if avoid_set is None else grid.cell_mask(avoid_set, relation)
         model = build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress)
         if scots:
