@@ -16,8 +16,8 @@ Two constructions fill the boxes:
     the cells of side eta around the grid points; the successors of a cell are
     the cells covering ``[xi - r(u), xi + r(u)]`` for a growth bound ``r``
     (Remark 4.3 allows any over-approximation of ``Post_u(B_epsilon(x_q))``).
-    ``cover="exact"`` uses the fewest closed cells (a stationary input keeps a
-    cell to itself); ``cover="scots"`` reproduces SCOTS v0.2 exactly.
+    The default exact cover uses the fewest closed cells (a stationary input keeps
+    a cell to itself); ``profile=SCOTS`` reproduces SCOTS v0.2 exactly.
 
 The model is computed in chunks of the state space. A system declared
 translation invariant in some coordinates is integrated once per value of
