@@ -348,7 +348,7 @@ class _CompiledDynamics:
             multi, active, self.groups, self.constants, plan.inputs, plan.first, plan.eta, plan.shape,
             plan.sampled.tau, self.h, self.substeps, self.margin_mode, self.margin_value, self.safety,
             radius, rows, cov.r0, pad, cov.rule, cov.z, plan.domain_sat, plan.domain_sat_strides, out, stats,
-            bad_radius, min_items=64,
+            bad_radius, min_items=64, balance=8,
         )
 
 

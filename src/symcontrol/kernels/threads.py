@@ -12,6 +12,7 @@ from __future__ import annotations
 from . import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
 
 import os
+import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Callable
 
@@ -42,18 +43,37 @@ def _executor() -> ThreadPoolExecutor:
     return _pool
 
 
-def run_split(kernel: Callable, n_items: int, *args, min_items: int = 2048) -> None:
+def run_split(kernel: Callable, n_items: int, *args, min_items: int = 2048, balance: int = 1) -> None:
     """Call ``kernel(begin, end, *args)`` on consecutive slices covering ``range(n_items)``.
 
-    One slice per thread; the calling thread computes the last one itself. Below
-    ``min_items`` the whole range runs on the calling thread.
+    ``balance`` slices per thread (more when the work per item varies, e.g. avoided
+    cells that cost nothing), taken by the threads as they become free; the calling
+    thread works too. Below ``min_items`` the whole range runs on the calling thread.
     """
     threads = n_threads()
     if threads == 1 or n_items < min_items:
         kernel(0, n_items, *args)
         return
-    bounds = [n_items * k // threads for k in range(threads + 1)]
-    futures = [_executor().submit(kernel, bounds[k], bounds[k + 1], *args) for k in range(threads - 1)]
-    kernel(bounds[-2], bounds[-1], *args)
+    pieces = max(threads, min(threads * max(1, balance), n_items // max(1, min_items // 4) or 1))
+    bounds = [n_items * k // pieces for k in range(pieces + 1)]
+    if pieces == threads:
+        futures = [_executor().submit(kernel, bounds[k], bounds[k + 1], *args) for k in range(threads - 1)]
+        kernel(bounds[-2], bounds[-1], *args)
+        for f in futures:
+            f.result()
+        return
+    queue = iter(range(pieces))
+    lock = threading.Lock()
+
+    def worker() -> None:
+        while True:
+            with lock:
+                k = next(queue, None)
+            if k is None:
+                return
+            kernel(bounds[k], bounds[k + 1], *args)
+
+    futures = [_executor().submit(worker) for _ in range(threads - 1)]
+    worker()
     for f in futures:
         f.result()
