@@ -31,8 +31,11 @@ then once more in a fresh child, which is the one timed:
   synthesis (interpreter start and imports included; ``import_seconds`` is the
   import of symcontrol, ``runtime_start_seconds`` numba's one-time JIT runtime
   start, timed on a trivial kernel as in ``vehicle_scots.py``);
-* ``abstraction_seconds``, ``synthesis_seconds``: the two calls in that process;
-* ``peak_memory_mb``: the child's peak resident set size at the end of synthesis.
+* ``abstraction_seconds``, ``synthesis_seconds``: the best of ``--repeat`` builds and
+  solves in that process (the machine is a shared VM; the first run's own figures
+  are ``first_abstraction_seconds`` and ``first_synthesis_seconds``);
+* ``peak_memory_mb``: the child's peak resident set size at the end of the first
+  synthesis (before the repeats).
 
 After the figures are taken, the child audits the model (not timed): random
 enabled (cell, input) pairs, a random point of the cell (radius eta/2 + z, z the
@@ -153,7 +156,7 @@ CASES = {
 
 
 # -- the child: one case, timed, then audited ------------------------------------------------------
-def child(name: str, launched_at: float, samples: int, warm_only: bool, seed: int) -> dict:
+def child(name: str, launched_at: float, samples: int, warm_only: bool, seed: int, repeat: int = 3) -> dict:
     start = time.perf_counter()
     import numpy as np
 
@@ -175,6 +178,20 @@ def child(name: str, launched_at: float, samples: int, warm_only: bool, seed: in
     s1 = time.perf_counter()
     fresh = time.time() - launched_at
     peak = peak_memory_mb()
+    # The machine is a shared VM: the first run is the fresh-process figure, the best of `repeat`
+    # runs (same process, same model) the abstraction and synthesis figures.
+    first = (a1 - a0, s1 - a1)
+    best = first
+    for _ in range(repeat - 1):
+        t0 = time.perf_counter()
+        again = sc.SymbolicModel.growth_bound(case.system, case.growth_bound, case.domain, case.eta, case.inputs,
+                                              case.tau, **case.options)
+        t1 = time.perf_counter()
+        synthesize(again, case.spec, semantics=case.semantics)
+        t2 = time.perf_counter()
+        del again
+        if (t2 - t0) < sum(best):
+            best = (t1 - t0, t2 - t1)
 
     record = {
         "case": name,
@@ -182,8 +199,11 @@ def child(name: str, launched_at: float, samples: int, warm_only: bool, seed: in
         "n_inputs": model.n_inputs,
         "n_transitions": model.n_transitions,
         "n_winning": result.n_winning,
-        "abstraction_seconds": round(a1 - a0, 4),
-        "synthesis_seconds": round(s1 - a1, 4),
+        "abstraction_seconds": round(best[0], 4),
+        "synthesis_seconds": round(best[1], 4),
+        "first_abstraction_seconds": round(first[0], 4),
+        "first_synthesis_seconds": round(first[1], 4),
+        "repeats": repeat,
         "fresh_process_seconds": round(fresh, 3),
         "import_seconds": round(imported - start, 3),
         "runtime_start_seconds": round(runtime - imported, 3),
@@ -305,8 +325,9 @@ def audit(model, rhs, samples: int, rng) -> tuple[int, float]:
 
 
 # -- the parent -------------------------------------------------------------------------------------
-def run_child(name: str, samples: int, warm_only: bool, seed: int) -> dict:
-    args = [sys.executable, __file__, "--child", name, "--samples", str(samples), "--seed", str(seed)]
+def run_child(name: str, samples: int, warm_only: bool, seed: int, repeat: int = 3) -> dict:
+    args = [sys.executable, __file__, "--child", name, "--samples", str(samples), "--seed", str(seed),
+            "--repeat", str(repeat)]
     if warm_only:
         args.append("--warm-only")
     launched = time.time()
@@ -323,6 +344,8 @@ def main() -> None:
     parser.add_argument("--cases", default=",".join(CASES), help="comma-separated, from: " + ", ".join(CASES))
     parser.add_argument("--samples", type=int, default=100_000, help="Monte Carlo pairs per case")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="abstraction + synthesis runs per fresh process; the best is reported")
     parser.add_argument("--quick", action="store_true",
                         help=f"smoke run: {QUICK_SAMPLES} samples, no cache-warming run first")
     parser.add_argument("--child", help=argparse.SUPPRESS)
@@ -332,7 +355,7 @@ def main() -> None:
 
     if args.child:
         try:
-            record = child(args.child, args.launched_at, args.samples, args.warm_only, args.seed)
+            record = child(args.child, args.launched_at, args.samples, args.warm_only, args.seed, args.repeat)
         except Exception as exc:  # a case that cannot run (e.g. a module not written yet) is reported, not fatal
             record = {"case": args.child, "error": f"{type(exc).__name__}: {exc}"}
             traceback.print_exc()
@@ -346,11 +369,11 @@ def main() -> None:
     samples = QUICK_SAMPLES if args.quick and args.samples == parser.get_default("samples") else args.samples
     for name in names:
         if not args.quick:
-            warm = run_child(name, samples, True, args.seed)
+            warm = run_child(name, samples, True, args.seed, 1)
             if "error" in warm:
                 print(json.dumps(warm), flush=True)
                 continue
-        record = run_child(name, samples, False, args.seed)
+        record = run_child(name, samples, False, args.seed, args.repeat)
         if args.quick:
             record["quick"] = True
         print(json.dumps(record), flush=True)
