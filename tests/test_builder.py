@@ -245,3 +245,28 @@ def test_avoid_takes_the_obstacles_of_a_specification(vehicle_inputs):
                        for avoid in (spec, vehicle.OBSTACLES))
     assert np.array_equal(by_spec.active, by_set.active) and not by_spec.active.all()
     assert np.array_equal(by_spec.post, by_set.post)
+
+
+def test_local_automatic_growth_bound_through_both_paths():
+    """A growth bound per cell reaches the compiled kernel and the numpy kernel alike, and is sound."""
+    from symcontrol.systems import jet_engine as je
+
+    domain = sc.Box([-0.5, -0.5], [0.5, 0.5])
+    inputs = np.array([[-0.2], [0.0], [0.3]])
+    compiled_system = sc.ControlSystem(je.f, 2, 1)
+    local = sc.GrowthBound.automatic(compiled_system, domain, local=True)
+    models = [sc.SymbolicModel.growth_bound(system, local, domain, 0.05, inputs, 0.2, integrator=sc.RK4(8))
+              for system in (compiled_system, sc.ControlSystem(sc.Vectorized(je.rhs), 2, 1))]
+    assert models[0].provenance["build_path"] == "compiled (traced)"
+    assert np.array_equal(models[0].post, models[1].post) and models[0].n_enabled_pairs > 0
+    global_model = sc.SymbolicModel.growth_bound(compiled_system, sc.GrowthBound.automatic(compiled_system, domain),
+                                                 domain, 0.05, inputs, 0.2, integrator=sc.RK4(8))
+    assert models[0].n_transitions < global_model.n_transitions          # tighter per cell
+    model, grid = models[0], models[0].grid
+    rng = np.random.default_rng(2)
+    pairs = np.argwhere(model.enabled_mask())[rng.integers(model.n_enabled_pairs, size=300)]
+    x = grid.point(pairs[:, 0]) + rng.uniform(-0.025, 0.025, size=(300, 2))
+    truth = sc.SolveIVP(rtol=1e-11, atol=1e-12).flow(compiled_system, x, inputs[pairs[:, 1]], 0.2)
+    for (s, j), x_next in zip(pairs, truth):
+        lo, hi = model.post_box(int(s), int(j))
+        assert np.all(grid.first + (lo - 0.5) * grid.eta <= x_next) and np.all(x_next <= grid.first + (hi + 0.5) * grid.eta)
