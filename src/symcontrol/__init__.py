@@ -44,6 +44,17 @@ _EXPORTS = {
     "SpecificationError": "errors",
     "StepDoublingMargin": "growth",
     "SymbolicModel": "abstraction",
+    "Safety": "spec",
+    "Reach": "spec",
+    "ReachAvoid": "spec",
+    "ReachAndStay": "spec",
+    "Semantics": "spec",
+    "SynthesisResult": "synthesis",
+    "synthesize": "synthesis",
+    "ConcreteController": "controller",
+    "Trajectory": "simulation",
+    "simulate": "simulation",
+    "plotting": None,
     "SynthesisKernel": "solvers",
     "SymcontrolError": "errors",
     "ToleranceMargin": "growth",
@@ -55,7 +66,12 @@ _EXPORTS = {
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
+    from . import plotting
     from .abstraction import SymbolicModel, build_symbolic_model
+    from .controller import ConcreteController
+    from .simulation import Trajectory, simulate
+    from .spec import Reach, ReachAndStay, ReachAvoid, Safety, Semantics
+    from .synthesis import SynthesisResult, synthesize
     from .solvers import SynthesisKernel
     from .construction import SCOTS, Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile
     from .bounds import DeltaFCBound, FalsificationReport, falsify
@@ -84,10 +100,13 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
 
 
 def __getattr__(name: str) -> Any:
-    module = _EXPORTS.get(name)
-    if module is None:
+    if name not in _EXPORTS:
         raise AttributeError(f"module 'symcontrol' has no attribute {name!r}")
-    value = getattr(importlib.import_module("." + module, __name__), name)
+    module = _EXPORTS[name]
+    if module is None:  # a submodule itself (matplotlib loads only then)
+        value = importlib.import_module("." + name, __name__)
+    else:
+        value = getattr(importlib.import_module("." + module, __name__), name)
     globals()[name] = value
     return value
 
@@ -98,43 +117,4 @@ def __dir__() -> list[str]:
 
 __version__ = "0.1.0"
 
-__all__ = [
-    "AbsoluteMargin",
-    "ArgumentTypeError",
-    "Box",
-    "BoxUnion",
-    "BoundError",
-    "ClosedForm",
-    "CompiledFlow",
-    "ControlSystem",
-    "ControllerDomainError",
-    "Cover",
-    "DeltaFCBound",
-    "FalsificationReport",
-    "Grid",
-    "GrowthBound",
-    "GrowthBoundConstruction",
-    "InvalidSetError",
-    "ModelSizeError",
-    "NoMargin",
-    "PaperConstruction",
-    "PointwiseGrowthBound",
-    "Quantization",
-    "QuantizationError",
-    "RK4",
-    "SCOTS",
-    "SampledSystem",
-    "ScotsProfile",
-    "SolveIVP",
-    "SpecificationError",
-    "StepDoublingMargin",
-    "SymbolicModel",
-    "SymcontrolError",
-    "SynthesisKernel",
-    "ToleranceMargin",
-    "Vectorized",
-    "build_symbolic_model",
-    "falsify",
-    "lattice_points",
-    "min_width",
-]
+__all__ = sorted(_EXPORTS)

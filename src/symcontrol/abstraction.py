@@ -51,7 +51,7 @@ from .grid import CellRelation, Grid
 from .growth import IntegrationMargin
 from .quantization import Quantization
 from .sets import SetLike, lattice_points
-from .system import RK4, ControlSystem, Integrator
+from .system import RK4, ControlSystem, Integrator, check_sampling_time
 
 __all__ = [
     "PaperConstruction",
@@ -121,8 +121,8 @@ class SymbolicModel:
         expected = (grid.n_cells, inputs.shape[0], 2, grid.ndim)
         if post.shape != expected:
             raise InvalidSetError(f"post must have shape {expected}, got {post.shape}")
-        if tau is not None and not (np.isfinite(tau) and tau > 0):
-            raise InvalidSetError(f"the sampling time tau must be positive, got {tau}")
+        if tau is not None:
+            tau = check_sampling_time(tau)
         self.grid = grid
         self.inputs = inputs
         self.post = post

@@ -43,6 +43,16 @@ __all__ = ["DeltaFCBound", "FalsificationReport", "GrowthFalsificationReport", "
 ScalarBound = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 
+def _finite_nonnegative(name: str, value) -> float:
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise BoundError(f"a Lipschitz constant {name} must be a number, got {value!r}") from None
+    if not (number >= 0 and number < float("inf")):
+        raise BoundError(f"a Lipschitz constant {name} must be finite and >= 0, got {name}={value!r}")
+    return number
+
+
 class DeltaFCBound:
     """The pair (beta, gamma) of inequality (2.1).
 
@@ -107,6 +117,8 @@ class DeltaFCBound:
         n = A.shape[0]
         if A.shape != (n, n) or B.shape[0] != n:
             raise BoundError(f"linear bound needs A of shape (n, n) and B of shape (n, m); got {A.shape}, {B.shape}")
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
+            raise BoundError(f"linear bound needs finite A and B, got A={A.tolist()}, B={B.tolist()}")
 
         def inf_norm(M: np.ndarray) -> float:
             return float(np.abs(M).sum(axis=1).max())
@@ -169,16 +181,14 @@ class DeltaFCBound:
         Valid when ``|f(x,u) - f(y,u)| <= L |x - y|`` and ``|f(x,u) - f(x,v)| <= L_u |u - v|``
         hold globally (infinity norms).
         """
-        L = float(L)
-        if L < 0:
-            raise BoundError(f"a Lipschitz constant must be >= 0, got L={L}")
+        L = _finite_nonnegative("L", L)
 
         def beta(r, t):
             return np.exp(L * t) * r
 
         gamma = None
         if L_input is not None:
-            Lu = float(L_input)
+            Lu = _finite_nonnegative("L_input", L_input)
 
             def gamma(r, t):
                 factor = t if L == 0.0 else np.expm1(L * t) / L

@@ -21,6 +21,22 @@ app.add_typer(demo_app, name="demo")
 console = Console()
 
 
+def _print_version(value: bool) -> None:
+    if value:
+        from . import __version__
+
+        typer.echo(f"symcontrol {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _main(
+    version: bool = typer.Option(False, "--version", callback=_print_version, is_eager=True,
+                                 help="Print the version and exit."),
+) -> None:
+    """symcontrol: correct-by-construction control through symbolic models."""
+
+
 class Construction(str, Enum):
     growth_bound = "growth-bound"
     paper = "paper"

@@ -308,8 +308,8 @@ class RK4:
     exact = False
 
     def __post_init__(self) -> None:
-        if self.substeps < 1:
-            raise InvalidSetError(f"RK4 needs substeps >= 1, got {self.substeps}")
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)) or self.substeps < 1:
+            raise InvalidSetError(f"RK4 needs an integer number of substeps >= 1, got {self.substeps!r}")
 
     def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
         return self._run(system, x, u, t, None)[0]
@@ -453,6 +453,19 @@ def _bind_time(post: Callable, t: float) -> Callable:
     return at_time
 
 
+def check_sampling_time(tau) -> float:
+    """tau as a float, or :class:`InvalidSetError` unless it is a finite positive number."""
+    if isinstance(tau, bool):
+        raise InvalidSetError(f"the sampling time tau must be a finite positive number, got {tau!r}")
+    try:
+        value = float(tau)
+    except (TypeError, ValueError):
+        raise InvalidSetError(f"the sampling time tau must be a finite positive number, got {tau!r}") from None
+    if not (0 < value < float("inf")):
+        raise InvalidSetError(f"the sampling time tau must be a finite positive number, got {tau!r}")
+    return value
+
+
 class SampledSystem:
     """The sampled-data system ``S_tau(Sigma)`` of Section 4.
 
@@ -461,10 +474,8 @@ class SampledSystem:
     """
 
     def __init__(self, system: ControlSystem, tau: float, integrator: Integrator) -> None:
-        if not tau > 0:
-            raise InvalidSetError(f"the sampling time tau must be positive, got {tau}")
         self.system = system
-        self.tau = float(tau)
+        self.tau = check_sampling_time(tau)
         self.integrator = integrator
 
     def post(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
