@@ -45,3 +45,45 @@ def test_the_package_reaches_the_whole_pipeline():
 def test_cli_version():
     result = CliRunner().invoke(app, ["--version"])
     assert result.exit_code == 0 and result.output.strip() == f"symcontrol {sc.__version__}"
+
+
+def _linear_system():
+    return sc.ControlSystem(lambda x, u: (x[0] + u[0],), 1, 1, input_set=sc.Box([-1], [1]),
+                            flow=lambda x, u, t: (x + u) * np.exp(t) - u)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"t_max": math.nan}, "t_max finite and > 0"),
+    ({"t_max": 0.0}, "t_max finite and > 0"),
+    ({"t_max": -1.0}, "t_max finite and > 0"),
+    ({"n_samples": 0}, "integer n_samples >= 1"),
+    ({"r_max": -0.5}, "r_max finite and > 0"),
+])
+def test_falsify_checks_its_arguments(kwargs, message):
+    args = {"t_max": 1.0, **kwargs}
+    t_max = args.pop("t_max")
+    with pytest.raises(sc.BoundError, match=message):
+        sc.falsify(_linear_system(), sc.DeltaFCBound.lipschitz(1.0), sc.Box([-1], [1]), t_max, **args)
+
+
+def test_falsify_never_passes_a_bound_it_cannot_evaluate():
+    nan_bound = sc.DeltaFCBound(lambda r, t: r * math.nan)
+    with pytest.raises(sc.BoundError, match="could not evaluate"):
+        sc.falsify(_linear_system(), nan_bound, sc.Box([-1], [1]), 1.0, n_samples=50)
+
+
+def test_falsify_needs_a_region_bounded_in_every_dimension():
+    system = sc.ControlSystem(lambda x, u: (u[0], x[0], 0.0), 3, 1, input_set=sc.Box([-1], [1]))
+    with pytest.raises(sc.BoundError, match="bounded region in all 3 dimensions"):
+        sc.falsify(system, sc.DeltaFCBound.lipschitz(1.0), sc.Box([0, 0], [1, 1], dims=(0, 1)), 1.0, n_samples=10)
+
+
+def test_write_csv_needs_one_name_per_column(tmp_path):
+    grid = sc.Grid(sc.Box([0], [4]), 1.0)
+    idx = np.arange(5)[:, None, None]
+    res = sc.synthesize(sc.SymbolicModel.from_boxes(grid, np.array([[1.0]]), idx + 1, idx + 1, tau=1.0),
+                        sc.Reach(sc.Box([4], [4])), semantics="epsilon-close")
+    system = sc.ControlSystem(lambda x, u: (u[0],), 1, 1, flow=lambda x, u, t: x + u * t)
+    traj = sc.simulate(system, res, [0.0])
+    with pytest.raises(sc.InvalidSetError, match="1 state names and 1 input names, got 2"):
+        traj.write_csv(tmp_path / "t.csv", ["x", "y"], ["u"])

@@ -318,11 +318,17 @@ def falsify(
     >>> falsify(sys, DeltaFCBound.lipschitz(1.0), Box([-1], [1]), 1.0, n_samples=500).violated
     False
     """
+    t_max, r_max, tolerance = _check_falsify_arguments(t_max, n_samples, r_max, n_refine, tolerance)
     rng = np.random.default_rng(seed)
     integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
     n, m = system.state_dim, system.input_dim
     same_input = not bound.has_gamma
     states = as_union(region)
+    for b in states:
+        lo, hi = b.bounds_in(n)
+        if not (np.all(np.isfinite(lo)) and np.all(np.isfinite(hi))):
+            raise BoundError(f"falsify needs a bounded region in all {n} dimensions of {system.name!r}; "
+                             f"{b!r} leaves some unbounded")
     if inputs is None:
         if system.input_set is None:
             raise BoundError("falsify needs inputs=... or a system with an input_set")
@@ -334,6 +340,14 @@ def falsify(
     state_boxes = [b.bounds_in(n) for b in states]
 
     lhs, rhs = _both_sides(system, bound, integ, x, x2, u, u2, t)
+    bad = ~(np.isfinite(lhs) & np.isfinite(rhs) & (rhs >= 0))
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise BoundError(
+            f"falsify could not evaluate (2.1) at t={float(t[i])}, |x - x'|={float(np.abs(x[i] - x2[i]).max())}: "
+            f"lhs={float(lhs[i])}, rhs={float(rhs[i])} (the bound must be finite and >= 0; "
+            "a check that cannot be evaluated is no pass)"
+        )
     ratio = lhs / rhs
     evaluations = n_samples
     best = int(np.argmax(ratio))
@@ -366,6 +380,23 @@ def falsify(
         n_evaluations=evaluations,
         tolerance=tolerance,
     )
+
+
+def _check_falsify_arguments(t_max, n_samples, r_max, n_refine, tolerance) -> tuple[float, float, float]:
+    def number(name, value, positive):
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            raise BoundError(f"falsify needs a number for {name}, got {value!r}") from None
+        if not (np.isfinite(v) and (v > 0 if positive else v >= 0)):
+            rule = "finite and > 0" if positive else "finite and >= 0"
+            raise BoundError(f"falsify needs {name} {rule}, got {name}={value!r}")
+        return v
+
+    for name, value, least in (("n_samples", n_samples, 1), ("n_refine", n_refine, 0)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+            raise BoundError(f"falsify needs an integer {name} >= {least}, got {name}={value!r}")
+    return number("t_max", t_max, True), number("r_max", r_max, True), number("tolerance", tolerance, False)
 
 
 def _draw_pairs(system, states, inputs, same_input, count, r_max, t_max, rng):

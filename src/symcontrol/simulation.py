@@ -78,6 +78,12 @@ class Trajectory:
         """One row per sampling instant: ``t``, the state, the input applied from that instant
         (empty on the last row). Times and inputs are written to 12 significant digits
         (``0.9``, not ``0.8999999999999999``), states in full precision."""
+        n, m = self.states.shape[1], self.inputs.shape[1]
+        if len(state_names) != n or len(input_names) != m:
+            raise InvalidSetError(
+                f"write_csv needs {n} state names and {m} input names, got {len(state_names)} "
+                f"({list(state_names)}) and {len(input_names)} ({list(input_names)})"
+            )
         with open(path, "w", newline="") as fh:
             writer = csv.writer(fh)
             writer.writerow(["t", *state_names, *input_names])
