@@ -87,3 +87,16 @@ def test_write_csv_needs_one_name_per_column(tmp_path):
     traj = sc.simulate(system, res, [0.0])
     with pytest.raises(sc.InvalidSetError, match="1 state names and 1 input names, got 2"):
         traj.write_csv(tmp_path / "t.csv", ["x", "y"], ["u"])
+
+
+def test_a_nan_input_row_is_an_error_not_a_dropped_input():
+    system = sc.ControlSystem(lambda x, u: (u[0],), 1, 1)
+    same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
+    with pytest.raises(sc.InvalidSetError, match=r"inputs must be finite; row 1 is \[nan\]"):
+        sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [2]), 0.5, np.array([[0.0], [math.nan]]), 1.0)
+
+
+def test_cli_errors_keep_bracketed_values(tmp_path):
+    result = CliRunner().invoke(app, ["demo", "vehicle", "--out", str(tmp_path), "--eta", "nan", "--quiet"])
+    assert result.exit_code != 0
+    assert "eta must be positive, got [nan, nan, nan]" in result.output      # rich markup must not eat it

@@ -158,6 +158,9 @@ class BuildPlan:
             )
         if inputs.shape[0] == 0:
             raise InvalidSetError("the input grid is empty")
+        bad_rows = np.flatnonzero(~np.all(np.isfinite(inputs), axis=1))
+        if bad_rows.size:
+            raise InvalidSetError(f"inputs must be finite; row {int(bad_rows[0])} is {inputs[bad_rows[0]].tolist()}")
         covering = construction.covering(grid, inputs, sampled.tau)
         margin = construction.margin_for(sampled)
         return cls(sampled, grid, inputs, construction, covering, margin, _active_states(grid, avoid_mask))

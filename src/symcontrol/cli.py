@@ -9,6 +9,7 @@ from typing import Optional
 
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -97,7 +98,7 @@ def demo_vehicle(
                       TimeElapsedColumn(), console=console, disable=quiet, transient=False) as bars:
             result = run_vehicle_demo(config, out, progress=_Bars(bars))
     except SymcontrolError as exc:
-        console.print(f"[red]error:[/] {exc}")
+        console.print(f"[red]error:[/] {escape(str(exc))}")
         raise typer.Exit(2) from None
     _print_summary(result.summary, out)
 
@@ -114,9 +115,9 @@ def _print_summary(summary: dict, out: Path) -> None:
             value = f"{value:.4g}"
         table.add_row(key, str(value))
     console.print(table)
-    console.print(summary["message"])
+    console.print(escape(summary["message"]))
     if summary.get("fallback_reason"):
-        console.print(f"[yellow]note:[/] {summary['fallback_reason']}")
+        console.print(f"[yellow]note:[/] {escape(summary['fallback_reason'])}")
     if not summary.get("simulated_x0_winning"):
         console.print("[yellow]x0 is not winning: the closed loop carries no guarantee and was not run[/]")
     console.print(f"wrote {', '.join(summary.get('files', []))} to {out}/")
