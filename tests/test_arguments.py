@@ -100,3 +100,12 @@ def test_cli_errors_keep_bracketed_values(tmp_path):
     result = CliRunner().invoke(app, ["demo", "vehicle", "--out", str(tmp_path), "--eta", "nan", "--quiet"])
     assert result.exit_code != 0
     assert "eta must be positive, got [nan, nan, nan]" in result.output      # rich markup must not eat it
+
+
+def test_specifications_mean_what_they_say():
+    with pytest.raises(sc.SpecificationError, match="use ReachAvoid"):
+        sc.Reach(sc.Box([0], [1]), obstacles=sc.Box([2], [3]))
+    with pytest.raises(sc.SpecificationError, match="base class"):
+        from symcontrol.spec import Specification
+
+        Specification(obstacles=sc.Box([2], [3]))

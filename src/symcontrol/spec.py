@@ -107,6 +107,15 @@ class Specification:
     kind = "safety"
 
     def __post_init__(self) -> None:
+        if type(self) is Specification:
+            raise SpecificationError(
+                "Specification is the base class: use Safety, Reach, ReachAvoid or ReachAndStay"
+            )
+        if isinstance(self, Reach) and self.obstacles is not None:
+            raise SpecificationError(
+                "Reach has no obstacles (eventually reach the target, nothing else); "
+                "use ReachAvoid(target, obstacles=...) to avoid them on the way"
+            )
         if hasattr(self, "target") and self.target is None:
             raise SpecificationError(f"{type(self).__name__} needs a target set, got None")
         for name in ("safe", "obstacles", "target"):
