@@ -124,11 +124,10 @@ def _provenance(sampled: SampledSystem, construction: Construction, path: str) -
 class BuildPlan:
     """Everything one chunk of the build needs, prepared once (arrays, the kernel, the rule)."""
 
-    def __init__(self, sampled, grid, inputs, construction, covering: Covering, margin, active) -> None:
+    def __init__(self, sampled, grid, inputs, covering: Covering, margin, active) -> None:
         self.sampled = sampled
         self.grid = grid
         self.inputs = inputs
-        self.construction = construction
         self.covering = covering
         self.margin = margin
         self.active = active
@@ -163,7 +162,7 @@ class BuildPlan:
             raise InvalidSetError(f"inputs must be finite; row {int(bad_rows[0])} is {inputs[bad_rows[0]].tolist()}")
         covering = construction.covering(grid, inputs, sampled.tau)
         margin = construction.margin_for(sampled)
-        return cls(sampled, grid, inputs, construction, covering, margin, _active_states(grid, avoid_mask))
+        return cls(sampled, grid, inputs, covering, margin, _active_states(grid, avoid_mask))
 
     @property
     def path(self) -> str:
