@@ -198,7 +198,7 @@ def child(name: str, launched_at: float, samples: int, warm_only: bool, seed: in
         "n_states": model.n_states,
         "n_inputs": model.n_inputs,
         "n_transitions": model.n_transitions,
-        "n_winning": result.n_winning,
+        "n_winning_in_target": result.statistics["n_winning_in_target"],
         "abstraction_seconds": round(best[0], 4),
         "synthesis_seconds": round(best[1], 4),
         "first_abstraction_seconds": round(first[0], 4),
@@ -213,7 +213,7 @@ def child(name: str, launched_at: float, samples: int, warm_only: bool, seed: in
         "growth_bound": case.growth_kind,
         "synthesis_kernel": kernel_name(result.statistics.get("synthesis_kernel", "frontier")),
         "status": result.status,
-        "n_winning_outside_target": result.statistics["n_winning_outside_target"],
+        "n_winning_outside_target": result.n_winning,
         "iterations": result.statistics["iterations"],
         "max_box_cells_per_axis": max_box_cells(model).tolist(),
     }
@@ -251,7 +251,7 @@ def case_extras(name: str, record: dict, model, result) -> dict:
     if name == "vehicle-scots-generic":
         scots_total = SCOTS["abstraction_seconds"] + SCOTS["synthesis_seconds"]
         return {
-            "parity_ok": (model.n_states, model.n_transitions, result.statistics["n_winning_outside_target"])
+            "parity_ok": (model.n_states, model.n_transitions, result.n_winning)
             == (PARITY["n_states"], PARITY["n_transitions"], PARITY["n_winning_outside_target"]),
             "scots_abstraction_seconds": SCOTS["abstraction_seconds"],
             "scots_synthesis_seconds": SCOTS["synthesis_seconds"],
@@ -265,7 +265,7 @@ def case_extras(name: str, record: dict, model, result) -> dict:
     if name == "vehicle-automatic":
         hand = hand_written_vehicle()
         return {"n_winning_hand_written": hand.n_winning,
-                "n_winning_outside_target_hand_written": hand.statistics["n_winning_outside_target"]}
+                "n_winning_outside_target_hand_written": hand.n_winning}
     goals = {"synthesis_lt_abstraction": record["synthesis_seconds"] < record["abstraction_seconds"]}
     if model.n_transitions < 10**6:
         goals["fresh_process_lt_1s"] = record["fresh_process_seconds"] < 1.0

@@ -64,7 +64,6 @@ def run_one(eta: float) -> dict:
         "semantics": "guaranteed",
         "status": result.status,
         "n_winning": result.n_winning,
-        "n_winning_outside_target": result.statistics["n_winning_outside_target"],
         "iterations": result.statistics["iterations"],
         "x0_winning": bool(result.is_winning(vehicle.X0)),
         "reach_and_stay_status": stay.status,

@@ -77,7 +77,7 @@ def scots_run(kind: str = "generic") -> dict:
         "n_enabled_pairs": model.n_enabled_pairs,
         "n_transitions": model.n_transitions,
         "n_target_cells": result.statistics["n_target_cells"],
-        "n_winning_outside_target": result.statistics["n_winning_outside_target"],
+        "n_winning_outside_target": result.n_winning,
         "value_at_0.6_0.6_0": int(result.value[cell[0]]),
         "abstraction_seconds": abstraction,
         "synthesis_seconds": synthesis,
@@ -110,7 +110,7 @@ def exact_cover_run() -> dict:
         "n_transitions": model.n_transitions,
         "abstraction_seconds": abstraction,
         "synthesis_seconds": synthesis,
-        "reach_avoid_n_winning_outside_target": reach.statistics["n_winning_outside_target"],
+        "reach_avoid_n_winning_outside_target": reach.n_winning,
         "reach_and_stay_n_winning": stay.n_winning,
         "reach_and_stay_x0_winning": bool(stay.is_winning(vehicle.X0)),
     }

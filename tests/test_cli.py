@@ -4,9 +4,14 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
+import pytest
 from typer.testing import CliRunner
 
+import symcontrol.demo
 from symcontrol.cli import app
+from symcontrol.simulation import Trajectory
+from symcontrol.systems import vehicle
 
 runner = CliRunner()
 
@@ -18,15 +23,23 @@ def test_demo_vehicle_command(tmp_path):
     assert summary["x0_winning"] and summary["reached_target"] and summary["collision_free"]
     assert summary["steps_in_target_after_arrival"] == 100
     assert "vehicle demo" in result.output
+    # The table names units and tells the check between instants from the guarantee.
+    assert "│ arrival time (s)" in result.output and f"{summary['arrival_time_s']:.4g}" in result.output
+    assert "between instants (check, not a" in result.output and "no contact with an obstacle" in result.output
+    assert "(a rank, not steps)" in result.output
 
 
 def test_demo_vehicle_epsilon_close_semantics(tmp_path):
-    result = runner.invoke(app, ["demo", "vehicle", "--out", str(tmp_path), "--quiet",
+    result = runner.invoke(app, ["demo", "vehicle", "--out", str(tmp_path), "-q",
                                  "--semantics", "epsilon-close", "--spec", "reach-avoid"])
     assert result.exit_code == 0, result.output
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["semantics"] == "epsilon-close" and summary["spec"] == "reach-avoid"
     assert summary["x0_winning"]
+    # For reach-avoid the value is the worst case of the periods to W: the closed loop takes no more.
+    assert summary["value_at_x0_meaning"].startswith("worst-case number of sampling periods")
+    assert 0 < summary["steps_simulated"] <= summary["value_at_x0"]
+    assert "(worst-case periods to W)" in result.output
 
 
 def test_bad_option_combination_is_a_clear_error(tmp_path):
@@ -40,3 +53,86 @@ def test_quantization_error_is_reported(tmp_path):
                                  "--eta", "0.2", "--epsilon", "0.1", "--quiet"])
     assert result.exit_code == 2
     assert "eta <= epsilon" in result.output
+
+
+@pytest.fixture
+def no_computation(monkeypatch):
+    """Fails the test if the demo starts computing."""
+    def refuse(*args, **kwargs):
+        raise AssertionError("the demo ran although its options are invalid")
+
+    monkeypatch.setattr(symcontrol.demo, "run_vehicle_demo", refuse)
+
+
+def one_line(output: str) -> str:
+    return " ".join(output.split())
+
+
+def test_out_that_is_a_file_fails_before_any_computation(tmp_path, no_computation):
+    existing = tmp_path / "summary.txt"
+    existing.write_text("not a directory")
+    result = runner.invoke(app, ["demo", "vehicle", "--out", str(existing), "-q"])
+    assert result.exit_code == 2, result.output
+    assert one_line(result.output) == f"error: --out {existing} is an existing file, not a directory"
+
+
+def test_out_whose_parent_cannot_be_created_fails_before_any_computation(tmp_path, no_computation):
+    blocker = tmp_path / "file"
+    blocker.write_text("")
+    result = runner.invoke(app, ["demo", "vehicle", "--out", str(blocker / "sub" / "dir"), "-q"])
+    assert result.exit_code == 2, result.output
+    text = one_line(result.output)
+    assert text.startswith(f"error: --out {blocker / 'sub' / 'dir'}: cannot create the directory (")
+    assert "Not a directory" in text or "File exists" in text
+    assert "Traceback" not in result.output and text.endswith("Not a directory)")   # short, no traceback
+
+
+def test_empty_out_is_an_error(no_computation):
+    result = runner.invoke(app, ["demo", "vehicle", "--out", "", "-q"])
+    assert result.exit_code == 2, result.output
+    assert one_line(result.output).startswith("error: --out '' names no directory")
+
+
+def test_negative_steps_after_arrival_is_rejected_before_any_computation(tmp_path, no_computation):
+    result = runner.invoke(app, ["demo", "vehicle", "--out", str(tmp_path), "--steps-after-arrival", "-5"])
+    assert result.exit_code == 2, result.output
+    assert one_line(result.output) == ("error: steps_after_arrival (--steps-after-arrival) must be an integer "
+                                       ">= 0, got -5")
+    assert not (tmp_path / "summary.json").exists()
+
+
+def test_quiet_is_a_plain_flag():
+    result = runner.invoke(app, ["demo", "vehicle", "--help"], env={"COLUMNS": "120"})
+    assert result.exit_code == 0
+    assert "<bool>" not in result.output and "--quiet" in result.output and "-q" in result.output
+    assert "<bool>" not in runner.invoke(app, ["--help"], env={"COLUMNS": "120"}).output
+    wrong = runner.invoke(app, ["demo", "vehicle", "--quiet", "true"])
+    assert wrong.exit_code == 2                                  # a flag takes no value
+
+
+def test_contacts_between_instants_get_a_visible_note(tmp_path, monkeypatch):
+    """A run whose path enters an obstacle between instants (as at eta = 0.05) gets a note, not just a row."""
+    start, end = np.array([0.5, 0.4, 0.0]), np.array([1.5, 0.4, 0.0])
+
+    def segment(s):
+        return start + np.asarray(s, dtype=float)[:, None] * (end - start)
+
+    crossing = Trajectory(np.array([0.0, 1.0]), np.stack([start, end]), np.array([[1.0, 0.0]]), np.zeros(2, int),
+                          np.zeros(2, int), np.array([0.0, 1.0]), np.stack([start, end]), "max-steps", tau=1.0,
+                          segments=(segment,))
+    real = symcontrol.demo.run_vehicle_demo
+
+    def with_a_contact(config, out_dir, **kwargs):
+        result = real(config, out_dir, **kwargs)
+        result.summary["check_between_instants"] = symcontrol.demo._check_summary(
+            crossing, crossing.contacts(vehicle.OBSTACLES))
+        return result
+
+    monkeypatch.setattr(symcontrol.demo, "run_vehicle_demo", with_a_contact)
+    result = runner.invoke(app, ["demo", "vehicle", "--out", str(tmp_path), "-q"])
+    assert result.exit_code == 0, result.output
+    text = one_line(result.output)
+    assert "1 contact with obstacles, deepest" in text          # the table row (its cell may wrap)
+    assert ("note: the simulated path is inside an obstacle between sampling instants 1 time (first at "
+            "t = 0.500 s, deepest 0.1); the guarantee covers the sampling instants only. Marked in red on "
+            "Figure 1.") in text

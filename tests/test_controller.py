@@ -34,8 +34,14 @@ def test_states_outside_the_winning_set_raise():
     ctrl = res.concrete_controller()
     with pytest.raises(sc.ControllerDomainError, match="not in the cell of any winning"):
         ctrl(np.array([7.0]))
-    with pytest.raises(sc.ControllerDomainError, match="needs no input"):
-        ctrl(np.array([4.0]))
+
+def test_target_reached_is_a_value_not_an_exception():
+    res = synthesize(line_model(), Reach(sc.Box([4], [4])), semantics="epsilon-close")
+    ctrl = res.concrete_controller()
+    assert ctrl(np.array([4.0])) is None
+    decision = ctrl.decide(np.array([4.0]))
+    assert decision.target_reached and decision.in_target and decision.input_index == -1
+    assert not ctrl.decide(np.array([3.0])).target_reached
 
 
 def test_admissible_inputs_contain_the_chosen_one(exact_model):
@@ -64,7 +70,7 @@ def test_closed_loop_refinement_reaches_and_stays(stay_result):
     for k, s in enumerate(starts):
         x0 = grid.point(s) + grid.eta / 2 * rng.uniform(-1, 1, size=3)
         if k % 2:
-            x0[k % 3] = grid.point(s)[k % 3] + grid.eta[k % 3] / 2      # exactly on a face
+            x0[k % 3] = grid.point(s)[k % 3] + grid.eta[k % 3] / 2      # on a face, up to its rounding
         traj = simulate(system, res.concrete_controller(), x0, max_steps=2000,
                         target=vehicle.TARGET, steps_after_arrival=30)
         assert traj.status == "stayed-after-arrival" and traj.arrival_index is not None
@@ -77,15 +83,48 @@ def test_closed_loop_refinement_reaches_and_stays(stay_result):
 
 
 def test_stationary_refinement_on_a_face_stays_in_w(stay_result):
-    """A state on the face between two target cells: the stationary input keeps it there, and the
-    least-value rule keeps choosing a winning target cell."""
+    """A state exactly on the face between two target cells: the stationary input keeps it there, and the
+    least-value rule keeps choosing a winning target cell. The heading face -eta/2 is a float exactly
+    (most faces (k + 1/2) eta are not: their nearest floats lie in one cell only)."""
     res = stay_result
     grid = res.model.grid
-    a = grid.containing_cells([9.2, 0.2, 0.0])[0]
-    x0 = grid.point(a).copy()
-    x0[0] += grid.eta[0] / 2                                    # face between x = 9.2 and x = 9.4
+    x0 = np.array([9.2, 0.2, -grid.eta[2] / 2])                 # face between theta = 0 and theta = -0.2
     assert len(grid.containing_cells(x0)) == 2
     traj = simulate(vehicle.system(), res.concrete_controller(), x0, max_steps=20)
     assert traj.status == "max-steps" and traj.n_steps == 20
     assert traj.inside(vehicle.TARGET).all()
     assert np.all(traj.inputs[:, 0] == 0.0)
+
+
+def test_a_state_just_outside_a_target_face_is_steered_into_the_target(stay_result):
+    """Issue 7: x0 = (9.2, 0.50000000001, -2.6) lies 1e-11 inside the winning cell centred at y = 0.6,
+    not in the target cell centred at y = 0.4; a tolerance on faces picked the target cell (value 0) and
+    applied its stop input forever. The exact rule must pick the cell that contains x0 and reach W."""
+    res = stay_result
+    x0 = np.array([9.2, 0.50000000001, -2.6])
+    decision = res.concrete_controller().decide(x0)
+    assert np.allclose(res.model.grid.point(decision.abstract_state), [9.2, 0.6, -2.6])
+    assert not decision.in_target and decision.value > 0
+    traj = simulate(vehicle.system(), res, x0, max_steps=200, target=vehicle.TARGET, steps_after_arrival=5)
+    assert traj.status == "stayed-after-arrival"
+
+
+def test_states_just_outside_target_faces_all_enter_w(stay_result):
+    """States 1e-12 to 1e-8 outside target cells' faces (on W's edge), on the side of a winning non-target
+    cell: each belongs to that cell only, and the closed loop enters W (compared with W itself)."""
+    res = stay_result
+    grid = res.model.grid
+    target = res.cells.target
+    rng = np.random.default_rng(3)
+    edge = [s for s in np.flatnonzero(target & res.winning)
+            if not target[s - grid.strides[1]] and res.winning[s - grid.strides[1]]]
+    assert len(edge) > 5
+    for s in rng.choice(edge, size=6, replace=False):
+        centre = grid.point(s)
+        for delta in (1e-12, 1e-10, 1e-8):
+            x0 = centre.copy()
+            x0[1] = centre[1] - grid.eta[1] / 2 - delta     # below the target cell's lower y face
+            cells = grid.containing_cells(x0)
+            assert s not in cells and cells.size >= 1
+            traj = simulate(vehicle.system(), res, x0, max_steps=300, target=vehicle.TARGET, steps_after_arrival=3)
+            assert traj.status == "stayed-after-arrival", (x0.tolist(), traj.status)

@@ -4,22 +4,27 @@ from __future__ import annotations
 
 import csv
 import json
+from fractions import Fraction
 
 import numpy as np
 import pytest
 
-from symcontrol.demo import VehicleDemoConfig, run_vehicle_demo
+from symcontrol.demo import VehicleDemoConfig, _check_summary, run_vehicle_demo, time_of_step
 from symcontrol.errors import SpecificationError
+from symcontrol.simulation import Trajectory
 from symcontrol.systems import vehicle
 
 SUMMARY_KEYS = {
     "n_states", "n_inputs", "n_enabled_pairs", "n_transitions", "abstraction_seconds", "synthesis_seconds",
-    "peak_memory_mb", "status", "x0_winning", "reached_target", "collision_free", "steps_in_target_after_arrival",
+    "peak_memory_mb", "status", "n_winning", "n_winning_in_target", "x0_winning", "reached_target",
+    "collision_free", "steps_in_target_after_arrival", "arrival_step", "arrival_time_s", "value_at_x0",
+    "value_at_x0_meaning", "check_between_instants", "guarantee", "units",
 }
 
 
 def check_files(out, summary):
-    assert SUMMARY_KEYS <= set(json.loads((out / "summary.json").read_text()))
+    written = json.loads((out / "summary.json").read_text())
+    assert SUMMARY_KEYS <= set(written)
     for stem in ("figure1_workspace", "figure2_inputs", "winning_set"):
         assert (out / f"{stem}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert "<svg" in (out / f"{stem}.svg").read_text()[:2000]
@@ -30,8 +35,24 @@ def check_files(out, summary):
     np.testing.assert_allclose(np.diff(times), 0.3)
 
 
-def test_default_demo_meets_the_full_specification(tmp_path):
-    result = run_vehicle_demo(out_dir=tmp_path)
+def brute_force_contact_free(trajectory, points_per_period=1000):
+    """Whether the closed form, sampled finely, ever puts the path in an obstacle (independent of the check)."""
+    t = np.linspace(0.0, 0.3, points_per_period + 1)[1:-1]
+    x = np.repeat(trajectory.states[:-1], t.size, axis=0)
+    u = np.repeat(trajectory.inputs, t.size, axis=0)
+    times = np.tile(t, trajectory.n_steps)                    # vehicle.flow is numpy, elementwise in t too
+    return not vehicle.OBSTACLES.contains(vehicle.flow(x, u, times)).any()
+
+
+@pytest.fixture(scope="module")
+def default_run(tmp_path_factory):
+    """``symcontrol demo vehicle`` with its defaults, run once for the tests that read it."""
+    out = tmp_path_factory.mktemp("demo")
+    return out, run_vehicle_demo(out_dir=out)
+
+
+def test_default_demo_meets_the_full_specification(default_run):
+    tmp_path, result = default_run
     s = result.summary
     assert s["construction"] == "growth-bound" and s["spec"] == "reach-and-stay"
     assert s["status"] == "realizable" and s["x0_winning"] and s["fallback_reason"] is None
@@ -41,6 +62,98 @@ def test_default_demo_meets_the_full_specification(tmp_path):
     assert not vehicle.OBSTACLES.contains(traj.states).any()
     assert vehicle.TARGET.contains(traj.states[traj.arrival_index:]).all()
     check_files(tmp_path, s)
+
+
+def test_demo_status_is_about_x0_and_counts_leave_the_target_out(default_run):
+    _, result = default_run
+    s, res = result.summary, result.result
+    np.testing.assert_array_equal(res.x0, vehicle.X0)         # synthesis was asked about x0
+    assert s["message"].startswith("x0 = [0.4, 0.4, 0.0] wins with value")
+    target = res.cells.target
+    assert s["n_winning"] == int((res.winning & ~target).sum())
+    assert s["n_winning_in_target"] == int((res.winning & target).sum()) > 0
+    assert s["value_at_x0"] == int(res.value[res.winning_cells_containing(vehicle.X0)].min())
+    assert "rank" in s["value_at_x0_meaning"] and "not a number of steps" in s["value_at_x0_meaning"]
+
+
+def test_summary_times_are_decimal_seconds_and_fields_say_their_units(default_run):
+    tmp_path, result = default_run
+    s = result.summary
+    # tau = 0.3 s: the arrival time is the decimal k * 3/10, not its floating-point product.
+    assert s["arrival_time_s"] == float(Fraction(3, 10) * s["arrival_step"])
+    assert len(repr(s["arrival_time_s"]).split(".")[1]) == 1
+    assert "arrival_time" not in s                             # every time field names its unit
+    assert s["units"]["arrival_time_s"] == "s" and s["units"]["tau"] == "s"
+    assert s["units"]["arrival_step"].startswith("sampling periods")
+    assert s["units"]["value_at_x0"] == "see value_at_x0_meaning"
+    assert json.loads((tmp_path / "summary.json").read_text())["arrival_time_s"] == s["arrival_time_s"]
+
+
+def test_time_of_step_rounds_to_what_tau_resolves():
+    assert 194 * 0.3 == 58.199999999999996                    # the product the issue saw
+    assert time_of_step(194, 0.3) == 58.2
+    assert time_of_step(1361, 0.05) == 68.05
+    assert time_of_step(7, 0.125) == 0.875
+    assert time_of_step(3, 1 / 3) == 1.0
+
+
+def test_the_check_between_instants_is_reported_as_a_check(default_run):
+    _, result = default_run
+    check = result.summary["check_between_instants"]
+    assert "not a guarantee" in check["kind"]
+    assert check["contact_free"] is True and check["n_contacts"] == 0 and check["contacts"] == []
+    assert brute_force_contact_free(result.trajectory)          # agrees with fine sampling of the closed form
+    assert "collision_free_between_samples" not in result.summary
+
+
+def crossing_trajectory():
+    """Straight through the obstacle [1, 1.2] x [0, 9] between two outside instants (tau = 1)."""
+    start, end = np.array([0.5, 0.4, 0.0]), np.array([1.5, 0.4, 0.0])
+    states = np.stack([start, end])
+
+    def segment(s):
+        return start + np.asarray(s, dtype=float)[:, None] * (end - start)
+
+    return Trajectory(np.array([0.0, 1.0]), states, np.array([[1.0, 0.0]]), np.zeros(2, int), np.zeros(2, int),
+                      np.array([0.0, 1.0]), states, "max-steps", tau=1.0, segments=(segment,))
+
+
+def test_contacts_are_listed_with_times_and_depth():
+    traj = crossing_trajectory()
+    check = _check_summary(traj, traj.contacts(vehicle.OBSTACLES))
+    assert check["contact_free"] is False and check["n_contacts"] == 1
+    (contact,) = check["contacts"]
+    assert contact["obstacle_lower"] == [1.0, 0.0] and contact["obstacle_upper"] == [1.2, 9.0]
+    assert (contact["entry_time_s"], contact["exit_time_s"]) == (0.5, 0.7)
+    assert contact["depth"] == pytest.approx(0.1)
+    assert check["max_depth"] == pytest.approx(0.1)
+    assert "inside an obstacle between sampling instants 1 time" in check["note"]
+    assert "guarantee covers the sampling instants only" in check["note"]
+
+
+def test_losing_x0_is_reported_without_a_closed_loop(tmp_path):
+    """At tau = 0.2 the vehicle's x0 loses both specifications (``symcontrol demo vehicle --tau 0.2``)."""
+    result = run_vehicle_demo(VehicleDemoConfig(tau=0.2), out_dir=tmp_path)
+    s = result.summary
+    assert s["status"] == "unrealizable" and not s["x0_winning"] and not s["simulated_x0_winning"]
+    assert "no controller from x0" in s["message"]
+    assert s["closed_loop_status"] == "initial-state-losing" and s["steps_simulated"] == 0
+    assert s["check_between_instants"]["contact_free"] is None
+    assert s["value_at_x0"] is None and s["guarantee"].startswith("none")
+    assert {"figure1_workspace.png", "figure2_inputs.png"} <= set(s["files"])
+
+
+def test_theta_is_rejected_for_the_growth_bound_construction():
+    with pytest.raises(SpecificationError, match="theta and epsilon belong to the paper"):
+        VehicleDemoConfig(construction="growth-bound", theta=0.3)
+
+
+def test_negative_step_counts_are_rejected_before_any_work():
+    with pytest.raises(SpecificationError,
+                       match=r"steps_after_arrival \(--steps-after-arrival\) must be an integer >= 0, got -5"):
+        VehicleDemoConfig(steps_after_arrival=-5)
+    with pytest.raises(SpecificationError, match=r"max_steps must be an integer >= 0, got 2.5"):
+        VehicleDemoConfig(max_steps=2.5)
 
 
 @pytest.mark.slow
@@ -55,9 +168,7 @@ def test_paper_demo_solves_reach_avoid_and_reports_reach_and_stay(tmp_path):
     assert s["reached_target"] and s["collision_free"]
     assert result.trajectory.status == "target-reached"
     assert vehicle.TARGET.contains(result.trajectory.states[-1])
+    # value_at_x0 is the worst case of the steps to W: the run takes no more.
+    assert "sampling periods" in s["value_at_x0_meaning"]
+    assert s["steps_simulated"] <= s["value_at_x0"]
     check_files(tmp_path, s)
-
-
-def test_theta_is_rejected_for_the_growth_bound_construction():
-    with pytest.raises(SpecificationError, match="theta and epsilon belong to the paper"):
-        VehicleDemoConfig(construction="growth-bound", theta=0.3)

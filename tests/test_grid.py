@@ -123,3 +123,21 @@ def test_grid_coordinates_are_bitwise_first_plus_i_eta():
     k0 = math.ceil(-math.pi / 0.05)
     assert grid.first_index[2] == k0
     assert grid.axis(2)[7] == k0 * 0.05 + 7 * 0.05
+
+
+@pytest.mark.parametrize("delta", [1e-12, 1e-11, 1e-10, 1e-9, 1e-8])
+def test_containing_cells_is_exact_near_faces(delta):
+    """No tolerance: a state delta outside a face is outside the cell; exactly on the face it is in both.
+    The faces are the exact lattice faces (k +- 1/2) eta, checked here with fractions."""
+    from fractions import Fraction
+
+    grid = Grid(Box([0, 0], [10, 10]), 0.2)
+    for k in (3, 17, 42):
+        face = float(Fraction(2 * k + 1, 2) * Fraction(0.2))      # nearest float to the face of cell k
+        below, above = face - delta, face + delta
+        assert grid.containing_cells([below, 5.0]).tolist() == [k * grid.shape[1] + 25]
+        assert grid.containing_cells([above, 5.0]).tolist() == [(k + 1) * grid.shape[1] + 25]
+    exact = 0.5  # 0.5 = 2.5 * 0.2 is not exact in floats: decide by the rational value
+    inside = [int(i) // grid.shape[1] for i in grid.containing_cells([exact, 5.0])]
+    for i in inside:
+        assert abs(Fraction(exact) - i * Fraction(0.2)) <= Fraction(0.2) / 2

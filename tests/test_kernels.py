@@ -116,3 +116,30 @@ def test_thread_pool_survives_a_fork():
     assert _split_sum(0) == 10_000            # start the pool in this process
     with multiprocessing.get_context("fork").Pool(2) as pool:
         assert pool.map_async(_split_sum, range(2)).get(timeout=60) == [10_000, 10_000]
+
+
+def test_the_same_f_in_two_modules_does_not_share_a_cached_kernel(tmp_path):
+    """numba's cache of a generated kernel refers to the module that defined f; a process that loads
+    an identical f from another module must not pick that entry up ("No module named ...")."""
+    import subprocess
+    import sys
+
+    body = ("def post(x, u, tau):\n    return (x[0] + u[0] * tau,)\n")
+    run = ("import numpy as np, symcontrol as sc\nfrom {mod} import post\n"
+           "s = sc.ControlSystem(lambda x, u: (u[0],), 1, 1)\n"
+           "m = sc.SymbolicModel.growth_bound(s, sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1))),"
+           " sc.Box([0], [4]), 0.5, np.array([[1.0]]), 0.3, integrator=sc.CompiledFlow(post))\n"
+           "print(m.n_transitions)\n")
+    env = {**__import__("os").environ, "SYMCONTROL_CACHE_DIR": str(tmp_path / "cache"),
+           "PYTHONPATH": str(tmp_path)}
+    outputs = []
+    for mod in ("first_module", "second_module"):
+        (tmp_path / f"{mod}.py").write_text(body)
+        (tmp_path / f"run_{mod}.py").write_text(run.format(mod=mod))
+    for mod in ("first_module", "second_module"):
+        (tmp_path / "first_module.py").unlink() if mod == "second_module" else None
+        done = subprocess.run([sys.executable, str(tmp_path / f"run_{mod}.py")], capture_output=True, text=True,
+                              env=env, cwd=tmp_path, timeout=300)
+        assert done.returncode == 0, done.stderr[-2000:]
+        outputs.append(done.stdout.strip())
+    assert outputs[0] == outputs[1] and int(outputs[0]) > 0

@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 import symcontrol as sc
 from symcontrol.plotting import plot_inputs, plot_winning_set, plot_workspace, save_figure
 from symcontrol.simulation import Trajectory
-from symcontrol.spec import Safety
+from symcontrol.spec import Reach, Safety
 from symcontrol.synthesis import synthesize
 from symcontrol.systems import vehicle
 
@@ -17,6 +18,21 @@ def toy_trajectory():
     states = np.array([[0.4, 0.4, 0.0], [0.6, 0.4, 0.0], [0.8, 0.5, 0.3], [1.0, 0.7, 0.5]])
     return Trajectory(t, states, np.array([[0.6, 0.0], [0.6, 0.3], [0.6, 0.3]]), np.zeros(4, int),
                       np.zeros(4, int), t, states, "completed")
+
+
+def losing_trajectory():
+    """What simulate returns when x0 is losing: one instant, no input."""
+    states = np.array([[0.4, 0.4, 0.0]])
+    return Trajectory(np.zeros(1), states, np.empty((0, 2)), np.array([-1]), np.array([-1]), np.zeros(1), states,
+                      "initial-state-losing", tau=0.3)
+
+
+def texts(fig):
+    return [t.get_text() for ax in fig.axes for t in ax.texts]
+
+
+def legend_labels(fig):
+    return [t.get_text() for legend in fig.legends for t in legend.get_texts()]
 
 
 def test_figures_are_written(tmp_path):
@@ -30,6 +46,7 @@ def test_figures_are_written(tmp_path):
     assert len(ax.patches) == len(vehicle.OBSTACLES) + 1        # 15 blue obstacles and the red target
     line = ax.lines[0]
     np.testing.assert_allclose(line.get_xdata(), traj.dense_states[:, 0])
+    assert "closed loop" in legend_labels(fig1) and not texts(fig1)
 
 
 def test_winning_set_projection_is_the_share_of_winning_headings():
@@ -41,3 +58,67 @@ def test_winning_set_projection_is_the_share_of_winning_headings():
     image = fig.axes[0].images[0].get_array()
     assert image.shape == (3, 3)
     assert image[0, 0] == 1 / 3 and image[2, 2] == 1.0
+
+
+def crossing_trajectory():
+    """One period of tau = 1 straight from (0.5, 0.4) to (1.5, 0.4): through the obstacle [1, 1.2] x [0, 9]
+    for t in [0.5, 0.7], while both instants are outside it."""
+    start, end = np.array([0.5, 0.4, 0.0]), np.array([1.5, 0.4, 0.0])
+    states = np.stack([start, end])
+
+    def segment(s):
+        return start + np.asarray(s, dtype=float)[:, None] * (end - start)
+
+    return Trajectory(np.array([0.0, 1.0]), states, np.array([[1.0, 0.0]]), np.zeros(2, int), np.zeros(2, int),
+                      np.array([0.0, 1.0]), states, "max-steps", tau=1.0, segments=(segment,))
+
+
+def test_contacts_between_instants_are_marked_in_red():
+    traj = crossing_trajectory()
+    contacts = traj.contacts(vehicle.OBSTACLES)
+    assert len(contacts) == 1
+    fig = plot_workspace(traj, obstacles=vehicle.OBSTACLES, target=vehicle.TARGET, contacts=contacts)
+    red = [line for line in fig.axes[0].lines if line.get_color() == "red"]
+    inside = red[0]
+    assert inside.get_label() == "path inside an obstacle (between instants)"
+    x = np.asarray(inside.get_xdata())
+    assert x.min() == pytest.approx(1.0) and x.max() == pytest.approx(1.2)   # the stretch inside the box
+    assert "path inside an obstacle (between instants)" in legend_labels(fig)
+    markers = [line for line in red[1:] if line.get_marker() == "x"]
+    assert markers and markers[0].get_xdata()[0] == pytest.approx(1.1)     # deepest: mid-way through
+    # Without contacts nothing is drawn in red.
+    clean = plot_workspace(traj, obstacles=vehicle.OBSTACLES, target=vehicle.TARGET, contacts=[])
+    assert not [line for line in clean.axes[0].lines if line.get_color() == "red"]
+
+
+def test_losing_x0_is_said_on_both_figures():
+    traj = losing_trajectory()
+    fig1 = plot_workspace(traj, obstacles=vehicle.OBSTACLES, target=vehicle.TARGET)
+    assert "closed loop" not in legend_labels(fig1)              # nothing of the kind is drawn
+    assert any("x0 is losing" in t for t in texts(fig1))
+    fig2 = plot_inputs(traj)
+    assert any("x0 is losing" in t for t in texts(fig2))
+    assert not any(ax.lines for ax in fig2.axes)
+
+
+def one_dimensional_run():
+    system = sc.ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
+    same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
+    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), 1.0, np.array([[-1.0], [0.0], [1.0]]),
+                                          1.5)
+    result = synthesize(model, Reach(sc.Box([2.5], [5.5])))
+    return result, sc.simulate(system, result, [0.1])
+
+
+def test_plots_of_fewer_than_two_dimensions_say_what_they_support():
+    result, traj = one_dimensional_run()
+    with pytest.raises(sc.InvalidSetError, match=r"plot_workspace draws two state dimensions \(dims=\(0, 1\)\) "
+                                                 r"and supports systems with 2 or more; this trajectory has 1"):
+        plot_workspace(traj)
+    with pytest.raises(sc.InvalidSetError, match=r"plot_winning_set draws two state dimensions .* this model has 1"):
+        plot_winning_set(result)
+    plot_inputs(traj, ("u",))                                   # time plots have no such limit
+    with pytest.raises(sc.InvalidSetError, match=r"two distinct state dimensions in 0..2, got \(1, 1\)"):
+        plot_workspace(toy_trajectory(), dims=(1, 1))
+    with pytest.raises(sc.InvalidSetError, match=r"two distinct state dimensions in 0..2, got \(0, 3\)"):
+        plot_workspace(toy_trajectory(), dims=(0, 3))

@@ -1,4 +1,4 @@
-"""Closed-loop simulation and the trajectory file."""
+"""Closed-loop simulation, the check between sampling instants, and the trajectory file."""
 
 from __future__ import annotations
 
@@ -8,9 +8,11 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.simulation import simulate
+from symcontrol.errors import DynamicsError
+from symcontrol.simulation import Trajectory, simulate
 from symcontrol.spec import Reach
 from symcontrol.synthesis import synthesize
+from symcontrol.systems import vehicle
 
 
 def test_trajectory_csv_has_one_row_per_instant(tmp_path):
@@ -41,28 +43,39 @@ def test_dense_path_and_sampling_instants_agree():
     np.testing.assert_allclose(traj.states[:, 0], [0, 1, 2, 3, 4], atol=1e-9)
     assert len(traj.dense_times) == 1 + 4 * 4
     np.testing.assert_allclose(traj.dense_states[::4, 0], traj.states[:, 0], atol=1e-9)
+    # x' = 1 from 0: the state at time t is t, between instants too (solve_ivp's dense output).
+    t = np.array([0.0, 0.25, 1.5, 2.999, 4.0])
+    np.testing.assert_allclose(traj.states_at(t)[:, 0], t, atol=1e-9)
 
 
-def line_result(tau=1.0):
-    system = sc.ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
+def line_system(sign=1.0, name="system"):
+    return sc.ControlSystem(lambda x, u: sign * u, 1, 1, flow=lambda x, u, t: x + sign * u * t, name=name)
+
+
+def line_result(system=None):
+    """x' = u on [0, 6] with eta = 1 and tau = 1.5: a move of 1.5 cells, so successor boxes end on
+    grid points (never exactly on a cell face) and each move covers two cells."""
+    system = system or line_system()
     same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
-    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [5]), 1.0, np.array([[-1.0], [0.0], [1.0]]), tau)
-    return system, synthesize(model, Reach(sc.Box([3.5], [4.5])))
+    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), 1.0, np.array([[-1.0], [0.0], [1.0]]),
+                                          1.5)
+    return system, synthesize(model, Reach(sc.Box([2.5], [5.5])))
 
 
 def test_statuses_and_recorded_decisions():
     system, res = line_result()
     traj = simulate(system, res, [0.1])                      # a SynthesisResult is refined on the fly
     assert traj.status == "target-reached" and traj.arrival_index is None
-    assert traj.values.tolist() == [4, 3, 2, 1, 0]           # the decision at the last instant is recorded too
+    np.testing.assert_allclose(traj.states[:, 0], [0.1, 1.6, 3.1])
+    assert traj.values.tolist() == [3, 1, 0]                 # the decision at the last instant is recorded too
     losing = simulate(system, res, [7.0])
     assert losing.status == "initial-state-losing" and losing.n_steps == 0
-    short = simulate(system, res, [0.1], max_steps=2)
-    assert short.status == "max-steps" and short.n_steps == 2
+    short = simulate(system, res, [0.1], max_steps=1)
+    assert short.status == "max-steps" and short.n_steps == 1
 
 
 def test_simulation_checks_its_arguments():
-    system, res = line_result(tau=1.0)
+    system, res = line_result()
     ctrl = res.concrete_controller()
     with pytest.raises(TypeError, match="tau"):
         simulate(system, ctrl, [0.1], tau=0.5)             # tau belongs to the model, not to the run
@@ -73,9 +86,140 @@ def test_simulation_checks_its_arguments():
         simulate(system, synthesize(bare, Reach(sc.Box([3.5], [4.5]))), [4.0])
     with pytest.raises(sc.InvalidSetError, match="x0 must be 1 finite numbers"):
         simulate(system, ctrl, [np.nan])
+    with pytest.raises(sc.InvalidSetError, match="x0 must be 1 finite numbers, got 'abc'"):
+        simulate(system, ctrl, "abc")
+    with pytest.raises(sc.InvalidSetError, match="target must be a set of states"):
+        simulate(system, ctrl, [0.1], target="a")
+    with pytest.raises(sc.InvalidSetError, match="target must be a set of states.*dimension index 1"):
+        simulate(system, ctrl, [0.1], target=sc.Box([0, 0], [1, 1]))
     with pytest.raises(sc.InvalidSetError, match="dense_points must be an integer >= 1"):
         simulate(system, ctrl, [0.1], dense_points=0)
     with pytest.raises(sc.InvalidSetError, match="steps_after_arrival must be an integer >= 0"):
         simulate(system, ctrl, [0.1], steps_after_arrival=-1)
     with pytest.raises(sc.ArgumentTypeError, match="needs a ConcreteController"):
         simulate(system, object(), [0.1])
+
+
+# -- the system must be the model's ----------------------------------------------------------------
+
+def test_another_system_of_the_same_dimension_is_refused():
+    _, res = line_result(line_system(1.0))
+    mirrored = line_system(-1.0)                             # same dimensions, same (default) name
+    with pytest.raises(DynamicsError, match=r"the system 'system' does not match the controller's model "
+                                               r"\(built from 'system'\).*outside the model's successor cells"):
+        simulate(mirrored, res, [0.1])
+
+
+def test_a_system_of_another_name_is_refused():
+    _, res = line_result(line_system(1.0, name="right"))
+    assert res.model.provenance["system"] == "right"
+    with pytest.raises(DynamicsError, match=r"given the system 'left', but the controller's model was built "
+                                               r"from 'right'"):
+        simulate(line_system(1.0, name="left"), res, [0.1])
+    simulate(line_system(1.0, name="right"), res, [0.1])     # a fresh instance of the same system is fine
+
+
+def test_a_system_of_another_dimension_is_refused():
+    _, res = line_result()
+    plane = sc.ControlSystem(lambda x, u: (u[0], u[0]), 2, 1)
+    with pytest.raises(DynamicsError, match=r"model \(built from 'system'\) has 1 states and 1 inputs"):
+        simulate(plane, res, [0.1, 0.1])
+
+
+# -- between sampling instants --------------------------------------------------------------------
+
+def straight_trajectory():
+    """One period of tau = 1 from (0, 0.5) to (2, 0.5) at unit speed 2 in x: exact path by hand."""
+    start, end = np.array([0.0, 0.5]), np.array([2.0, 0.5])
+    states = np.stack([start, end])
+
+    def segment(s):
+        return start + np.asarray(s, dtype=float)[:, None] * (end - start)
+
+    return Trajectory(np.array([0.0, 1.0]), states, np.array([[2.0]]), np.zeros(2, int), np.zeros(2, int),
+                      np.array([0.0, 1.0]), states, "max-steps", tau=1.0, segments=(segment,))
+
+
+def test_contacts_of_a_straight_path_are_exact():
+    traj = straight_trajectory()
+    wall = sc.Box([0.9, 0.0], [1.1, 1.0])                   # crossed for x in [0.9, 1.1]: t in [0.45, 0.55]
+    far = sc.Box([5.0, 5.0], [6.0, 6.0])
+    assert not traj.collides(wall | far)                     # both instants are outside
+    (contact,) = traj.contacts(wall | far)
+    assert contact.box == wall
+    assert contact.entry_time == pytest.approx(0.45, abs=1e-10)
+    assert contact.exit_time == pytest.approx(0.55, abs=1e-10)
+    assert contact.depth == pytest.approx(0.1, abs=1e-8)     # at x = 1, 0.1 from the faces x = 0.9 and 1.1
+    assert contact.deepest_time == pytest.approx(0.5, abs=1e-6)
+    # A wall thinner than the sample spacing is found between samples (no sample lies in it).
+    thin = sc.Box([1.0, 0.0], [1.002, 1.0])
+    (contact,) = traj.contacts(thin, samples=4)
+    assert (contact.entry_time, contact.exit_time) == (pytest.approx(0.5, abs=1e-9), pytest.approx(0.501, abs=1e-9))
+    assert traj.collides(thin, dense=True)
+    assert traj.contacts(sc.Box([0.0, 0.6], [2.0, 1.0])) == []    # runs 0.1 below it
+
+
+def test_contacts_need_the_path_between_instants():
+    traj = straight_trajectory()
+    traj.segments = ()
+    with pytest.raises(sc.InvalidSetError, match="needs the real path between sampling instants"):
+        traj.contacts(sc.Box([0.9, 0.0], [1.1, 1.0]))
+
+
+def clipping_vehicle_run(integrator=None):
+    """The issue's case: from (5.7, 5.9, 0.1) under u = (0.9, 0.9) held for tau = 0.3 the vehicle clips
+    the corner of the obstacle [5.8, 6] x [0, 6] between the two instants. A model with that input only
+    and a target the successor lies in makes the controller apply it for one period."""
+    system = vehicle.system()
+    x0 = np.array([5.7, 5.9, 0.09999999999999964])
+    u = np.array([[0.9, 0.9]])
+    model = sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), sc.Box([5.0, 5.0, -1.0], [7.0, 7.0, 1.6]),
+                                          0.2, u, 0.3)
+    target = sc.Box([5.5, 5.5, 0.1], [6.5, 6.5, 1.0])
+    res = synthesize(model, Reach(target), x0=x0)
+    traj = simulate(system, res, x0, target=target, integrator=integrator)
+    assert traj.status == "target-reached" and traj.n_steps == 1
+    np.testing.assert_array_equal(traj.inputs, u)
+    return traj, x0, u[0]
+
+
+def reference_contact(x0, u, box_lower=(5.8, 0.0), box_upper=(6.0, 6.0)):
+    """Entry, exit and depth from solve_ivp at 1e-12 sampled every 1e-6 s (independent of the check)."""
+    from scipy.integrate import solve_ivp
+
+    sol = solve_ivp(lambda t, y: vehicle.rhs(y[None, :], u[None, :])[0], (0.0, 0.3), x0, method="DOP853",
+                    rtol=1e-12, atol=1e-13, dense_output=True)
+    t = np.linspace(0.0, 0.3, 300_001)
+    xy = sol.sol(t).T[:, :2]
+    lo, hi = np.array(box_lower), np.array(box_upper)
+    depth = np.minimum(xy - lo, hi - xy).min(axis=1)         # > 0 inside, distance to the nearest face
+    inside = depth >= 0
+    return t[inside].min(), t[inside].max(), depth.max()
+
+
+@pytest.mark.parametrize("integrator", [None, sc.SolveIVP()], ids=["closed-form", "solve_ivp"])
+def test_the_issue_contact_between_instants_is_found(integrator):
+    traj, x0, u = clipping_vehicle_run(integrator)
+    assert not traj.collides(vehicle.OBSTACLES)                  # both sampling instants are clear
+    assert not vehicle.OBSTACLES.contains(traj.dense_states).any()   # and so are the 10 plotted points per period
+    assert traj.collides(vehicle.OBSTACLES, dense=True)
+    (contact,) = traj.contacts(vehicle.OBSTACLES)
+    entry, exit_, depth = reference_contact(x0, u)
+    assert contact.box == sc.Box([5.8, 0.0], [6.0, 6.0], dims=(0, 1))
+    assert contact.entry_time == pytest.approx(entry, abs=2e-6)     # about 0.127
+    assert contact.exit_time == pytest.approx(exit_, abs=2e-6)      # about 0.139
+    # The sampled reference is a lower bound within the path's travel in 1e-6 s (speed about 1.1).
+    assert depth - 1e-12 <= contact.depth <= depth + 2e-6          # about 0.00476
+    assert 0.126 < contact.entry_time < 0.128 and 0.138 < contact.exit_time < 0.140
+    assert vehicle.OBSTACLES.contains(contact.deepest_state)
+
+
+def test_run_lengths_must_be_integers_and_fit_the_memory_budget():
+    system, res = line_result()
+    for name, value in (("max_steps", 1e308), ("max_steps", float("inf")), ("max_steps", True),
+                        ("dense_points", "abc"), ("dense_points", 2.0), ("steps_after_arrival", float("nan"))):
+        with pytest.raises(sc.InvalidSetError, match=f"{name} must be an integer"):
+            simulate(system, res, [0.1], **{name: value})
+    with pytest.raises(sc.ModelSizeError, match=r"a run of max_steps=~10\^400 sampling periods .* above the memory "
+                                                r"budget .*; max_steps=\d+ or fewer would fit"):
+        simulate(system, res, [0.1], max_steps=10**400)

@@ -52,7 +52,8 @@ def test_reach_with_only_target_states_is_realizable():
     multi = GRID.multi_index(np.arange(GRID.n_cells))[:, None, :]
     model = sc.SymbolicModel.from_boxes(GRID, np.zeros((1, 1)), multi, multi)
     res = synthesize(model, ReachAvoid(sc.Box([-0.5], [10.5])))
-    assert res.status == "realizable" and res.n_winning == GRID.n_cells
+    assert res.status == "realizable" and res.n_winning == 0
+    assert res.statistics["n_winning_in_target"] == GRID.n_cells
 
 
 def test_bad_specifications_are_rejected_clearly():
@@ -73,3 +74,13 @@ def test_synthesize_needs_a_model_and_a_specification():
         synthesize(model, sc.Box([1], [2]))
     with pytest.raises(sc.ArgumentTypeError, match="needs a SymbolicModel"):
         synthesize(GRID, ReachAvoid(sc.Box([1], [2])))
+
+
+def test_safety_without_a_safe_set_keeps_the_state_inside_the_domain():
+    """Safety() means 'stay in D': under guaranteed semantics the cells sticking out of D are not safe,
+    exactly as Safety(safe=D) reads them; under epsilon-close semantics every grid point in D is."""
+    grid = sc.Grid(sc.Box([0.0], [1.0]), 0.25)          # cells centred 0, 0.25, ..., 1: the two end cells stick out
+    bare = Safety().cells(grid)
+    assert bare.safe.tolist() == [False, True, True, True, False]
+    assert np.array_equal(bare.safe, Safety(safe=grid.domain).cells(grid).safe)
+    assert Safety().cells(grid, "epsilon-close").safe.all()

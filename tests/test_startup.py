@@ -33,9 +33,9 @@ def f(x, u):
     return (u[0],)
 system = sc.ControlSystem(f, 1, 1)
 model = sc.SymbolicModel.growth_bound(system, sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1))),
-                                      sc.Box([0], [4]), 1.0, np.array([[-1.0], [1.0]]), 1.0, integrator=sc.RK4(4),
+                                      sc.Box([0], [6]), 1.0, np.array([[-1.0], [1.0]]), 1.5, integrator=sc.RK4(4),
                                       integration_margin=sc.NoMargin())   # RK4 is exact for x' = u
-assert synthesize(model, Reach(sc.Box([3.5], [4.5]))).n_winning == 5
+assert synthesize(model, Reach(sc.Box([3.5], [5.5]))).n_winning == 5   # outside the two target cells
 """)
     assert loaded["numba"] and not loaded["scipy.linalg"] and not loaded["matplotlib"] and not loaded["rich"]
 

@@ -220,14 +220,14 @@ def test_scots_parity_winning_set_and_value(scots_model, solver):
     spec = ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
     res = synthesize(scots_model, spec, semantics="scots", solver=solver)
     assert res.statistics["n_target_cells"] == 140
-    assert res.statistics["n_winning_outside_target"] == 48_018
+    assert res.n_winning == 48_018
     cell = scots_model.grid.containing_cells([0.6, 0.6, 0.0])
     assert cell.size == 1 and res.value[cell[0]] == 462
     if solver == SynthesisKernel.AUTO:    # small boxes, a 5-cell reach window: the frontier is the cheaper
         assert res.statistics["synthesis_kernel"] == "frontier"
     summary = res.summary()
     assert summary["status"] == "realizable" and summary["spec"] == "reach-avoid" and summary["semantics"] == "scots"
-    assert summary["n_winning"] == 48_018 + 140
+    assert summary["n_winning"] == 48_018 and summary["n_winning_in_target"] == 140
 
 
 def test_exact_cover_wins_at_least_as_much_and_can_stay(exact_model, scots_model):
@@ -235,7 +235,7 @@ def test_exact_cover_wins_at_least_as_much_and_can_stay(exact_model, scots_model
     exact = synthesize(exact_model, spec)
     assert exact.realizable and exact.is_winning(vehicle.X0)
     reach = synthesize(exact_model, ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES))
-    assert reach.statistics["n_winning_outside_target"] >= 48_018
+    assert reach.n_winning >= 48_018
     # every target cell can stay put (v0 = 0 is exact), so reach-and-stay wins as much as reach-avoid
     assert np.array_equal(exact.winning, reach.winning)
     scots_stay = synthesize(scots_model, spec, semantics="scots")
@@ -247,7 +247,7 @@ def test_paper_construction_at_eta_02_says_nothing_reaches_w():
     model = sc.SymbolicModel.paper(vehicle.system(), vehicle.delta_fc_bound(), q, vehicle.PAPER_DOMAIN)
     res = synthesize(model, ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES))
     assert res.status == "unrealizable"
-    assert res.statistics["n_winning_outside_target"] == 0
+    assert res.n_winning == 0
     assert "steered into it" in res.message
     assert not res.is_winning(vehicle.X0)
     # every successor box holds at least 4 grid points per axis; W holds 3 in x and y (2 under guaranteed semantics)
@@ -275,6 +275,9 @@ def test_empty_target_is_a_status_not_an_error():
     assert res.status == "unrealizable" and "no abstract state counts as target" in res.message
 
 
+AVOIDED = sc.Box([3.0, 3.0], [4.0, 12.0], dims=(0, 1))
+
+
 def large_models():
     """Two models of a 3-D system on an L-shaped domain of 163,840 grid points (above the 2^17-cell
     threshold of the threaded kernels), with an avoided region: the paper's S_qD and the exact cover."""
@@ -285,7 +288,7 @@ def large_models():
 
     system = sc.ControlSystem(sc.Vectorized(lambda x, u: velocity(u)), 3, 2, input_set=sc.Box([-1, -1], [1, 1]),
                               flow=lambda x, u, t: x + velocity(u) * t, translation_invariant=(0, 1, 2))
-    avoid = sc.Box([3.0, 3.0], [4.0, 12.0], dims=(0, 1))
+    avoid = AVOIDED
     q = sc.Quantization(tau=0.6, eta=0.25, mu=1.0, theta=0.25)
     paper = sc.SymbolicModel.paper(system, sc.DeltaFCBound.lipschitz(0.0), q, D, avoid=avoid)
     inputs = sc.lattice_points(sc.Box([-1, -1], [1, 1]), 1.0)
@@ -301,16 +304,17 @@ def test_large_models_match_dense_brute_force(name):
     assert model.grid.n_cells > 1 << 17
     game = bf.DenseGame(model)
     target = sc.Box([12.0, 0.5, 1.0], [14.5, 3.0, 7.0])
-    obstacles = sc.BoxUnion([sc.Box([8, 2], [9, 9.7], dims=(0, 1)), sc.Box([1, 13], [6, 14], dims=(0, 1))])
+    # the specification owns the obstacles; the model skipped (avoid=) one of them
+    obstacles = sc.BoxUnion([sc.Box([8, 2], [9, 9.7], dims=(0, 1)), sc.Box([1, 13], [6, 14], dims=(0, 1)), AVOIDED])
     res = synthesize(model, ReachAvoid(target, obstacles=obstacles))
     controllable = res.cells.safe & model.active
     win, value = game.reach_avoid(res.cells.target & res.cells.safe, controllable)
     stay_win = game.reach_and_stay(res.cells.target & res.cells.safe, controllable) if name == "paper" else win
-    safe_win = game.safety(controllable)
+    safe_win = game.safety(Safety(obstacles=obstacles).cells(model.grid).safe & model.active)
     for solver in (SynthesisKernel.AUTO, SynthesisKernel.COUNTERS):
         res = synthesize(model, ReachAvoid(target, obstacles=obstacles), solver=solver)
         assert np.array_equal(res.winning, win) and np.array_equal(res.value, value)
-        assert res.statistics["n_winning_outside_target"] > 2000
+        assert res.n_winning > 2000
         stay = synthesize(model, ReachAndStay(target, obstacles=obstacles), solver=solver)
         # paper: nothing can stay, the literal nested iteration ends at once; exact cover: u = 0 keeps
         # each cell to itself, so <>[]T wins exactly where reach does
@@ -319,3 +323,62 @@ def test_large_models_match_dense_brute_force(name):
         safety = synthesize(model, Safety(obstacles=obstacles), solver=solver)
         assert np.array_equal(safety.winning, safe_win)
         assert not safety.winning[~model.active].any()
+
+
+def test_results_are_immutable_values():
+    res = synthesize(line_model_for_status(), Reach(sc.Box([4], [4])), semantics="epsilon-close")
+    for name in ("winning", "value", "control", "stay"):
+        with pytest.raises(ValueError, match="read-only"):
+            getattr(res, name)[0] = 0
+    with pytest.raises(AttributeError):
+        res.status = sc.Status.UNREALIZABLE
+    with pytest.raises(TypeError):
+        res.statistics["n_winning"] = 10**6
+    assert isinstance(res.status, sc.Status) and res.status is sc.Status.REALIZABLE
+    assert res.summary()["status"] == "realizable"
+
+
+def line_model_for_status():
+    """States 0..4 on a line; input 0 moves right by one cell. State 0 has no input (it loses)."""
+    grid = sc.Grid(sc.Box([0], [4]), 1.0)
+    idx = np.arange(5)[:, None, None]
+    lower, upper = idx + 1, idx + 1
+    lower[0], upper[0] = 1, 0                        # disabled pair: state 0 cannot move
+    return sc.SymbolicModel.from_boxes(grid, np.array([[1.0]]), lower, upper)
+
+
+def test_counts_exclude_the_target_and_status_is_about_x0():
+    """n_winning counts states steered into the target (the target wins trivially); with x0 the status
+    says whether there is a controller from x0 -- unrealizable when x0 loses, though others win."""
+    model = line_model_for_status()
+    res = synthesize(model, Reach(sc.Box([4], [4])), semantics="epsilon-close")
+    assert res.winning.tolist() == [False, True, True, True, True]
+    assert res.n_winning == 3 and res.statistics["n_winning_in_target"] == 1
+    assert res.status == sc.Status.REALIZABLE
+    losing = synthesize(model, Reach(sc.Box([4], [4])), semantics="epsilon-close", x0=[0.2])
+    assert losing.status == sc.Status.UNREALIZABLE and not losing.realizable
+    assert "x0 = [0.2] is in a losing cell" in losing.message
+    winning = synthesize(model, Reach(sc.Box([4], [4])), semantics="epsilon-close", x0=[1.0])
+    assert winning.status == sc.Status.REALIZABLE and "value 3" in winning.message
+    assert winning.value_at([1.0]) == 3 and losing.value_at([0.2]) is None
+    outside = synthesize(model, Reach(sc.Box([4], [4])), semantics="epsilon-close", x0=[7.0])
+    assert outside.status == sc.Status.UNREALIZABLE and "outside the grid" in outside.message
+    with pytest.raises(sc.ArgumentTypeError, match="x0 must be a finite state of 1 numbers"):
+        synthesize(model, Reach(sc.Box([4], [4])), x0=[1.0, 2.0])
+
+
+def test_a_model_may_only_skip_cells_the_specification_forbids():
+    """The obstacles belong to the specification: a model built with avoid=O cannot be solved against a
+    specification that allows O's cells, which would be silently treated as obstacles."""
+    system = sc.ControlSystem(lambda x, u: (u[0],), 1, 1, flow=lambda x, u, t: x + u * t)
+    same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
+    inputs = np.array([[-1.0], [0.0], [1.0]])
+    obstacle = sc.Box([2.0], [2.0])
+    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), 1.0, inputs, 1.5, avoid=obstacle)
+    with pytest.raises(sc.SpecificationError, match=r"skips 1 cells .* e.g. the cell at \[2.0\]"):
+        synthesize(model, ReachAvoid(sc.Box([4.5], [6.5])))
+    res = synthesize(model, ReachAvoid(sc.Box([4.5], [6.5]), obstacles=obstacle))
+    assert res.winning.tolist() == [False, False, False, True, True, True, True]
+    spec = ReachAvoid(sc.Box([4.5], [6.5]), obstacles=obstacle)
+    same_model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), 1.0, inputs, 1.5, avoid=spec)
+    assert np.array_equal(synthesize(same_model, spec).winning, res.winning)

@@ -15,6 +15,15 @@ from typing import TYPE_CHECKING, Any
 # numpy, numba and scipy load only when something needs them.
 _EXPORTS = {
     "AbsoluteMargin": "growth",
+    "Acceptance": "automata",
+    "Automaton": "automata",
+    "Inequality": "regions",
+    "Intersection": "regions",
+    "Mission": "missions",
+    "MissionResult": "missions",
+    "patrol": "automata",
+    "recurrence": "automata",
+    "sequence": "automata",
     "ArgumentTypeError": "errors",
     "BoundError": "errors",
     "Box": "sets",
@@ -23,6 +32,7 @@ _EXPORTS = {
     "CompiledFlow": "system",
     "ControlSystem": "system",
     "ControllerDomainError": "errors",
+    "DynamicsError": "errors",
     "Cover": "construction",
     "DeltaFCBound": "bounds",
     "FalsificationReport": "bounds",
@@ -49,10 +59,14 @@ _EXPORTS = {
     "ReachAvoid": "spec",
     "ReachAndStay": "spec",
     "Semantics": "spec",
+    "Status": "synthesis",
+    "memory_budget": "resources",
+    "set_memory_budget": "resources",
     "SynthesisResult": "synthesis",
     "synthesize": "synthesis",
     "ConcreteController": "controller",
     "Trajectory": "simulation",
+    "Contact": "simulation",
     "simulate": "simulation",
     "plotting": None,
     "SynthesisKernel": "solvers",
@@ -69,16 +83,21 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from . import plotting
     from .abstraction import SymbolicModel, build_symbolic_model
     from .controller import ConcreteController
-    from .simulation import Trajectory, simulate
+    from .simulation import Contact, Trajectory, simulate
     from .spec import Reach, ReachAndStay, ReachAvoid, Safety, Semantics
-    from .synthesis import SynthesisResult, synthesize
+    from .synthesis import Status, SynthesisResult, synthesize
     from .solvers import SynthesisKernel
+    from .automata import Acceptance, Automaton, patrol, recurrence, sequence
+    from .missions import Mission, MissionResult
+    from .regions import Inequality, Intersection
+    from .resources import memory_budget, set_memory_budget
     from .construction import SCOTS, Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile
     from .bounds import DeltaFCBound, FalsificationReport, falsify
     from .errors import (
         ArgumentTypeError,
         BoundError,
         ControllerDomainError,
+        DynamicsError,
         InvalidSetError,
         ModelSizeError,
         QuantizationError,

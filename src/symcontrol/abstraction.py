@@ -44,8 +44,9 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .bounds import DeltaFCBound
-from .builder import build_symbolic_model, narrow
+from .builder import NonFinite, build_symbolic_model, narrow
 from .construction import Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile
+from .checks import float_array, show
 from .errors import ArgumentTypeError, InvalidSetError
 from .grid import CellRelation, Grid
 from .growth import IntegrationMargin
@@ -259,6 +260,7 @@ class SymbolicModel:
         avoid: SetLike | None = None,
         avoid_relation: CellRelation = "touching",
         progress: Progress | None = None,
+        nonfinite: NonFinite = "error",
     ) -> "SymbolicModel":
         """The paper's S_qD: states ``[D]_eta``, inputs ``[U]_mu``, radius
         ``beta(theta, tau) + gamma(mu, tau) + eta`` (Section 4, Theorem 4.1).
@@ -269,6 +271,11 @@ class SymbolicModel:
             Optional set (or a specification, whose obstacles are taken) whose cells get
             no outgoing transitions and are never integrated (``avoid_relation`` picks
             which cells: ``touching`` by default, as for guaranteed obstacles).
+        nonfinite
+            ``"error"`` (default): a pair whose nominal successor is not finite (``f``
+            undefined there, or a solution escaping within tau) raises
+            :class:`~symcontrol.errors.DynamicsError`; ``"unsafe"``: such pairs are
+            disabled, and counted in ``parameters["n_nonfinite_pairs"]``.
 
         Examples
         --------
@@ -281,17 +288,21 @@ class SymbolicModel:
         >>> model.n_states, model.n_inputs, round(model.parameters["radius"], 6)  # beta(theta,tau)+eta
         (21, 5, 0.160653)
         """
+        _check_types(system=(system, ControlSystem), bound=(bound, DeltaFCBound),
+                     quantization=(quantization, Quantization))
         U = input_set if input_set is not None else system.input_set
         if U is None:
             raise InvalidSetError("the paper's construction needs the input set U (input_set=...)")
         quantization.validate(domain=domain, input_set=U)
         grid = Grid(domain, quantization.eta)
         inputs = lattice_points(U, quantization.mu, ndim=system.input_dim)
+        check_model_size(grid, len(inputs))
         sampled = system.sampled(quantization.tau, integrator=integrator)
         construction = PaperConstruction(bound, quantization, finite_inputs, integration_margin)
         avoid_set = avoid if _is_set(avoid) else getattr(avoid, "obstacles", avoid)
         avoid_mask = None if avoid_set is None else grid.cell_mask(avoid_set, avoid_relation)
-        return build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress)
+        return build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress,
+                                     nonfinite=nonfinite)
 
     @classmethod
     def growth_bound(
@@ -310,6 +321,7 @@ class SymbolicModel:
         avoid=None,
         avoid_relation: CellRelation | None = None,
         progress: Progress | None = None,
+        nonfinite: NonFinite = "error",
     ) -> "SymbolicModel":
         """Cell abstraction on the grid of spacing ``eta`` over ``domain`` with a growth bound.
 
@@ -329,6 +341,11 @@ class SymbolicModel:
         avoid
             A set, or a specification whose obstacles are taken: those cells get no
             transitions and are never integrated.
+        nonfinite
+            ``"error"`` (default): a pair whose nominal successor is not finite (``f``
+            undefined there, or a solution escaping within tau) raises
+            :class:`~symcontrol.errors.DynamicsError`; ``"unsafe"``: such pairs are
+            disabled, and counted in ``parameters["n_nonfinite_pairs"]``.
 
         Examples
         --------
@@ -339,6 +356,8 @@ class SymbolicModel:
         >>> model.successors(1, 0).tolist(), model.successors(1, 1).tolist()   # stay exactly; half a cell
         ([1], [1, 2])
         """
+        _check_types(system=(system, ControlSystem))
+        inputs = _as_inputs(inputs, system.input_dim)
         if profile is not None and not isinstance(profile, ScotsProfile):
             raise ArgumentTypeError(f"profile must be symcontrol.SCOTS (a ScotsProfile) or None, got {profile!r}")
         scots = profile is not None
@@ -346,17 +365,68 @@ class SymbolicModel:
             raise InvalidSetError("the SCOTS profile integrates with RK4: set ScotsProfile(substeps=...) instead "
                                   f"of integrator={integrator!r}")
         grid = Grid(domain, eta, scots_rounding=scots)
+        check_model_size(grid, len(np.atleast_2d(np.asarray(inputs))))
         sampled = system.sampled(tau, integrator=RK4(profile.substeps) if scots else integrator)
         construction = GrowthBoundConstruction(growth_bound, Cover.SCOTS if scots else Cover.EXACT,
                                                measurement_error, integration_margin)
         relation = avoid_relation or ("scots-touching" if scots else "touching")
         avoid_set = avoid if _is_set(avoid) else getattr(avoid, "obstacles", avoid)
         avoid_mask = None if avoid_set is None else grid.cell_mask(avoid_set, relation)
-        model = build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress)
+        model = build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress,
+                                     nonfinite=nonfinite)
         if scots:
             model.parameters["profile"] = profile.name
             model.parameters["substeps"] = profile.substeps
         return model
+
+
+def model_bytes(grid: Grid, n_inputs: int) -> int:
+    """Estimated peak bytes of building and solving a model on ``grid``: one byte per box corner
+    coordinate (the narrowest storage), the 32-bit chunk scratch, and about 48 bytes of per-cell arrays."""
+    return _model_bytes(grid.n_cells, grid.ndim, n_inputs)
+
+
+def _model_bytes(n_cells: int, n: int, n_inputs: int) -> int:
+    M = max(1, n_inputs)
+    chunk = min(n_cells, max(1, (1 << 20) // M))
+    return n_cells * M * 2 * n + chunk * M * 2 * n * 4 + 48 * n_cells
+
+
+def check_model_size(grid: Grid, n_inputs: int) -> None:
+    """Refuse, before allocating, a model whose estimate exceeds the memory budget (:mod:`symcontrol.resources`)."""
+    from .resources import check_memory
+    from .sets import lattice_range
+
+    lo, hi = grid.domain.bounding_box(grid.ndim)
+
+    def at(spacing: list[float]) -> float:
+        cells = 1
+        for d, eta in enumerate(spacing):
+            k_lo, k_hi = lattice_range(lo[d], hi[d], eta)
+            cells *= max(1, k_hi - k_lo + 1)
+        return _model_bytes(cells, grid.ndim, n_inputs)
+
+    check_memory(f"a model of {grid.n_cells:,} cells x {n_inputs:,} inputs", model_bytes(grid, n_inputs),
+                 spacing_name="eta", spacing=grid.eta.tolist(), estimate=at)
+
+
+def _check_types(**arguments) -> None:
+    """Each keyword is ``(value, expected class)``: a clear error naming the argument otherwise."""
+    for name, (value, kind) in arguments.items():
+        if not isinstance(value, kind):
+            raise ArgumentTypeError(f"{name} must be a {kind.__name__}, got {show(value)}")
+
+
+def _as_inputs(inputs, m: int) -> np.ndarray:
+    """The abstract inputs as a float array ``(M, m)``; a clear error naming ``inputs`` otherwise."""
+    array = float_array(inputs, "inputs", InvalidSetError)
+    if array.ndim == 1 and m == 1:
+        array = array[:, None]
+    array = np.atleast_2d(array)
+    if array.ndim != 2 or array.shape[1] != m or array.shape[0] == 0:
+        raise InvalidSetError(f"inputs must be an array of shape (M, {m}) with M >= 1 (one row per input), "
+                              f"got shape {array.shape}")
+    return array
 
 
 def _is_set(value) -> bool:

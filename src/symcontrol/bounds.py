@@ -34,6 +34,7 @@ from typing import Callable
 
 import numpy as np
 
+from .checks import float_array, show
 from .errors import BoundError
 from .sets import SetLike, as_union, sample_points
 from .system import ClosedForm, ControlSystem, Integrator, SolveIVP
@@ -46,8 +47,8 @@ ScalarBound = Callable[[np.ndarray, np.ndarray], np.ndarray]
 def _finite_nonnegative(name: str, value) -> float:
     try:
         number = float(value)
-    except (TypeError, ValueError):
-        raise BoundError(f"a Lipschitz constant {name} must be a number, got {value!r}") from None
+    except (TypeError, ValueError, OverflowError):
+        raise BoundError(f"a Lipschitz constant {name} must be a number, got {show(value)}") from None
     if not (number >= 0 and number < float("inf")):
         raise BoundError(f"a Lipschitz constant {name} must be finite and >= 0, got {name}={value!r}")
     return number
@@ -110,12 +111,12 @@ class DeltaFCBound:
         from scipy.integrate import quad
         from scipy.linalg import expm
 
-        A = np.atleast_2d(np.asarray(A, dtype=float))
-        B = np.asarray(B, dtype=float)
+        A = np.atleast_2d(float_array(A, "the linear bound's A", BoundError))
+        B = float_array(B, "the linear bound's B", BoundError)
         if B.ndim == 1:
             B = B[:, None]
         n = A.shape[0]
-        if A.shape != (n, n) or B.shape[0] != n:
+        if A.ndim != 2 or B.ndim != 2 or A.shape != (n, n) or B.shape[0] != n:
             raise BoundError(f"linear bound needs A of shape (n, n) and B of shape (n, m); got {A.shape}, {B.shape}")
         if not (np.all(np.isfinite(A)) and np.all(np.isfinite(B))):
             raise BoundError(f"linear bound needs finite A and B, got A={A.tolist()}, B={B.tolist()}")

@@ -17,6 +17,15 @@ numpy
     invariance integrates once per value of the other coordinates.
 
 Both give the same bits for the same arithmetic (tested against each other).
+
+A nominal successor that is not finite (NaN or inf from ``f`` or from a flow) is
+never a silent "no transition": by default the build stops with a
+:class:`~symcontrol.errors.DynamicsError` naming the state and the input;
+``nonfinite="unsafe"`` disables those pairs instead (the controller never uses
+them) and the model records how many there were in
+``parameters["n_nonfinite_pairs"]``. An infinite growth-bound radius is not such a
+pair: :meth:`~symcontrol.growth.GrowthBound.automatic` uses it on purpose to
+disable pairs whose enclosure it cannot find.
 """
 
 from __future__ import annotations
@@ -24,22 +33,26 @@ from __future__ import annotations
 import logging
 import time
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Literal
 
 import numpy as np
 
 from .construction import Construction, Covering
-from .errors import ArgumentTypeError, BoundError, InvalidSetError, ModelSizeError
+from .errors import ArgumentTypeError, BoundError, DynamicsError, InvalidSetError, ModelSizeError
 from .grid import Grid
 from .growth import AbsoluteMargin, IntegrationMargin, NoMargin, StepDoublingMargin
 from .system import RK4, CompiledFlow, SampledSystem
 from .tracing import TraceError, trace
 
-__all__ = ["build_symbolic_model", "BuildPlan"]
+__all__ = ["build_symbolic_model", "BuildPlan", "NonFinite", "NONFINITE_CHOICES"]
 
 log = logging.getLogger(__name__)
 
 Progress = Callable[[str, float, float], None]
+
+#: What a pair whose nominal successor is not finite does: stop the build, or become unsafe (disabled).
+NonFinite = Literal["error", "unsafe"]
+NONFINITE_CHOICES: tuple[str, ...] = ("error", "unsafe")
 
 _OFFSET_DTYPES = (np.int8, np.int16, np.int32)
 
@@ -63,6 +76,7 @@ class BuildResult:
     statistics: tuple
     seconds: float
     path: str
+    n_nonfinite: int = 0
 
 
 def build_symbolic_model(
@@ -74,6 +88,7 @@ def build_symbolic_model(
     avoid_mask: np.ndarray | None = None,
     progress: Progress | None = None,
     chunk_pairs: int = 1 << 20,
+    nonfinite: NonFinite = "error",
 ):
     """Compute a :class:`~symcontrol.abstraction.SymbolicModel` chunk by chunk.
 
@@ -93,20 +108,42 @@ def build_symbolic_model(
         Called as ``progress("abstraction", done, total)`` after each chunk.
     chunk_pairs
         Approximate number of (state, input) pairs per chunk.
+    nonfinite
+        ``"error"`` (the default): a pair whose nominal successor ``xi_{x,u}(tau)`` is not
+        finite raises :class:`~symcontrol.errors.DynamicsError` naming the state and the
+        input. ``"unsafe"``: such pairs are disabled (no transitions, so no controller
+        uses them) and counted in ``model.parameters["n_nonfinite_pairs"]``.
     """
     from .abstraction import SymbolicModel
 
-    plan = BuildPlan.prepare(sampled, grid, inputs, construction, avoid_mask)
+    nonfinite = check_nonfinite(nonfinite)
+    plan = BuildPlan.prepare(sampled, grid, inputs, construction, avoid_mask, nonfinite=nonfinite)
     built = plan.run(progress=progress, chunk_pairs=chunk_pairs)
+    parameters = construction.parameters()
+    parameters["nonfinite"] = nonfinite
+    parameters["n_nonfinite_pairs"] = built.n_nonfinite
     model = SymbolicModel(
         grid, plan.inputs, built.post, built.active, tau=sampled.tau,
         measurement_error=construction.measurement(grid.eta), construction=construction.name,
-        parameters=construction.parameters(),
+        parameters=parameters,
         provenance=_provenance(sampled, construction, built.path),
         statistics=built.statistics, seconds=built.seconds,
     )
     log.info("built %r in %.2f s (%s path)", model, built.seconds, built.path)
+    if built.n_nonfinite:
+        log.warning("%d (state, input) pairs of %r have a successor that is not finite; they are disabled "
+                    "(nonfinite='unsafe')", built.n_nonfinite, sampled.system.name)
     return model
+
+
+def check_nonfinite(value) -> str:
+    """``value`` if it is one of :data:`NONFINITE_CHOICES`, else :class:`ArgumentTypeError`."""
+    if not isinstance(value, str) or value not in NONFINITE_CHOICES:
+        raise ArgumentTypeError(
+            f"nonfinite must be 'error' (stop at a successor that is not finite) or 'unsafe' (disable those "
+            f"pairs), got {value!r}"
+        )
+    return value
 
 
 def _provenance(sampled: SampledSystem, construction: Construction, path: str) -> dict[str, str]:
@@ -124,8 +161,10 @@ def _provenance(sampled: SampledSystem, construction: Construction, path: str) -
 class BuildPlan:
     """Everything one chunk of the build needs, prepared once (arrays, the kernel, the rule)."""
 
-    def __init__(self, sampled, grid, inputs, covering: Covering, margin, active) -> None:
+    def __init__(self, sampled, grid, inputs, covering: Covering, margin, active,
+                 nonfinite: NonFinite = "error") -> None:
         self.sampled = sampled
+        self.nonfinite = check_nonfinite(nonfinite)
         self.grid = grid
         self.inputs = inputs
         self.covering = covering
@@ -148,7 +187,8 @@ class BuildPlan:
             )
 
     @classmethod
-    def prepare(cls, sampled, grid, inputs, construction, avoid_mask) -> "BuildPlan":
+    def prepare(cls, sampled, grid, inputs, construction, avoid_mask, *,
+                nonfinite: NonFinite = "error") -> "BuildPlan":
         system = sampled.system
         inputs = np.ascontiguousarray(np.atleast_2d(np.asarray(inputs, dtype=float)))
         if system.state_dim != grid.ndim or inputs.shape[1] != system.input_dim:
@@ -162,7 +202,7 @@ class BuildPlan:
             raise InvalidSetError(f"inputs must be finite; row {int(bad_rows[0])} is {inputs[bad_rows[0]].tolist()}")
         covering = construction.covering(grid, inputs, sampled.tau)
         margin = construction.margin_for(sampled)
-        return cls(sampled, grid, inputs, covering, margin, _active_states(grid, avoid_mask))
+        return cls(sampled, grid, inputs, covering, margin, _active_states(grid, avoid_mask), nonfinite)
 
     @property
     def path(self) -> str:
@@ -182,10 +222,12 @@ class BuildPlan:
         chunk_states = max(1, min(N, chunk_pairs // M))
         scratch = np.empty((chunk_states, M, 2, n), dtype=np.int32)
         tally = _Tally(n)
+        n_nonfinite = 0
         for begin in range(0, N, chunk_states):
             end = min(N, begin + chunk_states)
             buffer = scratch[: end - begin]
-            stats = self.compute_chunk(begin, end, buffer)
+            stats, nonfinite = self.compute_chunk(begin, end, buffer)
+            n_nonfinite += int(nonfinite.sum())
             needed = _fitting_dtype(stats, post.dtype, n)
             if needed != post.dtype:
                 log.info("widening post-box storage from %s to %s", post.dtype, needed)
@@ -194,23 +236,26 @@ class BuildPlan:
             tally.add(stats)
             if progress is not None:
                 progress("abstraction", end, N)
-        return BuildResult(post, self.active, tally.result(), time.perf_counter() - start, self.path)
+        return BuildResult(post, self.active, tally.result(), time.perf_counter() - start, self.path, n_nonfinite)
 
-    def compute_chunk(self, begin: int, end: int, out: np.ndarray) -> np.ndarray:
+    def compute_chunk(self, begin: int, end: int, out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Post boxes of the states ``begin .. end - 1`` into ``out`` (int32 offsets, shape
-        ``(end - begin, M, 2, n)``); returns the per-state counts ``(end - begin, 2 + 2 n)``:
-        enabled inputs, successors, least lower and largest upper offset per dimension."""
+        ``(end - begin, M, 2, n)``). Returns the per-state counts ``(end - begin, 2 + 2 n)``:
+        enabled inputs, successors, least lower and largest upper offset per dimension; and per
+        state the number of pairs whose nominal successor is not finite (disabled; under
+        ``nonfinite="error"`` the first one raises :class:`~symcontrol.errors.DynamicsError`)."""
         n = self.grid.ndim
         multi = np.ascontiguousarray(self.grid.multi_index(np.arange(begin, end, dtype=np.int64)))
         stats = np.empty((end - begin, 2 + 2 * n), dtype=np.int64)
         cov = self.covering
         if self.compiled is not None:
-            self.compiled.run(self, multi, self.active_u8[begin:end], out, stats)
-            return stats
+            nonfinite = self.compiled.run(self, multi, self.active_u8[begin:end], out, stats)
+            return stats, nonfinite
         from .kernels import posts as _posts
         from .kernels.threads import run_split
 
         final, inc, margin, rep_row = self._numpy_flows(multi)
+        nonfinite = self._numpy_nonfinite(multi, final, inc, margin, rep_row)
         radius = cov.radius
         if radius is None:
             # A growth bound per cell rides in the kernel's per-pair margin (radius + margin is all it uses).
@@ -227,7 +272,46 @@ class BuildPlan:
             self.first, self.eta, self.shape, cov.rule, cov.z, self.domain_sat, self.domain_sat_strides,
             out, stats, min_items=256,
         )
-        return stats
+        return stats, nonfinite
+
+    def _numpy_nonfinite(self, multi, final, inc, margin, rep_row) -> np.ndarray:
+        """Per state of the chunk, the active pairs whose successor (or integration margin) is not
+        finite; raises on the first under ``nonfinite="error"`` (see :meth:`nonfinite_found`)."""
+        if self.reduced is not None:
+            bad_rows = self.reduced.nonfinite
+        else:
+            bad_rows = ~np.isfinite(final).all(axis=2)
+            if inc.size:
+                bad_rows |= ~np.isfinite(inc).all(axis=(2, 3))
+        # A NaN margin (step doubling of a NaN flow) disables its pair as surely as a NaN successor.
+        bad_rows = bad_rows | np.isnan(margin).any(axis=2)
+        bad = bad_rows[rep_row] & self.active[self.grid.flat_index(multi)][:, None]
+        counts = bad.sum(axis=1)
+        if counts.any() and self.nonfinite == "error":
+            p = int(np.flatnonzero(counts)[0])
+            j = int(np.argmax(bad[p]))
+            xi = final[rep_row[p], j].copy()
+            if self.reduced is not None:
+                dims = list(self.sampled.system.translation_invariant)
+                xi[dims] = self.grid.points_of_multi(multi[p])[dims] + inc[rep_row[p], j].sum(axis=0)
+            self.nonfinite_found(multi[p], j, xi, int(counts.sum()), bad.size)
+        return counts
+
+    def nonfinite_found(self, state_multi: np.ndarray, input_index: int, xi: np.ndarray, count: int,
+                        n_pairs: int) -> None:
+        """Raise :class:`~symcontrol.errors.DynamicsError` for a pair whose successor is not finite."""
+        system = self.sampled.system
+        x = self.grid.points_of_multi(np.asarray(state_multi, dtype=np.int64))
+        u = self.inputs[input_index]
+        at_x = _rhs_at(system, x, u)
+        raise DynamicsError(
+            f"the successor xi_{{x,u}}(tau) of {system.name!r} is not finite at the state x = {x.tolist()} with "
+            f"the input u = {u.tolist()}: {self.sampled.integrator!r} over tau = {self.sampled.tau} gives "
+            f"{np.asarray(xi).tolist()}{at_x} ({count} of the {n_pairs} pairs of this chunk are not finite). "
+            "Successors must be finite on the domain (f undefined there, or a solution escaping to infinity "
+            "within tau, gives none); pass nonfinite='unsafe' to disable those pairs instead (no controller "
+            "then uses them)"
+        )
 
     def _numpy_flows(self, multi):
         if self.reduced is not None:
@@ -310,7 +394,8 @@ class _CompiledDynamics:
         module = load_module(module_source(n, kind, representatives, pointwise_radius), objects)
         return cls(kind, module, groups, constants, h, substeps, margin_mode, margin_value, safety)
 
-    def run(self, plan: BuildPlan, multi, active, out, stats) -> None:
+    def run(self, plan: BuildPlan, multi, active, out, stats) -> np.ndarray:
+        """Post boxes of the chunk into ``out`` and ``stats``; returns the non-finite pairs per state."""
         cov = plan.covering
         n = plan.grid.ndim
         if cov.radius is not None:
@@ -323,9 +408,12 @@ class _CompiledDynamics:
         from numba.core.errors import NumbaError
 
         bad_radius = np.zeros(multi.shape[0], dtype=np.uint8)
+        # Per state: pairs whose successor is not finite and the first such input; that pair's successor.
+        nonfinite = np.zeros((multi.shape[0], 2), dtype=np.int64)
+        nonfinite_xi = np.zeros((multi.shape[0], n))
         pad = np.zeros(n) if cov.pad is None else np.ascontiguousarray(cov.pad, dtype=float)
         try:
-            self._posts(plan, multi, active, out, stats, radius, rows, pad, bad_radius)
+            self._posts(plan, multi, active, out, stats, radius, rows, pad, bad_radius, nonfinite, nonfinite_xi)
         except NumbaError as exc:
             raise ArgumentTypeError(
                 f"numba cannot compile the user function(s) of {plan.sampled.system.name!r} ({self.kind} path): "
@@ -339,9 +427,15 @@ class _CompiledDynamics:
                 f"the pointwise growth bound returned a negative or NaN radius at the cell centred at "
                 f"{centre.tolist()}: a growth bound must be a radius >= 0"
             )
+        counts = nonfinite[:, 0]
+        if plan.nonfinite == "error" and counts.any():
+            p = int(np.flatnonzero(counts)[0])
+            plan.nonfinite_found(multi[p], int(nonfinite[p, 1]), nonfinite_xi[p], int(counts.sum()),
+                                 multi.shape[0] * plan.inputs.shape[0])
+        return counts
 
-
-    def _posts(self, plan, multi, active, out, stats, radius, rows, pad, bad_radius) -> None:
+    def _posts(self, plan, multi, active, out, stats, radius, rows, pad, bad_radius, nonfinite,
+               nonfinite_xi) -> None:
         from .kernels.threads import run_split
 
         cov = plan.covering
@@ -350,7 +444,7 @@ class _CompiledDynamics:
             multi, active, self.groups, self.constants, plan.inputs, plan.first, plan.eta, plan.shape,
             plan.sampled.tau, self.h, self.substeps, self.margin_mode, self.margin_value, self.safety,
             radius, rows, cov.r0, pad, cov.rule, cov.z, plan.domain_sat, plan.domain_sat_strides, out, stats,
-            bad_radius, min_items=64, balance=8,
+            bad_radius, nonfinite, nonfinite_xi, min_items=64, balance=8,
         )
 
 
@@ -383,6 +477,18 @@ def _trace_inputs(system, inputs: np.ndarray):
     for j, r in enumerate(rows):
         constants[j, : len(r)] = r
     return representatives, groups, constants
+
+
+def _rhs_at(system, x: np.ndarray, u: np.ndarray) -> str:
+    """``", while f(x, u) = [...]"`` when ``f`` itself is not finite at ``x``, for a message; else ``""``."""
+    try:
+        if system.pointwise is not None:
+            value = np.asarray(system.pointwise(x, u), dtype=float).reshape(-1)
+        else:
+            value = np.asarray(system.rhs(x[None], u[None]), dtype=float)[0]
+    except Exception:   # only a message is at stake; the error being raised is the one that matters
+        return ""
+    return "" if np.all(np.isfinite(value)) else f", while f(x, u) = {value.tolist()}"
 
 
 def _margin_mode(margin: IntegrationMargin, n: int) -> tuple[int, np.ndarray, float] | None:
@@ -478,6 +584,7 @@ class _ReducedFlows:
     x_rep: np.ndarray  # (R, n): the representative states integrated
     other_dims: list[int]
     other_strides: np.ndarray
+    nonfinite: np.ndarray  # (R, M): a successor or increment that is not finite
 
     @classmethod
     def compute(cls, sampled, grid, inputs, invariant, margin_fn) -> "_ReducedFlows":
@@ -499,14 +606,10 @@ class _ReducedFlows:
         strides = np.ones(len(other), dtype=np.int64)
         for k in range(len(other) - 2, -1, -1):
             strides[k] = strides[k + 1] * other_shape[k + 1]
-        return cls(
-            np.ascontiguousarray(final.reshape(R, M, n)),
-            np.ascontiguousarray(inc.reshape(R, M, inc.shape[1], inc.shape[2])),
-            np.ascontiguousarray(margin),
-            x,
-            other,
-            strides,
-        )
+        final = np.ascontiguousarray(final.reshape(R, M, n))
+        inc = np.ascontiguousarray(inc.reshape(R, M, inc.shape[1], inc.shape[2]))
+        nonfinite = ~np.isfinite(final).all(axis=2) | ~np.isfinite(inc).all(axis=(2, 3))
+        return cls(final, inc, np.ascontiguousarray(margin), x, other, strides, nonfinite)
 
     def rows(self, multi: np.ndarray) -> np.ndarray:
         if not self.other_dims:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 from enum import Enum
 from pathlib import Path
 from typing import Optional
@@ -12,11 +13,34 @@ from rich.console import Console
 from rich.markup import escape
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
+from typer.core import TyperCommand, TyperGroup
 
 from .errors import SymcontrolError
 
-app = typer.Typer(help="symcontrol: correct-by-construction control through symbolic models.", no_args_is_help=True)
-demo_app = typer.Typer(help="Run the built-in examples.", no_args_is_help=True)
+
+class _UntypedFlags:
+    """A flag takes no value, so its help row shows no type: typer prints ``<bool>`` beside
+    every flag, which invites ``--quiet true`` (an error)."""
+
+    def get_params(self, ctx):
+        params = super().get_params(ctx)
+        for param in params:
+            if getattr(param, "is_flag", False) and param.metavar is None:
+                param.metavar = ""
+        return params
+
+
+class _Group(_UntypedFlags, TyperGroup):
+    pass
+
+
+class _Command(_UntypedFlags, TyperCommand):
+    pass
+
+
+app = typer.Typer(help="symcontrol: correct-by-construction control through symbolic models.", no_args_is_help=True,
+                  cls=_Group)
+demo_app = typer.Typer(help="Run the built-in examples.", no_args_is_help=True, cls=_Group)
 app.add_typer(demo_app, name="demo")
 
 console = Console()
@@ -67,9 +91,10 @@ class _Bars:
         self.progress.update(self.tasks[name], completed=done, total=total)
 
 
-@demo_app.command("vehicle")
+@demo_app.command("vehicle", cls=_Command)
 def demo_vehicle(
-    out: Path = typer.Option(Path("symcontrol-demo"), "--out", help="Directory for figures, trajectory.csv, summary.json."),
+    out: str = typer.Option("symcontrol-demo", "--out", metavar="DIR",
+                            help="Directory for figures, trajectory.csv, summary.json (created if missing)."),
     construction: Construction = typer.Option(Construction.growth_bound, help="growth-bound: cells + growth bound (exact cover); paper: S_qD of Section 4."),
     spec: SpecKind = typer.Option(SpecKind.reach_and_stay, help="reach-and-stay: the paper's full specification; reach-avoid: its first part."),
     eta: Optional[float] = typer.Option(None, help="State quantization (default 0.2 for growth-bound, 0.05 for paper)."),
@@ -77,13 +102,13 @@ def demo_vehicle(
     epsilon: Optional[float] = typer.Option(None, help="Precision epsilon (paper construction; default eta)."),
     tau: float = typer.Option(0.3, help="Sampling time."),
     semantics: SemanticsChoice = typer.Option(SemanticsChoice.guaranteed, help="guaranteed: for the real system; epsilon-close: the paper's reading."),
-    steps_after_arrival: int = typer.Option(100, help="Sampling instants simulated after reaching W (reach-and-stay)."),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bars."),
+    steps_after_arrival: int = typer.Option(100, help="Sampling instants simulated after reaching W (reach-and-stay); >= 0."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
 ) -> None:
     """The vehicle of Section 5: reach W avoiding the obstacles, then stay in W.
 
     Exits with 0 when the demo ran and wrote its files, whether or not x0 wins
-    (summary.json says); with 2 on invalid options.
+    (summary.json says); with 2 on invalid options, checked before any computation.
     """
     from .demo import VehicleDemoConfig, run_vehicle_demo
 
@@ -92,38 +117,89 @@ def demo_vehicle(
             construction=construction.value, spec=spec.value, eta=eta, theta=theta, epsilon=epsilon,
             tau=tau, semantics=semantics.value, steps_after_arrival=steps_after_arrival,
         )
+        out_dir = _output_directory(out)
         console.print(f"[bold]symcontrol demo vehicle[/]: {config.construction} construction, eta={config.eta}, "
                       f"tau={config.tau}, {config.spec}, {config.semantics} semantics")
         with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                       TimeElapsedColumn(), console=console, disable=quiet, transient=False) as bars:
-            result = run_vehicle_demo(config, out, progress=_Bars(bars))
-    except SymcontrolError as exc:
+            result = run_vehicle_demo(config, out_dir, progress=_Bars(bars))
+    except (SymcontrolError, _OutputError) as exc:
         console.print(f"[red]error:[/] {escape(str(exc))}")
         raise typer.Exit(2) from None
-    _print_summary(result.summary, out)
+    _print_summary(result.summary, out_dir)
+
+
+class _OutputError(Exception):
+    """``--out`` names no directory the demo can write into."""
+
+
+def _output_directory(out: str) -> Path:
+    """The ``--out`` directory, created now so that a bad path fails before any computation."""
+    if not out.strip():
+        raise _OutputError(f"--out {out!r} names no directory: give the directory for the figures, "
+                           "trajectory.csv and summary.json (e.g. --out symcontrol-demo)")
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise _OutputError(f"--out {out} is an existing file, not a directory")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        where = "" if exc.filename in (None, out, str(path)) else f": {exc.filename}"
+        raise _OutputError(f"--out {out}: cannot create the directory ({exc.strerror}{where})") from None
+    if not os.access(path, os.W_OK | os.X_OK):
+        raise _OutputError(f"--out {out}: the directory is not writable")
+    return path
+
+
+#: Rows of the summary table: (key in summary.json, label with its unit).
+_TABLE_ROWS = (
+    ("n_states", "abstract states"), ("n_inputs", "abstract inputs"), ("n_enabled_pairs", "enabled pairs"),
+    ("n_transitions", "transitions"), ("stored_abstraction_mb", "stored abstraction (MiB)"),
+    ("abstraction_seconds", "abstraction (s)"), ("synthesis_seconds", "synthesis (s)"),
+    ("peak_memory_mb", "peak memory (MiB)"), ("status", "status (from x0)"),
+    ("n_winning", "winning states outside W"), ("n_winning_in_target", "winning states in W"),
+    ("x0_winning", "x0 winning"), ("simulated_spec", "simulated spec"), ("value_at_x0", "value at x0"),
+    ("reached_target", "reached W"), ("arrival_step", "arrival (sampling periods)"),
+    ("arrival_time_s", "arrival time (s)"), ("steps_in_target_after_arrival", "instants in W after arrival"),
+    ("collision_free", "collision-free at sampling instants"),
+)
 
 
 def _print_summary(summary: dict, out: Path) -> None:
     table = Table(title="vehicle demo", show_header=False)
-    keys = ["n_states", "n_inputs", "n_enabled_pairs", "n_transitions", "stored_abstraction_mb",
-            "abstraction_seconds", "synthesis_seconds", "peak_memory_mb", "status", "x0_winning",
-            "simulated_spec", "value_at_x0", "reached_target", "arrival_time", "steps_in_target_after_arrival",
-            "collision_free", "collision_free_between_samples"]
-    for key in keys:
+    for key, label in _TABLE_ROWS:
         value = summary.get(key)
         if isinstance(value, float):
             value = f"{value:.4g}"
-        table.add_row(key, str(value))
+        if key == "value_at_x0" and value is not None:
+            # The full meaning is in summary.json (value_at_x0_meaning).
+            short = "a rank, not steps" if summary["simulated_spec"] == "reach-and-stay" else "worst-case periods to W"
+            value = f"{value} ({short})"
+        table.add_row(label, escape(str(value)))
+    check = summary["check_between_instants"]
+    table.add_row("between instants (check, not a guarantee)", escape(_describe_check(check)))
     console.print(table)
     console.print(escape(summary["message"]))
     if summary.get("fallback_reason"):
         console.print(f"[yellow]note:[/] {escape(summary['fallback_reason'])}")
     if not summary.get("simulated_x0_winning"):
-        console.print("[yellow]x0 is not winning: the closed loop carries no guarantee and was not run[/]")
-    console.print(f"wrote {', '.join(summary.get('files', []))} to {out}/")
+        console.print("[yellow]x0 is not winning: the closed loop carries no guarantee and was not run; "
+                      "the figures say so[/]")
+    if check["contact_free"] is False:
+        console.print(f"[yellow]note:[/] {escape(check['note'])}")
+    console.print(f"wrote {', '.join(summary.get('files', []))} to {escape(str(out))}/")
 
 
-@app.command("info")
+def _describe_check(check: dict) -> str:
+    if check["contact_free"] is None:
+        return "not run (no closed loop)"
+    if check["contact_free"]:
+        return "no contact with an obstacle"
+    n = check["n_contacts"]
+    return f"{n} contact{'s' if n != 1 else ''} with obstacles, deepest {check['max_depth']:.3g}"
+
+
+@app.command("info", cls=_Command)
 def info() -> None:
     """Versions and the number of threads the kernels use."""
     import numba

@@ -16,6 +16,7 @@ from typing import Sequence
 import numpy as np
 
 from .bounds import DeltaFCBound
+from .checks import show
 from .errors import ArgumentTypeError, BoundError, InvalidSetError
 from .grid import Grid
 from .growth import IntegrationMargin, NoMargin, default_margin
@@ -186,10 +187,10 @@ class GrowthBoundConstruction:
             return eta / 1e10 if self.cover == Cover.SCOTS else np.zeros_like(eta)
         try:
             z = np.broadcast_to(np.asarray(self.measurement_error, dtype=float), eta.shape).copy()
-        except (TypeError, ValueError):
+        except (TypeError, ValueError, OverflowError):
             raise BoundError(
                 f"measurement_error must be a number or one per dimension ({eta.shape[0]}), "
-                f"got {self.measurement_error!r}"
+                f"got {show(self.measurement_error)}"
             ) from None
         if not np.all(np.isfinite(z)) or np.any(z < 0):
             raise BoundError(f"measurement_error must be finite and >= 0, got {self.measurement_error}")

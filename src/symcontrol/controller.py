@@ -1,11 +1,14 @@
 """Refinement: the concrete controller for the real system.
 
 Every abstract state ``x_q`` stands for its closed cell ``B_{eta/2}(x_q)``
-(infinity norm). Every ``tau`` the concrete controller measures the real state
-``x``, takes the cells that contain it (one, or several when ``x`` lies on a
-face), keeps the winning ones, picks the one of least value and applies that
-abstract state's input, held constant for ``tau``. The relation it maintains is
-``|x - x_q| <= eta/2``.
+(infinity norm), where ``x_q = k eta`` is the exact lattice point (the stored
+floating-point grid point is its rounding; see
+:meth:`~symcontrol.grid.Grid.containing_cells`). Every ``tau`` the concrete
+controller measures the real state ``x``, takes the cells that contain it --
+decided in exact rational arithmetic, with no tolerance: one cell, or several
+when ``x`` lies exactly on a face -- keeps the winning ones, picks the one of
+least value and applies that abstract state's input, held constant for ``tau``.
+The relation it maintains is exactly ``|x - x_q| <= eta/2``.
 
 Why this is sound, for both constructions:
 
@@ -35,6 +38,8 @@ Examples
 >>> ctrl = res.concrete_controller()
 >>> ctrl(np.array([2.2])).tolist()
 [1.0]
+>>> ctrl(np.array([4.1])) is None            # in the target: the reach specification is met
+True
 """
 
 from __future__ import annotations
@@ -58,6 +63,11 @@ class Decision:
     input: np.ndarray | None
     in_target: bool
 
+    @property
+    def target_reached(self) -> bool:
+        """The state is in a target cell of a reach specification: it is met, no input is needed."""
+        return self.input is None
+
 
 class ConcreteController:
     """The refined controller of a :class:`~symcontrol.synthesis.SynthesisResult`.
@@ -70,9 +80,9 @@ class ConcreteController:
     >>> from symcontrol.synthesis import synthesize
     >>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
     >>> same = GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
-    >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [5]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.0)
-    >>> ctrl = ConcreteController(synthesize(model, ReachAndStay(Box([3.5], [4.5]))))
-    >>> ctrl(np.array([1.3])).tolist(), ctrl(np.array([4.1])).tolist(), ctrl(np.array([5.2])).tolist()
+    >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [6]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.5)
+    >>> ctrl = ConcreteController(synthesize(model, ReachAndStay(Box([3.5], [5.5]))))
+    >>> ctrl(np.array([1.3])).tolist(), ctrl(np.array([4.1])).tolist(), ctrl(np.array([6.2])).tolist()
     ([1.0], [0.0], [-1.0])
     """
 
@@ -103,21 +113,18 @@ class ConcreteController:
         u = None if j < 0 else self.model.inputs[j].copy()
         return Decision(int(best), int(self.result.value[best]), j, u, bool(self._target[best]))
 
-    def __call__(self, x) -> np.ndarray:
-        """The input to apply at ``x`` for the next ``tau``.
+    def __call__(self, x) -> np.ndarray | None:
+        """The input to apply at ``x`` for the next ``tau``; ``None`` once the target is reached.
+
+        ``None`` is returned at a target cell of a reach or reach-avoid specification:
+        the specification is met there and needs no input (:attr:`Decision.target_reached`).
 
         Raises
         ------
         ControllerDomainError
-            If ``x`` is not related to a winning state, or its state needs no input
-            (a target state of a reach specification: the specification is met).
+            If ``x`` is not related to a winning state.
         """
-        decision = self.decide(x)
-        if decision.input is None:
-            raise ControllerDomainError(
-                f"state {np.asarray(x).tolist()} is in a target cell; the reach specification needs no input there"
-            )
-        return decision.input
+        return self.decide(x).input
 
     def admissible_inputs(self, abstract_state: int) -> np.ndarray:
         """All inputs that keep the winning guarantee at an abstract state (computed, not stored).

@@ -18,7 +18,12 @@ Two constructions are offered:
     reach-avoid part, which the construction does solve at eta = 0.05 (not at
     0.2 or 0.1, where every successor box is wider than W allows).
 
-The demo writes the figures, ``trajectory.csv`` and ``summary.json``.
+The demo writes the figures, ``trajectory.csv`` and ``summary.json``. The
+summary keeps guarantees and checks apart: ``guarantee`` says what the
+abstraction guarantees (the sampling instants), ``check_between_instants`` what
+event detection found on the one simulated path between instants (a check, not
+a guarantee). Times are in seconds (``*_seconds``, ``*_time_s``), counts of
+sampling periods in ``*_step`` / ``steps_*`` fields; ``units`` lists them all.
 """
 
 from __future__ import annotations
@@ -35,7 +40,7 @@ from .errors import SpecificationError
 from .quantization import Quantization
 from .resources import Stopwatch, peak_memory_mb
 from .sets import lattice_points
-from .simulation import Trajectory, simulate
+from .simulation import CONTACT_SAMPLES, Contact, Trajectory, simulate
 from .spec import ReachAndStay, ReachAvoid, as_semantics
 from .synthesis import SynthesisResult, synthesize
 from .systems import vehicle
@@ -65,6 +70,10 @@ class VehicleDemoConfig:
     max_steps: int = 5000
 
     def __post_init__(self) -> None:
+        for name, flag in (("steps_after_arrival", " (--steps-after-arrival)"), ("max_steps", "")):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+                raise SpecificationError(f"{name}{flag} must be an integer >= 0, got {value!r}")
         if self.construction not in DEFAULT_ETA:
             raise SpecificationError(
                 f"construction must be one of {sorted(DEFAULT_ETA)}, got {self.construction!r}"
@@ -132,17 +141,16 @@ def run_vehicle_demo(
     with watch("abstraction"):
         model = build_model(config, progress)
     semantics = as_semantics(config.semantics)
-    with watch("synthesis"):
-        result = synthesize(model, _spec(config.spec), semantics=semantics, progress=progress)
     x0 = np.asarray(config.x0, dtype=float)
-    x0_winning = result.is_winning(x0)
+    with watch("synthesis"):
+        result = synthesize(model, _spec(config.spec), semantics=semantics, x0=x0, progress=progress)
     simulated, fallback_reason = result, None
-    if not x0_winning and config.spec == "reach-and-stay":
+    if not result.realizable and config.spec == "reach-and-stay":
         with watch("synthesis"):
-            simulated = synthesize(model, _spec("reach-avoid"), semantics=semantics, progress=progress)
-        fallback_reason = f"reach-and-stay is not winning from x0 ({result.message}); " + (
-            "the reach-avoid part was solved and simulated instead" if simulated.is_winning(x0)
-            else f"reach-avoid is not winning from x0 either ({simulated.message})"
+            simulated = synthesize(model, _spec("reach-avoid"), semantics=semantics, x0=x0, progress=progress)
+        fallback_reason = "reach-and-stay has no controller from x0 (see message); " + (
+            "the reach-avoid part was solved and simulated instead" if simulated.realizable
+            else "nor has its reach-avoid part (see simulated_message)"
         )
     system = vehicle.system()
     controller = simulated.concrete_controller()
@@ -151,32 +159,65 @@ def run_vehicle_demo(
         system, controller, x0, max_steps=config.max_steps,
         target=vehicle.TARGET, steps_after_arrival=after,
     )
+    contacts = trajectory.contacts(vehicle.OBSTACLES)
     summary = {
         **_run_summary(config, semantics, model, watch),
-        "status": result.status,
+        "status": result.status.value,
         "message": result.message,
         "n_winning": result.n_winning,
-        "x0_winning": bool(x0_winning),
+        "n_winning_in_target": int(result.statistics["n_winning_in_target"]),
+        "x0_winning": result.realizable,
         "simulated_spec": simulated.spec.kind,
-        "simulated_status": simulated.status,
+        "simulated_status": simulated.status.value,
         "simulated_message": simulated.message,
-        "simulated_x0_winning": bool(simulated.is_winning(x0)),
+        "simulated_n_winning": simulated.n_winning,
+        "simulated_x0_winning": simulated.realizable,
         "fallback_reason": fallback_reason,
-        "value_at_x0": _value_at(simulated, x0),
-        **_closed_loop_summary(trajectory),
+        "value_at_x0": simulated.value_at(x0),
+        "value_at_x0_meaning": VALUE_MEANING[simulated.spec.kind],
+        **_closed_loop_summary(trajectory, config.tau),
+        "check_between_instants": _check_summary(trajectory, contacts),
         "guarantee": (
             f"{semantics.value} semantics at the sampling instants: the real state stays in the cell "
             "(radius eta/2) of a winning abstract state"
-            if simulated.is_winning(x0) else "none: x0 is not related to a winning abstract state"
+            if simulated.realizable else "none: x0 is not related to a winning abstract state"
         ),
+        "units": UNITS,
     }
     files: list[Path] = []
     if out_dir is not None:
-        files = _write_outputs(Path(out_dir), config, model, simulated, trajectory, summary, figures)
+        files = _write_outputs(Path(out_dir), config, model, simulated, trajectory, contacts, summary, figures)
     summary["peak_memory_mb"] = peak_memory_mb()
     if out_dir is not None:
         (Path(out_dir) / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     return VehicleDemoResult(summary, model, result, simulated, trajectory, files)
+
+
+#: What ``value_at_x0`` counts, per simulated specification (see :mod:`symcontrol.synthesis`).
+VALUE_MEANING = {
+    "reach-avoid": "worst-case number of sampling periods from x0 to W (an upper bound on the arrival step)",
+    "reach-and-stay": ("rank of the reach-and-stay fixed point: it never increases along the closed loop and "
+                       "is 0 in the sets kept in W; not a number of steps"),
+}
+
+#: Units of the summary's numbers.
+UNITS = {
+    "eta": "state units per cell side (x, y as the workspace, theta in rad)",
+    "theta": "state units", "epsilon": "state units",
+    "tau": "s", "mu": "input units per lattice step",
+    "x0": "state (x, y, theta in rad)",
+    "n_states": "abstract states", "n_inputs": "abstract inputs", "n_enabled_pairs": "(state, input) pairs",
+    "n_transitions": "transitions", "n_winning": "abstract states outside the target",
+    "n_winning_in_target": "target abstract states", "simulated_n_winning": "abstract states outside the target",
+    "stored_abstraction_mb": "MiB", "peak_memory_mb": "MiB",
+    "abstraction_seconds": "s (wall clock)", "synthesis_seconds": "s (wall clock)",
+    "value_at_x0": "see value_at_x0_meaning",
+    "steps_simulated": "sampling periods", "arrival_step": "sampling periods from x0",
+    "arrival_time_s": "s", "steps_after_arrival": "sampling periods",
+    "steps_in_target_after_arrival": "sampling instants",
+    "check_between_instants.contacts.entry_time_s": "s", "check_between_instants.contacts.exit_time_s": "s",
+    "check_between_instants.max_depth": "state units (infinity norm), how far inside an obstacle",
+}
 
 
 def _run_summary(config: VehicleDemoConfig, semantics, model: SymbolicModel, watch: Stopwatch) -> dict:
@@ -198,30 +239,63 @@ def _run_summary(config: VehicleDemoConfig, semantics, model: SymbolicModel, wat
     }
 
 
-def _closed_loop_summary(trajectory: Trajectory) -> dict:
-    """What the simulated real system did: arrival, staying, collisions."""
+def _closed_loop_summary(trajectory: Trajectory, tau: float) -> dict:
+    """What the simulated real system did at the sampling instants: arrival, staying, collisions."""
     arrival = trajectory.arrival_index
     ran = trajectory.n_steps > 0 or arrival is not None
     return {
         "closed_loop_status": trajectory.status,
         "steps_simulated": trajectory.n_steps,
         "reached_target": arrival is not None,
-        "arrival_time": None if arrival is None else float(trajectory.times[arrival]),
+        "arrival_step": arrival,
+        "arrival_time_s": None if arrival is None else time_of_step(arrival, tau),
         "steps_after_arrival": None if arrival is None else trajectory.n_steps - arrival,
         "steps_in_target_after_arrival": None if arrival is None else trajectory.steps_in(vehicle.TARGET, arrival),
         # Nothing to report about a run that did not start.
         "collision_free": not trajectory.collides(vehicle.OBSTACLES) if ran else None,
         "inside_workspace": bool(trajectory.inside(vehicle.WORKSPACE).all()) if ran else None,
-        "collision_free_between_samples": not trajectory.collides(vehicle.OBSTACLES, dense=True) if ran else None,
     }
 
 
-def _value_at(result: SynthesisResult, x0: np.ndarray) -> int | None:
-    cells = result.winning_cells_containing(x0)
-    return int(result.value[cells].min()) if cells.size else None
+def _check_summary(trajectory: Trajectory, contacts: list[Contact]) -> dict:
+    """Event detection on the real path between instants: reported as a check of this run only."""
+    ran = trajectory.n_steps > 0
+    check = {
+        "kind": "check of this simulated run, not a guarantee (the abstraction guarantees the sampling "
+                "instants only)",
+        "method": (f"signed distance to each obstacle box sampled {CONTACT_SAMPLES} times per sampling period "
+                   "on the real path (closed-form flow), entries and exits by brentq, dips between samples by "
+                   "bounded minimization"),
+        "contact_free": (not contacts) if ran else None,
+        "n_contacts": len(contacts),
+        "max_depth": max((c.depth for c in contacts), default=0.0) if ran else None,
+        "contacts": [
+            {"obstacle_lower": list(c.box.lower), "obstacle_upper": list(c.box.upper),
+             "entry_time_s": round(c.entry_time, 6), "exit_time_s": round(c.exit_time, 6),
+             "depth": float(f"{c.depth:.6g}")}
+            for c in contacts
+        ],
+    }
+    if contacts:
+        first = contacts[0]
+        check["note"] = (
+            f"the simulated path is inside an obstacle between sampling instants {len(contacts)} "
+            f"time{'s' if len(contacts) != 1 else ''} (first at t = {first.entry_time:.3f} s, deepest "
+            f"{check['max_depth']:.3g}); the guarantee covers the sampling instants only. Marked in red on "
+            "Figure 1."
+        )
+    return check
 
 
-def _write_outputs(out: Path, config, model, simulated, trajectory, summary, figures) -> list[Path]:
+def time_of_step(step: int, tau: float) -> float:
+    """``step * tau`` rounded to what tau resolves (``58.2``, not ``58.199999999999996``)."""
+    for decimals in range(13):
+        if round(tau, decimals) == tau:
+            return round(step * tau, decimals)
+    return float(f"{step * tau:.12g}")
+
+
+def _write_outputs(out: Path, config, model, simulated, trajectory, contacts, summary, figures) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "trajectory.csv", out / "summary.json"]
     trajectory.write_csv(files[0], ("x", "y", "theta"), ("v0", "delta"))
@@ -230,15 +304,22 @@ def _write_outputs(out: Path, config, model, simulated, trajectory, summary, fig
 
         label = f"{config.construction} construction, eta = {config.eta:g}, {simulated.spec.kind}"
         x0 = ", ".join(f"{v:g}" for v in config.x0)
-        note = None
-        if summary["arrival_time"] is not None:
-            note = f"reached W at t = {summary['arrival_time']:g}"
+        notes = []
+        if summary["arrival_time_s"] is not None:
+            reached = f"reached W at t = {summary['arrival_time_s']:g} s (step {summary['arrival_step']})"
             if summary["steps_after_arrival"]:
-                note += (f"; in W at {summary['steps_in_target_after_arrival']} of the "
-                         f"{summary['steps_after_arrival']} sampling instants after")
+                reached += (f"; in W at {summary['steps_in_target_after_arrival']} of the "
+                            f"{summary['steps_after_arrival']} sampling instants after")
+            notes.append(reached)
+        if contacts:
+            n = len(contacts)
+            notes.append(f"between sampling instants the path is inside an obstacle {n} time{'s' if n != 1 else ''} "
+                         f"(red; deepest {summary['check_between_instants']['max_depth']:.2g}): a check, "
+                         "not covered by the guarantee")
         files += save_figure(
-            plot_workspace(trajectory, obstacles=vehicle.OBSTACLES, target=vehicle.TARGET,
-                           title=f"Evolution of the vehicle from x0 = ({x0})\n{label}", note=note),
+            plot_workspace(trajectory, obstacles=vehicle.OBSTACLES, target=vehicle.TARGET, contacts=contacts,
+                           title=f"Evolution of the vehicle from x0 = ({x0})\n{label}",
+                           note="\n".join(notes) or None),
             out / "figure1_workspace",
         )
         files += save_figure(plot_inputs(trajectory, ("v0", "delta"),
@@ -250,4 +331,3 @@ def _write_outputs(out: Path, config, model, simulated, trajectory, summary, fig
         )
     summary["files"] = [str(p.name) for p in files]
     return files
-

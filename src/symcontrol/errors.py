@@ -17,6 +17,7 @@ __all__ = [
     "ModelSizeError",
     "ControllerDomainError",
     "ArgumentTypeError",
+    "DynamicsError",
 ]
 
 
@@ -50,3 +51,9 @@ class ControllerDomainError(SymcontrolError, LookupError):
 
 class ArgumentTypeError(SymcontrolError, TypeError):
     """An argument is not of the kind the call needs (a function where a bound object is expected, ...)."""
+
+
+class DynamicsError(SymcontrolError, ValueError):
+    """A system's dynamics cannot be used as given: ``f`` or its flow is not finite where successors
+    are computed, a closed-form flow does not solve ``x' = f(x, u)``, or a system is not the one a
+    model was built from."""

@@ -32,10 +32,12 @@ Examples
 from __future__ import annotations
 
 import math
+from fractions import Fraction
 from typing import Literal, Sequence
 
 import numpy as np
 
+from .checks import float_array, show
 from .errors import InvalidSetError, ModelSizeError
 from .sets import LATTICE_TOL, Box, BoxUnion, SetLike, as_union, lattice_range
 
@@ -81,10 +83,10 @@ class Grid:
             if sorted(b.constrained_dims) != list(range(ndim)):
                 raise InvalidSetError(f"the domain D must constrain all {ndim} dimensions; {b!r} does not")
         try:
-            eta_arr = np.broadcast_to(np.asarray(eta, dtype=float), (ndim,)).astype(float)
+            eta_arr = np.broadcast_to(float_array(eta, "eta", InvalidSetError), (ndim,)).astype(float)
         except ValueError:
             raise InvalidSetError(
-                f"eta must be a number or one value per dimension ({ndim}), got {np.asarray(eta).tolist()}"
+                f"eta must be a number or one value per dimension ({ndim}), got {show(eta)}"
             ) from None
         if np.any(~np.isfinite(eta_arr)) or np.any(eta_arr <= 0):
             raise InvalidSetError(f"the state quantization eta must be positive, got {eta_arr.tolist()}")
@@ -119,6 +121,14 @@ class Grid:
             raise ModelSizeError(f"grid of shape {self._shape} has too many points to index")
         self._domain_mask: np.ndarray | None = None
         if union.n_boxes > 1:
+            from .resources import check_memory
+
+            def mask_bytes(spacing: list[float]) -> float:
+                return 3 * math.prod(max(1, b - a + 1) for a, b in
+                                     (lattice_range(lo[d], hi[d], spacing[d]) for d in range(ndim)))
+
+            check_memory(f"the domain mask of a grid of {math.prod(self._shape):,} cells", 3 * math.prod(self._shape),
+                         spacing_name="eta", spacing=eta_arr.tolist(), estimate=mask_bytes)
             mask = self.cell_mask(union, "centre")
             self._domain_mask = None if mask.all() else mask
 
@@ -218,27 +228,40 @@ class Grid:
         return self._domain_mask.ravel()[flat]
 
     def containing_cells(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Flat indices of the grid cells (closed, radius eta/2) that contain ``x``.
+        """Flat indices of the grid cells that contain ``x``, decided exactly.
 
-        Usually one cell; two or more when ``x`` lies on a face. A face within
-        :data:`~symcontrol.sets.LATTICE_TOL` spacings counts as touched. Cells
+        The cell of lattice index ``k`` is the closed box ``[(k - 1/2) eta, (k + 1/2) eta]``
+        in real arithmetic, with ``eta`` the floating-point spacing: the cells tile the
+        space with no gap, and the floating-point grid point is the rounding of ``k eta``.
+        Membership is decided in exact rational arithmetic (``x`` and ``eta`` are
+        floats, hence rationals), with no tolerance: a state ``1e-12`` outside a face is
+        outside. Usually one cell; two or more when ``x`` lies exactly on a face. Cells
         outside D are left out; the result is empty when ``x`` is outside the grid.
         """
         xv = np.asarray(x, dtype=float)
         if xv.shape != (self.ndim,):
             raise InvalidSetError(f"expected a state of dimension {self.ndim}, got shape {xv.shape}")
-        t = (xv - self._first) / self._eta
-        lo = np.ceil(t - 0.5 - LATTICE_TOL).astype(np.int64)
-        hi = np.floor(t + 0.5 + LATTICE_TOL).astype(np.int64)
-        lo = np.maximum(lo, 0)
-        hi = np.minimum(hi, np.asarray(self._shape) - 1)
-        if np.any(lo > hi):
-            return np.empty(0, dtype=np.int64)
-        axes = [np.arange(a, b + 1) for a, b in zip(lo, hi)]
+        if not np.all(np.isfinite(xv)):
+            raise InvalidSetError(f"a state must be finite, got {xv.tolist()}")
+        axes = []
+        for d in range(self.ndim):
+            axes.append(self._containing_axis(d, float(xv[d])))
+            if axes[-1].size == 0:
+                return np.empty(0, dtype=np.int64)
         mesh = np.meshgrid(*axes, indexing="ij")
         multi = np.stack([m.ravel() for m in mesh], axis=1)
         flat = self.flat_index(multi)
         return flat[self.in_domain(flat)]
+
+    def _containing_axis(self, d: int, x: float) -> np.ndarray:
+        """Grid indices along ``d`` whose closed cells contain ``x`` exactly (at most two)."""
+        eta = self._eta[d]
+        t = x / eta - self._first_index[d]  # approximate index; the exact test below decides
+        found = []
+        for i in range(math.floor(t - 0.5) - 1, math.ceil(t + 0.5) + 2):
+            if 0 <= i < self._shape[d] and _in_lattice_cell(x, int(self._first_index[d]) + i, eta):
+                found.append(i)
+        return np.asarray(found, dtype=np.int64)
 
     # -- sets to cells -------------------------------------------------------------------
     def cell_mask(self, region: SetLike, relation: CellRelation, *, grow: Sequence[float] | None = None) -> np.ndarray:
@@ -341,3 +364,9 @@ def _scots_range(lower: float, upper: float, eta: float) -> tuple[int, int]:
 def _llround(value: float) -> int:
     """C's llround: round half away from zero."""
     return int(math.floor(value + 0.5)) if value >= 0 else -int(math.floor(-value + 0.5))
+
+
+def _in_lattice_cell(x: float, k: int, eta: float) -> bool:
+    """Whether ``(k - 1/2) eta <= x <= (k + 1/2) eta`` in exact arithmetic."""
+    scaled = 2 * Fraction(x) / Fraction(eta)  # exact: floats are dyadic rationals
+    return 2 * k - 1 <= scaled <= 2 * k + 1

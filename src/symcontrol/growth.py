@@ -36,7 +36,8 @@ from typing import Callable, Protocol
 import numpy as np
 
 from .bounds import DeltaFCBound
-from .errors import BoundError
+from .checks import float_array, integer, show
+from .errors import ArgumentTypeError, BoundError
 from .system import RK4, SampledSystem
 
 __all__ = [
@@ -88,13 +89,22 @@ class GrowthBound:
     """
 
     def __init__(self, func: RadiusFunction, *, description: str = "") -> None:
+        if not callable(func):
+            raise ArgumentTypeError(f"GrowthBound needs a function r(r0, inputs, tau), got {show(func)}")
         self._func = func
         self.description = description or "user-supplied growth bound"
 
     def __call__(self, r0: np.ndarray, inputs: np.ndarray, tau: float) -> np.ndarray:
         r0 = np.asarray(r0, dtype=float)
         inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
-        radius = np.asarray(self._func(r0, inputs, float(tau)), dtype=float)
+        try:
+            raw = self._func(r0, inputs, float(tau))
+        except Exception as error:  # noqa: BLE001 -- the user's function: say which one failed, and how
+            raise BoundError(
+                f"growth bound {self.description!r} failed when called as r(r0, inputs, tau) with r0 of shape "
+                f"{r0.shape}, inputs of shape {inputs.shape}: {type(error).__name__}: {error}"
+            ) from error
+        radius = float_array(raw, f"the radii returned by growth bound {self.description!r}", BoundError)
         expected = (inputs.shape[0], r0.shape[0])
         if radius.shape != expected:
             try:
@@ -158,8 +168,8 @@ class GrowthBound:
         SCOTS's examples (``radius_post``), which makes SCOTS's models reproducible;
         RK4's truncation error is then not bounded.
         """
-        if substeps is not None and (isinstance(substeps, bool) or int(substeps) != substeps or substeps < 1):
-            raise BoundError(f"substeps must be an integer >= 1, got {substeps!r}")
+        if substeps is not None:
+            substeps = integer(substeps, "substeps", minimum=1, error=BoundError)
 
         def radius(r0, inputs, tau):
             n = r0.shape[0]

@@ -3,25 +3,48 @@ input signals (Figure 2) and the winning set projected on two dimensions.
 
 Uses matplotlib's object-oriented API (no pyplot, no display needed); every
 function returns a :class:`matplotlib.figure.Figure` and :func:`save_figure`
-writes it as PNG and SVG.
+writes it as PNG and SVG. The workspace and winning-set figures draw two state
+dimensions (``dims``), so they need a system with at least two.
 """
 
 from __future__ import annotations
 
+import textwrap
 from pathlib import Path
 from typing import Sequence
 
 import numpy as np
 
+from .errors import InvalidSetError
 from .sets import SetLike, as_union
 
 __all__ = ["plot_workspace", "plot_inputs", "plot_winning_set", "save_figure"]
+
+_LOSING_TEXT = "x0 is losing: no controller from x0,\nso no closed loop was run"
 
 
 def _figure(size=(6.4, 6.0)):
     from matplotlib.figure import Figure
 
     return Figure(figsize=size, layout="constrained")
+
+
+def _check_dims(function: str, ndim: int, dims, what: str) -> tuple[int, int]:
+    """``dims`` as two distinct state dimensions of a system with ``ndim`` >= 2 of them."""
+    if ndim < 2:
+        raise InvalidSetError(
+            f"{function} draws two state dimensions (dims={tuple(dims)}) and supports systems with 2 or more; "
+            f"this {what} has {ndim} state dimension{'s' if ndim != 1 else ''}"
+        )
+    try:
+        pair = tuple(int(d) for d in dims)
+    except (TypeError, ValueError):
+        pair = ()
+    if len(pair) != 2 or pair[0] == pair[1] or not all(0 <= d < ndim for d in pair):
+        raise InvalidSetError(
+            f"{function} needs dims = two distinct state dimensions in 0..{ndim - 1}, got {dims!r}"
+        )
+    return pair
 
 
 def _draw_boxes(ax, region: SetLike | None, dims: tuple[int, int], color: str, label: str, alpha: float) -> None:
@@ -38,11 +61,17 @@ def _draw_boxes(ax, region: SetLike | None, dims: tuple[int, int], color: str, l
         first = False
 
 
+def _centre_text(ax, text: str) -> None:
+    ax.text(0.5, 0.5, text, transform=ax.transAxes, ha="center", va="center", fontsize=11, color="darkred",
+            bbox={"boxstyle": "round", "facecolor": "white", "edgecolor": "darkred", "alpha": 0.9})
+
+
 def plot_workspace(
     trajectory,
     *,
     obstacles: SetLike | None = None,
     target: SetLike | None = None,
+    contacts: Sequence | None = None,
     limits: Sequence[Sequence[float]] = ((0.0, 10.0), (0.0, 10.0)),
     dims: tuple[int, int] = (0, 1),
     title: str | None = None,
@@ -50,34 +79,61 @@ def plot_workspace(
 ):
     """Figure 1: obstacles in blue, target in red, the closed-loop path and its sampling instants.
 
-    ``note`` is added under the title (e.g. how long the path stayed in the target).
+    ``contacts`` (from :meth:`~symcontrol.simulation.Trajectory.contacts`) are drawn in red
+    over the path, with a cross where each goes deepest. When no period was simulated
+    there is no closed loop to draw: only ``x0``, and, when ``x0`` is losing, a text
+    saying so. ``note`` is added under the title (e.g. how long the path stayed in the
+    target).
+
+    Raises
+    ------
+    InvalidSetError
+        For a system with fewer than two state dimensions, or ``dims`` that are not two
+        of its dimensions.
     """
+    dims = _check_dims("plot_workspace", trajectory.states.shape[1], dims, "trajectory")
     fig = _figure()
     ax = fig.add_subplot()
     _draw_boxes(ax, obstacles, dims, "tab:blue", "obstacles", 0.85)
     _draw_boxes(ax, target, dims, "tab:red", "target W", 0.85)
-    path = trajectory.dense_states[:, list(dims)]
     pts = trajectory.states[:, list(dims)]
-    ax.plot(path[:, 0], path[:, 1], color="black", lw=1.2, label="closed loop")
-    ax.plot(pts[:, 0], pts[:, 1], ".", color="black", ms=3)
+    if trajectory.n_steps > 0:
+        path = trajectory.dense_states[:, list(dims)]
+        ax.plot(path[:, 0], path[:, 1], color="black", lw=1.2, label="closed loop")
+        ax.plot(pts[:, 0], pts[:, 1], ".", color="black", ms=3)
     x0 = ", ".join(f"{v:g}" for v in np.round(trajectory.states[0], 3))
     ax.plot(pts[0, 0], pts[0, 1], "o", color="tab:green", ms=7, label=f"x0 = ({x0})")
     if trajectory.arrival_index is not None:
         arrival = trajectory.states[trajectory.arrival_index, list(dims)]
         ax.plot(arrival[0], arrival[1], "*", color="gold", ms=12, mec="black", mew=0.6, label="arrival")
+    for i, contact in enumerate(contacts or ()):
+        inside = trajectory.states_at(np.linspace(contact.entry_time, contact.exit_time, 25))[:, list(dims)]
+        ax.plot(inside[:, 0], inside[:, 1], color="red", lw=3.0, solid_capstyle="round",
+                label="path inside an obstacle (between instants)" if i == 0 else None)
+        deepest = contact.deepest_state[list(dims)]
+        ax.plot(deepest[0], deepest[1], "x", color="red", ms=10, mew=2.2)
+        ax.plot(deepest[0], deepest[1], "o", mfc="none", mec="red", ms=16, mew=1.5)   # visible at any scale
+    if trajectory.status == "initial-state-losing":
+        _centre_text(ax, _LOSING_TEXT)
     ax.set_xlim(*limits[0])
     ax.set_ylim(*limits[1])
     ax.set_aspect("equal")
-    ax.set_xlabel("x")
-    ax.set_ylabel("y")
-    fig.legend(loc="outside lower center", ncols=5, fontsize=8, frameon=False)
+    ax.set_xlabel("x" if dims == (0, 1) else f"x{dims[0]}")
+    ax.set_ylabel("y" if dims == (0, 1) else f"x{dims[1]}")
+    fig.legend(loc="outside lower center", ncols=3, fontsize=8, frameon=False)
     heading = title or "Evolution of the vehicle"
-    ax.set_title(heading + (f"\n{note}" if note else ""), fontsize=10)
+    if note:
+        heading += "\n" + "\n".join(textwrap.fill(line, 86) for line in note.splitlines())
+    ax.set_title(heading, fontsize=10)
     return fig
 
 
 def plot_inputs(trajectory, input_names: Sequence[str] = ("v0", "delta"), *, title: str | None = None):
-    """Figure 2: the piecewise-constant input signals against time."""
+    """Figure 2: the piecewise-constant input signals against time.
+
+    A run that applied no input (``x0`` losing, or already meeting a reach
+    specification) gets a text saying why instead of empty axes.
+    """
     m = trajectory.inputs.shape[1]
     fig = _figure((7.0, 2.2 * m + 0.6))
     axes = fig.subplots(m, 1, sharex=True, squeeze=False)[:, 0]
@@ -88,7 +144,14 @@ def plot_inputs(trajectory, input_names: Sequence[str] = ("v0", "delta"), *, tit
             ax.step(t[: len(values)], values, where="post", color="tab:blue")
         ax.set_ylabel(input_names[i] if i < len(input_names) else f"u{i}")
         ax.grid(alpha=0.3)
-    axes[-1].set_xlabel("t")
+    if not len(trajectory.inputs):
+        why = (_LOSING_TEXT if trajectory.status == "initial-state-losing"
+               else f"no input was applied (the run ended at x0: {trajectory.status})")
+        for ax in axes:
+            ax.set_yticks([])
+            ax.set_xticks([])
+        _centre_text(axes[0], why)
+    axes[-1].set_xlabel("t (s)")
     axes[0].set_title(title or "Evolution of the input signals", fontsize=10)
     return fig
 
@@ -102,8 +165,16 @@ def plot_winning_set(
     title: str | None = None,
 ):
     """The winning set projected on two dimensions: the share of the other
-    dimensions' grid points that are winning, per grid point of the projection."""
+    dimensions' grid points that are winning, per grid point of the projection.
+
+    Raises
+    ------
+    InvalidSetError
+        For a model with fewer than two state dimensions, or ``dims`` that are not two
+        of its dimensions.
+    """
     grid = result.model.grid
+    dims = _check_dims("plot_winning_set", grid.ndim, dims, "model")
     win = result.winning.reshape(grid.shape)
     other = tuple(d for d in range(grid.ndim) if d not in dims)
     share = win.mean(axis=other) if other else win.astype(float)
@@ -121,7 +192,8 @@ def plot_winning_set(
     ax.set_aspect("equal")
     ax.set_xlabel(f"x{dims[0]}" if dims != (0, 1) else "x")
     ax.set_ylabel(f"x{dims[1]}" if dims != (0, 1) else "y")
-    ax.set_title(title or f"Winning set ({result.n_winning} abstract states)", fontsize=10)
+    outside = " outside the target" if result.cells.target is not None else ""
+    ax.set_title(title or f"Winning set ({result.n_winning} winning abstract states{outside})", fontsize=10)
     return fig
 
 

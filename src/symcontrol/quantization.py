@@ -22,6 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from .checks import show
 from .errors import QuantizationError
 from .sets import SetLike, min_width
 
@@ -59,8 +60,8 @@ class Quantization:
                 continue
             try:
                 value = float(raw)
-            except (TypeError, ValueError):
-                raise QuantizationError(f"quantization parameter {name} must be a positive number, got {raw!r}") from None
+            except (TypeError, ValueError, OverflowError):
+                raise QuantizationError(f"quantization parameter {name} must be a positive number, got {show(raw)}") from None
             if not (math.isfinite(value) and value > 0):
                 raise QuantizationError(f"quantization parameter {name} must be a positive number, got {value}")
             object.__setattr__(self, name, value)

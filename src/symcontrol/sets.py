@@ -34,11 +34,13 @@ True
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Iterable, Sequence, Union
 
 import numpy as np
 
+from .checks import float_array, integer, show
 from .errors import InvalidSetError
 
 __all__ = [
@@ -59,7 +61,7 @@ LATTICE_TOL = 1e-9
 
 
 def _as_float_tuple(values: Sequence[float] | np.ndarray | float, name: str) -> tuple[float, ...]:
-    array = np.atleast_1d(np.asarray(values, dtype=float))
+    array = np.atleast_1d(float_array(values, name, InvalidSetError))
     if array.ndim != 1:
         raise InvalidSetError(f"{name} must be a 1-D sequence of numbers, got shape {array.shape}")
     if not np.all(np.isfinite(array)):
@@ -107,7 +109,9 @@ class Box:
             if a > b:
                 raise InvalidSetError(f"Box needs lower <= upper, but component {i} has {a} > {b}")
         if dims is not None:
-            dims_t = tuple(int(d) for d in dims)
+            if isinstance(dims, (str, bytes)) or not isinstance(dims, Iterable):
+                raise InvalidSetError(f"Box dims must be a sequence of dimension indices, got {show(dims)}")
+            dims_t = tuple(integer(d, "Box dims", minimum=0, error=InvalidSetError) for d in dims)
             if len(dims_t) != len(lo):
                 raise InvalidSetError(
                     f"Box dims {dims_t} must list one dimension per bound ({len(lo)} bounds)"
@@ -173,6 +177,8 @@ class BoxUnion:
     __slots__ = ("_boxes",)
 
     def __init__(self, boxes: Iterable[Box]) -> None:
+        if isinstance(boxes, (str, bytes, Box)) or not isinstance(boxes, Iterable):
+            raise InvalidSetError(f"BoxUnion needs an iterable of Box objects, got {show(boxes)}")
         boxes_t = tuple(boxes)
         if not boxes_t:
             raise InvalidSetError("BoxUnion needs at least one box")
@@ -306,9 +312,14 @@ def lattice_range(lower: float, upper: float, eta: float) -> tuple[int, int]:
     """
     if not eta > 0:
         raise InvalidSetError(f"lattice spacing must be positive, got {eta}")
-    k_lo = int(np.ceil(lower / eta - LATTICE_TOL))
-    k_hi = int(np.floor(upper / eta + LATTICE_TOL))
-    return k_lo, k_hi
+    with np.errstate(all="ignore"):
+        t_lo, t_hi = lower / eta - LATTICE_TOL, upper / eta + LATTICE_TOL
+    if not (math.isfinite(t_lo) and math.isfinite(t_hi)) or max(abs(t_lo), abs(t_hi)) >= 2.0**62:
+        raise InvalidSetError(
+            f"lattice spacing eta={eta} is too small for the bounds [{lower}, {upper}]: "
+            "the lattice indices do not fit 64-bit integers"
+        )
+    return int(math.ceil(t_lo)), int(math.floor(t_hi))
 
 
 def lattice_points(value: SetLike, eta: float | Sequence[float], ndim: int | None = None) -> np.ndarray:
@@ -336,13 +347,30 @@ def lattice_points(value: SetLike, eta: float | Sequence[float], ndim: int | Non
     49
     """
     union, n = _full_boxes(value, ndim, "a quantized set")
-    spacing = np.broadcast_to(np.asarray(eta, dtype=float), (n,)).copy()
+    raw = float_array(eta, "lattice spacing eta", InvalidSetError)
+    try:
+        spacing = np.broadcast_to(raw, (n,)).copy()
+    except ValueError:
+        raise InvalidSetError(f"lattice spacing eta must be a number or {n} numbers, got {show(eta)}") from None
     if np.any(spacing <= 0):
         raise InvalidSetError(f"lattice spacing must be positive, got {spacing.tolist()}")
+    if np.any(~np.isfinite(spacing)):
+        raise InvalidSetError(f"lattice spacing must be finite, got {spacing.tolist()}")
+    bounds = [b.bounds_in(n) for b in union]
+
+    def count_at(sp) -> int:
+        return sum(math.prod(max(0, k_hi - k_lo + 1) for k_lo, k_hi in
+                             (lattice_range(lo[d], hi[d], sp[d]) for d in range(n))) for lo, hi in bounds)
+
+    from .resources import check_memory
+
+    # meshgrid, stacking and sorting hold about four int64 copies of the points
+    count = count_at(spacing)
+    check_memory(f"the {count:,} lattice points", 4 * 8 * n * count, spacing_name="eta",
+                 spacing=spacing.tolist(), estimate=lambda sp: 4 * 8 * n * count_at(sp))
+    all_ranges = [[lattice_range(lo[d], hi[d], spacing[d]) for d in range(n)] for lo, hi in bounds]
     index_sets = []
-    for b in union:
-        lo, hi = b.bounds_in(n)
-        ranges = [lattice_range(lo[d], hi[d], spacing[d]) for d in range(n)]
+    for ranges in all_ranges:
         if any(k_lo > k_hi for k_lo, k_hi in ranges):
             continue
         axes = [np.arange(k_lo, k_hi + 1) for k_lo, k_hi in ranges]

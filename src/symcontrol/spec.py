@@ -47,7 +47,7 @@ from typing import Sequence
 
 import numpy as np
 
-from .errors import SpecificationError
+from .errors import InvalidSetError, SpecificationError
 from .grid import Grid
 from .sets import SetLike, as_union
 
@@ -121,7 +121,14 @@ class Specification:
         for name in ("safe", "obstacles", "target"):
             value = getattr(self, name, None)
             if value is not None:
-                object.__setattr__(self, name, as_union(value))
+                try:
+                    union = as_union(value)
+                except InvalidSetError as error:
+                    raise SpecificationError(
+                        f"{type(self).__name__}'s {name} must be a set (a Box, a BoxUnion or a sequence of "
+                        f"boxes): {error}"
+                    ) from None
+                object.__setattr__(self, name, union)
 
     @property
     def target_set(self) -> SetLike | None:
@@ -144,8 +151,12 @@ class Specification:
         inner, outer = _RELATIONS[semantics]
         grow = measurement_error if semantics == Semantics.GUARANTEED else None
         safe = np.ones(grid.shape, dtype=bool) if grid.domain_mask is None else grid.domain_mask.copy()
-        if self.safe is not None:
-            safe &= grid.cell_mask(as_union(self.safe), inner, grow=grow)
+        safe_set = self.safe
+        if safe_set is None and self.kind == "safety":
+            # "Always stay safe" with no safe set means: always stay in the domain D, read as any set is.
+            safe_set = grid.domain
+        if safe_set is not None:
+            safe &= grid.cell_mask(as_union(safe_set), inner, grow=grow)
         if self.obstacles is not None:
             safe &= ~grid.cell_mask(as_union(self.obstacles), outer, grow=grow)
         target = None
@@ -159,7 +170,11 @@ class Specification:
 
 @dataclass(frozen=True)
 class Safety(Specification):
-    """Always stay in ``safe`` and away from ``obstacles`` (invariance, a greatest fixed point)."""
+    """Always stay in ``safe`` and away from ``obstacles`` (invariance, a greatest fixed point).
+
+    Without ``safe`` the safe set is the domain D: under guaranteed semantics only the
+    cells inside D are safe (a cell sticking out of D is not).
+    """
 
     kind = "safety"
 

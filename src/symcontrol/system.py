@@ -58,7 +58,7 @@ from typing import Callable, Protocol, Sequence
 
 import numpy as np
 
-from .errors import ArgumentTypeError, BoundError, InvalidSetError
+from .errors import ArgumentTypeError, BoundError, DynamicsError, InvalidSetError
 from .sets import SetLike, as_union, sample_points
 
 __all__ = [
@@ -76,6 +76,19 @@ log = logging.getLogger(__name__)
 
 RightHandSide = Callable[[np.ndarray, np.ndarray], np.ndarray]
 FlowFunction = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
+
+#: Largest state or input dimension accepted: far beyond any symbolic model, small enough to probe.
+MAX_DIMENSION = 2**16
+#: Times at which a closed-form flow is compared with an integration of ``f`` at construction.
+FLOW_CHECK_TIMES = (0.1, 1.0)
+#: Random (state, input) pairs of that comparison (one or two more when that is a dimension).
+FLOW_CHECK_PAIRS = 8
+#: RK4 substeps of the coarse reference integration (the fine one takes twice as many).
+FLOW_CHECK_SUBSTEPS = 16
+#: Relative tolerance of that comparison, on top of the reference's own error estimate.
+FLOW_CHECK_RTOL = 1e-6
+
+_VECTORIZED_HINT = "Vectorized needs numpy code over arrays; pass f directly for a pointwise function"
 
 
 @dataclass(frozen=True)
@@ -152,7 +165,11 @@ class ControlSystem:
         sampling inputs; optional for systems used only with explicit input grids.
     flow
         Optional closed-form flow ``phi(x, u, t) = xi_{x,u}(t)`` for inputs constant
-        on ``[0, t]`` (vectorized like ``rhs``, ``t`` a float).
+        on ``[0, t]``: numpy code over arrays, ``x`` of shape ``(P, n)``, ``u`` of shape
+        ``(P, m)`` and ``t`` a float, returning ``(P, n)``. It is taken as exact, so it
+        is checked against an accurate integration of ``f`` at a few sampled states,
+        inputs and times (:data:`FLOW_CHECK_TIMES`); a disagreement is a
+        :class:`~symcontrol.errors.DynamicsError`.
     translation_invariant
         Coordinates ``f`` does not depend on (checked on random samples).
     name
@@ -173,6 +190,9 @@ class ControlSystem:
         for label, value in (("state_dim", state_dim), ("input_dim", input_dim)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
                 raise InvalidSetError(f"{label} must be an integer >= 1, got {value!r}")
+            if value > MAX_DIMENSION:
+                raise InvalidSetError(f"{label} must be at most {MAX_DIMENSION} (a grid has at least 2^n cells, and "
+                                      f"the construction's probes hold a few states), got {value}")
         if isinstance(rhs, Vectorized):
             self.pointwise = None
             self.rhs = rhs.rhs
@@ -190,13 +210,13 @@ class ControlSystem:
         self.input_set = None if input_set is None else as_union(input_set)
         self.closed_form = flow
         self.name = name
-        inv = tuple(sorted(int(d) for d in translation_invariant))
-        if any(d < 0 or d >= state_dim for d in inv) or len(set(inv)) != len(inv):
-            raise InvalidSetError(
-                f"translation_invariant must list distinct dimensions in 0..{state_dim - 1}, got {inv}"
-            )
+        inv = _invariant_dimensions(translation_invariant, self.state_dim)
         self.translation_invariant = inv
-        self._check_output_shape()
+        rng = np.random.default_rng(0)
+        x, u = self._probe_pairs(3, rng)
+        self._check_output_shape(x, u)
+        if flow is not None:
+            self._check_flow(*self._probe_pairs(FLOW_CHECK_PAIRS, rng))
         if inv:
             self._check_invariance()
 
@@ -219,40 +239,129 @@ class ControlSystem:
             raise InvalidSetError(f"system {self.name!r} has no input_set to sample from")
         return sample_points(self.input_set, count, rng, self.input_dim)[0]
 
+    def _probe_pairs(self, at_least: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """Random states and inputs, as many as no dimension (``at_least`` or one or two more), so that
+        a transposed ``(n, P)`` result cannot pass for ``(P, n)``; few, so that probing costs O(n)."""
+        rows = next(p for p in range(at_least, at_least + 3) if p not in (self.state_dim, self.input_dim))
+        return rng.normal(size=(rows, self.state_dim)), self._probe_inputs(rows, rng)
+
     def _probe_inputs(self, count: int, rng: np.random.Generator) -> np.ndarray:
         if self.input_set is not None:
             return self.sample_inputs(count, rng)
         return rng.normal(size=(count, self.input_dim))
 
-    def _check_output_shape(self) -> None:
-        rng = np.random.default_rng(0)
-        x = rng.normal(size=(3, self.state_dim))
-        u = self._probe_inputs(3, rng)
+    def _check_output_shape(self, x: np.ndarray, u: np.ndarray) -> None:
+        rows = x.shape[0]
+        n, m = self.state_dim, self.input_dim
         if self.pointwise is not None:
             # Called as plain Python: nothing is compiled until the system is used.
             try:
                 out = np.asarray([np.asarray(self.pointwise(x[p], u[p]), dtype=float).reshape(-1)
-                                  for p in range(3)])
+                                  for p in range(rows)])
             except (ValueError, ZeroDivisionError, OverflowError):
                 # e.g. sqrt(x[0]) at a random negative probe: f may be defined only on its domain.
                 return
             except (TypeError, IndexError) as exc:
                 raise InvalidSetError(
-                    f"f of {self.name!r} must map one state (length {self.state_dim}) and one input "
-                    f"(length {self.input_dim}) to {self.state_dim} numbers; calling it failed: {exc}"
+                    f"f of {self.name!r} must map one state (length {n}) and one input "
+                    f"(length {m}) to {n} numbers; calling it failed: {exc}"
                 ) from exc
-            if out.shape != (3, self.state_dim):
+            except Exception as exc:
+                raise DynamicsError(f"f of {self.name!r} failed on a state of length {n} and an input of length "
+                                    f"{m}: {type(exc).__name__}: {exc}") from exc
+            if out.shape != (rows, n):
                 raise InvalidSetError(
-                    f"f of {self.name!r} must return {self.state_dim} numbers for one state and one input, "
+                    f"f of {self.name!r} must return state_dim = {n} numbers for one state and one input, "
                     f"returned {out.shape[1]}"
                 )
             return
-        out = np.asarray(self.rhs(x, u))
-        if out.shape != (3, self.state_dim):
-            raise InvalidSetError(
-                f"rhs of {self.name!r} must map x of shape (P, {self.state_dim}) and u of shape "
-                f"(P, {self.input_dim}) to shape (P, {self.state_dim}); for P=3 it returned {out.shape}"
-            )
+        expected = f"must map x of shape (P, {n}) and u of shape (P, {m}) to shape (P, {n})"
+        try:
+            with np.errstate(all="ignore"):
+                out = np.asarray(self.rhs(x, u), dtype=float)
+        except TypeError as exc:
+            # math.sin(x[0]) and the like: code written for one state, handed arrays.
+            raise ArgumentTypeError(
+                f"rhs of {self.name!r} {expected}; calling it with P={rows} failed: {exc}. {_VECTORIZED_HINT}"
+            ) from exc
+        except (ValueError, IndexError) as exc:
+            raise InvalidSetError(f"rhs of {self.name!r} {expected}; calling it with P={rows} failed: {exc}") from exc
+        except Exception as exc:
+            raise DynamicsError(f"rhs of {self.name!r} failed on x of shape {x.shape} and u of shape {u.shape}: "
+                                f"{type(exc).__name__}: {exc}") from exc
+        if out.shape == (rows, n):
+            return
+        if out.shape == (n, rows):
+            why = f"shape {out.shape}, the transpose (one row per pair is needed)"
+        elif out.ndim < 2:
+            why = f"shape {out.shape}. {_VECTORIZED_HINT}"
+        else:
+            why = f"shape {out.shape}"
+        raise InvalidSetError(f"rhs of {self.name!r} {expected}; for P={rows} it returned {why}")
+
+    def _check_flow(self, x: np.ndarray, u: np.ndarray) -> None:
+        """The flow's shape, then the flow against an integration of ``f`` (it is trusted as exact)."""
+        flow = self.closed_form
+        if not callable(flow):
+            raise ArgumentTypeError(f"flow must be a function phi(x, u, t), got {type(flow).__name__}")
+        rows, n, m = x.shape[0], self.state_dim, self.input_dim
+        expected = (f"must map x of shape (P, {n}), u of shape (P, {m}) and a time t (a float) to shape "
+                    f"(P, {n})")
+        try:
+            with np.errstate(all="ignore"):
+                out = np.asarray(flow(x, u, FLOW_CHECK_TIMES[0]), dtype=float)
+        except TypeError as exc:
+            raise ArgumentTypeError(
+                f"the flow of {self.name!r} {expected}; calling it with P={rows} failed: {exc}. flow= needs "
+                "numpy code over arrays; for a post(x, u, tau) written for one state use integrator=CompiledFlow(post)"
+            ) from exc
+        except (ValueError, IndexError) as exc:
+            raise InvalidSetError(f"the flow of {self.name!r} {expected}; calling it with P={rows} failed: {exc}") \
+                from exc
+        except Exception as exc:
+            raise DynamicsError(f"the flow of {self.name!r} failed on x of shape {x.shape}, u of shape {u.shape} "
+                                f"and t = {FLOW_CHECK_TIMES[0]}: {type(exc).__name__}: {exc}") from exc
+        if out.shape != (rows, n):
+            raise InvalidSetError(f"the flow of {self.name!r} {expected}; for P={rows} it returned shape {out.shape}")
+        self._check_flow_solves_f(x, u)
+
+    def _check_flow_solves_f(self, x: np.ndarray, u: np.ndarray) -> None:
+        """Compare ``flow(x, u, t)`` with RK4 of ``f`` at ``k`` and ``2 k`` substeps.
+
+        The tolerance is :data:`FLOW_CHECK_RTOL` relative plus ten times the difference of the two
+        integrations (an estimate of the reference's own error, about 15 times that error for RK4),
+        so a stiff or escaping sample widens its own tolerance instead of failing a right flow.
+        Samples where either side is not finite are skipped (a flow may hold only on a domain).
+        """
+        rhs = self._python_rhs if self.pointwise is not None else self.rhs
+        for t in FLOW_CHECK_TIMES:
+            with np.errstate(all="ignore"):
+                phi = np.asarray(self.closed_form(x, u, t), dtype=float)
+                coarse = _rk4(rhs, x, u, t, FLOW_CHECK_SUBSTEPS)[0]
+                fine = _rk4(rhs, x, u, t, 2 * FLOW_CHECK_SUBSTEPS)[0]
+                gap = np.abs(phi - fine)
+                tolerance = FLOW_CHECK_RTOL * (1.0 + np.maximum(np.abs(x), np.abs(fine))) + 10.0 * np.abs(fine - coarse)
+                # Not finite on either side: the flow may hold only on a domain (the builder checks successors).
+                wrong = (gap > tolerance) & np.isfinite(phi)
+            if wrong.any():
+                p, d = (int(k) for k in np.argwhere(wrong)[0])
+                raise DynamicsError(
+                    f"the flow of {self.name!r} does not solve x' = f(x, u): at the state x = {_listed(x[p])} with "
+                    f"the input u = {_listed(u[p])} and t = {t}, flow(x, u, t) = {_listed(phi[p])} but integrating f "
+                    f"gives {_listed(fine[p])} (coordinate {d} differs by {gap[p, d]:.3g}, tolerance "
+                    f"{tolerance[p, d]:.3g}); a closed-form flow is taken as exact, so it must be xi_{{x,u}}(t) for "
+                    "the input held constant"
+                )
+
+    def _python_rhs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The pointwise ``f`` over rows in plain Python (NaN where it raises), for small checks."""
+        out = np.empty_like(x)
+        for p in range(x.shape[0]):
+            try:
+                out[p] = np.asarray(self.pointwise(x[p], u[p]), dtype=float).reshape(-1)
+            except (ValueError, ZeroDivisionError, OverflowError):
+                out[p] = np.nan
+        return out
 
     def _check_invariance(self) -> None:
         rng = np.random.default_rng(12345)
@@ -263,8 +372,10 @@ class ControlSystem:
             shifted = x.copy()
             shifted[:, d] += rng.normal(scale=7.0, size=64)
             moved = np.asarray(self.rhs(shifted, u))
-            if not np.array_equal(base, moved):
-                i = int(np.flatnonzero(np.any(base != moved, axis=1))[0])
+            # NaN where f is undefined is the same value wherever it is undefined.
+            differ = (base != moved) & ~(np.isnan(base) & np.isnan(moved))
+            if differ.any():
+                i = int(np.flatnonzero(np.any(differ, axis=1))[0])
                 raise BoundError(
                     f"{self.name!r} was declared translation invariant in dimension {d}, but "
                     f"f({x[i].tolist()}, u) = {base[i].tolist()} while f at x[{d}]={shifted[i, d]} "
@@ -318,22 +429,52 @@ class RK4:
         return self._run(system, x, u, t, list(dims))
 
     def _run(self, system, x, u, t, dims):
-        x = np.array(x, dtype=float, copy=True)
-        u = np.asarray(u, dtype=float)
-        f = system.rhs
-        h = float(t) / self.substeps
-        inc = None if dims is None else np.empty((x.shape[0], self.substeps, len(dims)))
-        # Same operation order as SCOTS's runge_kutta_fixed4, so results agree bitwise.
-        for s in range(self.substeps):
-            k0 = f(x, u)
-            k1 = f(x + h / 2 * k0, u)
-            k2 = f(x + h / 2 * k1, u)
-            k3 = f(x + h * k2, u)
-            step = (h / 6) * (k0 + 2 * k1 + 2 * k2 + k3)
-            if inc is not None:
-                inc[:, s, :] = step[:, dims]
-            x = x + step
-        return x, inc
+        return _rk4(system.rhs, x, u, t, self.substeps, dims)
+
+
+def _invariant_dimensions(value, state_dim: int) -> tuple[int, ...]:
+    """``translation_invariant`` as sorted dimensions, or :class:`InvalidSetError`."""
+    problem = InvalidSetError(
+        f"translation_invariant must list distinct dimensions in 0..{state_dim - 1} (integers), got {value!r}"
+    )
+    try:
+        dims = list(value)
+    except TypeError:
+        raise problem from None
+    if not all(isinstance(d, (int, np.integer)) and not isinstance(d, (bool, np.bool_)) for d in dims):
+        raise problem
+    inv = tuple(sorted(int(d) for d in dims))
+    if any(d < 0 or d >= state_dim for d in inv) or len(set(inv)) != len(inv):
+        raise problem
+    return inv
+
+
+def _listed(values: np.ndarray, most: int = 12) -> str:
+    """A vector for a message: in full, or its first ``most`` values when it is longer."""
+    values = np.asarray(values).tolist()
+    if len(values) <= most:
+        return str(values)
+    return str(values[:most])[:-1] + f", ... ({len(values)} values)]"
+
+
+def _rk4(f: RightHandSide, x: np.ndarray, u: np.ndarray, t: float, substeps: int,
+         dims: list[int] | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """``substeps`` classical RK4 steps of ``x' = f(x, u)`` over ``[0, t]``, and the increments of ``dims``."""
+    x = np.array(x, dtype=float, copy=True)
+    u = np.asarray(u, dtype=float)
+    h = float(t) / substeps
+    inc = None if dims is None else np.empty((x.shape[0], substeps, len(dims)))
+    # Same operation order as SCOTS's runge_kutta_fixed4, so results agree bitwise.
+    for s in range(substeps):
+        k0 = f(x, u)
+        k1 = f(x + h / 2 * k0, u)
+        k2 = f(x + h / 2 * k1, u)
+        k3 = f(x + h * k2, u)
+        step = (h / 6) * (k0 + 2 * k1 + 2 * k2 + k3)
+        if inc is not None:
+            inc[:, s, :] = step[:, dims]
+        x = x + step
+    return x, inc
 
 
 @dataclass(frozen=True)
@@ -345,7 +486,14 @@ class ClosedForm:
     def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
         if system.closed_form is None:
             raise BoundError(f"{system.name!r} has no closed-form flow; pass flow=... to ControlSystem")
-        return np.asarray(system.closed_form(np.asarray(x, dtype=float), np.asarray(u, dtype=float), float(t)))
+        x = np.asarray(x, dtype=float)
+        out = np.asarray(system.closed_form(x, np.asarray(u, dtype=float), float(t)))
+        if out.shape != x.shape:
+            raise InvalidSetError(
+                f"the flow of {system.name!r} must map x of shape (P, {system.state_dim}) to shape "
+                f"(P, {system.state_dim}); for x of shape {x.shape} it returned shape {out.shape}"
+            )
+        return out
 
     def increments(self, system, x, u, t, dims):
         # A closed-form flow of an invariant coordinate has the shape x_d + g(other coords, u, t);
@@ -370,6 +518,16 @@ class SolveIVP:
     atol: float = 1e-12
     batch: int = 2048
     exact = False
+
+    def __post_init__(self) -> None:
+        from .checks import integer, number
+
+        if not isinstance(self.method, str):
+            raise ArgumentTypeError(f"SolveIVP method must be a solve_ivp method name such as 'DOP853', "
+                                    f"got {self.method!r}")
+        object.__setattr__(self, "rtol", number(self.rtol, "SolveIVP rtol", positive=True))
+        object.__setattr__(self, "atol", number(self.atol, "SolveIVP atol", positive=True))
+        object.__setattr__(self, "batch", integer(self.batch, "SolveIVP batch", minimum=1))
 
     def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
         return self.trajectory(system, x, u, np.array([float(t)]))[:, -1, :]
@@ -459,7 +617,7 @@ def check_sampling_time(tau) -> float:
         raise InvalidSetError(f"the sampling time tau must be a finite positive number, got {tau!r}")
     try:
         value = float(tau)
-    except (TypeError, ValueError):
+    except (TypeError, ValueError, OverflowError):
         raise InvalidSetError(f"the sampling time tau must be a finite positive number, got {tau!r}") from None
     if not (0 < value < float("inf")):
         raise InvalidSetError(f"the sampling time tau must be a finite positive number, got {tau!r}")

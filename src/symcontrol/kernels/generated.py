@@ -78,6 +78,10 @@ def _feed(digest, obj: Any, seen: set[int]) -> None:
             digest.update(b"<recursive>")
             return
         seen.add(id(obj))
+        # numba's cached code refers to the module that defined the function (its globals): two
+        # modules with the same function must not share a cache entry, or loading it in a process
+        # without the other module fails with "No module named ...".
+        digest.update(f"defined in:{obj.__module__}".encode())
         _feed_code(digest, obj.__code__, obj, seen)
         for cell in obj.__closure__ or ():
             _feed(digest, cell.cell_contents, seen)

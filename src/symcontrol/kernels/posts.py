@@ -10,10 +10,14 @@ One kernel serves the three covering rules of symcontrol:
     the fewest closed cells covering ``[xi - r, xi + r]``: lower index
     ``floor(v)`` with ``v = (xi - r - x_c)/eta + 1/2`` and upper ``ceil(w)`` with
     ``w = (xi + r - x_c)/eta - 1/2``, computed relative to the source cell's centre
-    ``x_c``. When ``v`` (or ``w``) is exactly an integer the face lies exactly on a
-    cell face and that cell is the last one needed; otherwise the value is pushed
-    outward by ``GUARD`` spacings so rounding can only add cells. A stationary
-    input (``xi == x_c``, ``r == eta/2``) thus yields exactly the source cell.
+    ``x_c``. Both ends are rounded outward, always, by ``GUARD`` spacings plus
+    ``ROUNDING`` times ``(|xi| + |x_c| + r) / eta`` (the rounding of the computed
+    successor, the centre and the arithmetic here), so floating-point error can
+    only add cells -- also when a computed face lands exactly on a cell face,
+    where the true face may lie just beyond it. The one exception is a dimension
+    where the computed successor equals the centre bit for bit (``xi == x_c``):
+    it is trusted as exact, and a face exactly on a cell face keeps that cell the
+    last one, so a stationary input (``r == eta/2``) yields exactly the source cell.
 ``RULE_SCOTS`` (SCOTS v0.2, ``Abstraction::compute_gb``)
     ``left = xi - r - z``, ``right = xi + r + z``; out of domain when
     ``left <= lower_left - eta/2`` or ``right >= upper_right + eta/2``; indices
@@ -32,7 +36,7 @@ import math
 import numpy as np
 from numba import njit
 
-from .rules import GUARD, LATTICE_TOL, RULE_EXACT_COVER, RULE_LATTICE, RULE_SCOTS  # noqa: F401 (re-exported)
+from .rules import GUARD, LATTICE_TOL, ROUNDING, RULE_EXACT_COVER, RULE_LATTICE, RULE_SCOTS  # noqa: F401 (re-exported)
 
 startup.invalidate_stale_cache(__file__, "rules.py")
 
@@ -181,13 +185,23 @@ def cover_pair(rule, i_multi, xi, r, first, eta, shape, z, lo, hi):
                 upper_steps = math.floor((disp + r[d]) / eta[d] + LATTICE_TOL)
             else:
                 v = (disp - r[d]) / eta[d] + 0.5
-                lower_steps = math.floor(v)
-                if lower_steps != v:
-                    lower_steps = math.floor(v - GUARD)
                 w = (disp + r[d]) / eta[d] - 0.5
-                upper_steps = math.ceil(w)
-                if upper_steps != w:
-                    upper_steps = math.ceil(w + GUARD)
+                if disp == 0.0:
+                    # A successor equal to the centre bit for bit is trusted as exact (f is exactly 0):
+                    # a face exactly on a cell face keeps that cell the last one (a stationary input
+                    # keeps its cell to itself).
+                    lower_steps = math.floor(v)
+                    if lower_steps != v:
+                        lower_steps = math.floor(v - GUARD)
+                    upper_steps = math.ceil(w)
+                    if upper_steps != w:
+                        upper_steps = math.ceil(w + GUARD)
+                else:
+                    # Round both box ends outward, always: by GUARD cells, plus ROUNDING relative to
+                    # the magnitudes involved (the rounding of xi, of the centre and of the divisions).
+                    slack = GUARD + ROUNDING * (abs(xi[d]) + abs(x_c) + r[d]) / eta[d]
+                    lower_steps = math.floor(v - slack)
+                    upper_steps = math.ceil(w + slack)
             # Leave the grid in floating point, before an integer conversion could overflow.
             if i_d + lower_steps < 0.0 or i_d + upper_steps > shape[d] - 1.0:
                 return False

@@ -16,6 +16,9 @@ Generated module layout (``n`` the state dimension):
   every input, the nominal successor, the growth-bound radius (from an array or
   the user's pointwise bound), the integration margin, and the post box by
   :func:`symcontrol.kernels.posts.cover_pair`; avoided states are not integrated.
+  A pair whose successor is not finite is disabled and counted per state in
+  ``nonfinite[p, 0]``, with the first such input in ``nonfinite[p, 1]`` and its
+  successor in ``nonfinite_xi[p]``, for the builder to raise on or record.
 """
 
 from __future__ import annotations
@@ -148,7 +151,9 @@ def posts_kernel(n: int, pointwise_radius: bool) -> str:
     """The fused kernel over the states ``begin .. end - 1`` of a chunk (see the module docstring).
 
     Margins: ``margin_mode`` 0 none, 1 the fixed ``margin_value``, 2 step doubling
-    (``safety * |RK4(h) - RK4(h/2)|``).
+    (``safety * |RK4(h) - RK4(h/2)|``). A successor that is not finite, or a NaN
+    step-doubling successor, is counted in ``nonfinite`` (an infinite radius is not:
+    it disables a pair on purpose).
     """
     x = _names("x", n)
     y = _names("y", n)
@@ -160,7 +165,7 @@ def posts_kernel(n: int, pointwise_radius: bool) -> str:
         "@njit(cache=True, nogil=True, error_model=\"numpy\")",
         "def posts(begin, end, states_multi, active, groups, W, inputs, first, eta, shape, tau, h, substeps,",
         "          margin_mode, margin_value, safety, radius, radius_rows, r0, pad, rule, z, domain_sat,",
-        "          domain_sat_strides, out, state_stats, bad_radius):",
+        "          domain_sat_strides, out, state_stats, bad_radius, nonfinite, nonfinite_xi):",
         f"    n = {n}",
         "    M = inputs.shape[0]",
         "    check_domain = domain_sat.shape[0] > 0",
@@ -188,6 +193,7 @@ def posts_kernel(n: int, pointwise_radius: bool) -> str:
         f"            {', '.join(y)}, = flow(groups[j], {', '.join(x)}, w, u, h, substeps, buf)",
     ]
     lines += [f"            xi[{d}] = {y[d]}" for d in range(n)]
+    lines += ["            finite = " + " and ".join(f"math.isfinite({y[d]})" for d in range(n))]
     if pointwise_radius:
         # A negative or NaN radius from the user's bound disables the pair and is reported (the builder raises).
         lines += ["            value = radius_user(centre, r0, u, tau)"]
@@ -206,7 +212,15 @@ def posts_kernel(n: int, pointwise_radius: bool) -> str:
         f"                {', '.join(q)}, = flow(groups[j], {', '.join(x)}, w, u, h / 2, 2 * substeps, buf)",
     ]
     lines += [f"                r[{d}] += safety * abs({y[d]} - {q[d]})" for d in range(n)]
+    lines += ["                if " + " or ".join(f"math.isnan({q[d]})" for d in range(n)) + ":",
+              "                    finite = False"]
     lines += [
+        "            if not finite:",
+        "                if nonfinite[p, 0] == 0:",
+        "                    nonfinite[p, 1] = j",
+        "                    for d in range(n):",
+        "                        nonfinite_xi[p, d] = xi[d]",
+        "                nonfinite[p, 0] += 1",
         "            enabled = cover_pair(rule, i_multi, xi, r, first, eta, shape, z, lo, hi)",
         "            if enabled and check_domain:",
         "                enabled = _box_count(domain_sat, domain_sat_strides, lo, hi, n) == 0",
