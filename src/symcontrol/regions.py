@@ -1,0 +1,153 @@
+"""Regions beyond boxes: inequality sets ``{x : g(x) <= 0}`` and intersections, decided per cell.
+
+A specification needs, per grid cell, whether the cell lies inside a region,
+outside it, or across its boundary. For boxes and unions that is exact
+arithmetic on faces (:meth:`~symcontrol.grid.Grid.cell_mask`). For an
+inequality set ``{x : g(x) <= 0}`` it is interval arithmetic with outward
+rounding (:mod:`symcontrol.interval`): with ``[lo, hi]`` enclosing ``g`` over
+the closed cell,
+
+* ``hi <= 0``: every point of the cell satisfies ``g <= 0`` -- the cell is **inside**;
+* ``lo > 0``: no point does -- the cell is **outside**;
+* otherwise (or when the enclosure is not finite) the cell is **unknown**: it
+  may touch the region.
+
+Targets take the inside cells and obstacles every cell that is not outside,
+as for boxes; labels of missions are three-valued (:mod:`symcontrol.automata`).
+``g`` is written like ``f``: plain Python for one state, with ``math`` functions
+(:mod:`symcontrol.tracing` records it; a ``g`` that branches on the state is refused).
+
+Examples
+--------
+>>> import math
+>>> from symcontrol import Box, Grid
+>>> grid = Grid(Box([0, 0], [2, 2]), 1.0)
+>>> disc = Inequality(lambda x: x[0] ** 2 + x[1] ** 2 - 1.0, 2)     # the unit disc
+>>> disc.cell_truth(grid).reshape(grid.shape).tolist()               # 1 inside, 0 outside, 2 unknown
+[[1, 2, 0], [2, 2, 0], [0, 0, 0]]
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence, Union
+
+import numpy as np
+
+from .automata import UNKNOWN
+from .errors import ArgumentTypeError, SpecificationError
+from .grid import Grid
+from .sets import Box, BoxUnion, SetLike, as_union
+
+__all__ = ["Inequality", "Intersection", "Region", "cell_truth"]
+
+#: Cells evaluated per interval call.
+_CHUNK = 1 << 16
+
+
+class Inequality:
+    """The set ``{x : g(x) <= 0}`` of the state space, decided per cell by interval arithmetic.
+
+    Parameters
+    ----------
+    g
+        ``g(x)`` for one state, returning one number (plain Python; ``math``
+        functions allowed), e.g. ``lambda x: -0.91 - x[0] * math.sin(x[1])`` for
+        "sink rate ``V sin(gamma)`` at least -0.91".
+    state_dim
+        The dimension ``n`` of the states ``g`` reads.
+    description
+        Shown in reports.
+    """
+
+    def __init__(self, g: Callable, state_dim: int, *, description: str = "") -> None:
+        from .checks import integer
+        from .tracing import trace
+
+        if not callable(g):
+            raise ArgumentTypeError(f"Inequality needs a function g(x) returning one number, got {g!r}")
+        self.state_dim = integer(state_dim, "state_dim", minimum=1)
+        self.description = description or getattr(g, "__name__", "g")
+        self.g = g
+        try:
+            # the tracer records maps R^n -> R^n: g is the first component, zeros pad the rest
+            padding = (0.0,) * (self.state_dim - 1)
+            self._trace = trace(lambda x, u: (g(x),) + padding, self.state_dim, [0.0])
+        except Exception as error:  # noqa: BLE001 -- any failure of the user's g, named
+            raise SpecificationError(f"Inequality {self.description!r}: g cannot be recorded: {error}") from None
+
+    def __repr__(self) -> str:
+        return f"Inequality({self.description}, n={self.state_dim})"
+
+    def contains(self, points) -> np.ndarray:
+        """Whether each point (rows of ``points``) satisfies ``g <= 0`` (plain floating point)."""
+        pts = np.atleast_2d(np.asarray(points, dtype=float))
+        return np.array([float(self.g(p)) <= 0.0 for p in pts], dtype=bool)
+
+    def cell_truth(self, grid: Grid, grow: Sequence[float] | None = None) -> np.ndarray:
+        """Per cell of ``grid`` (flat), 1 inside, 0 outside, 2 unknown; cells grown by ``grow``."""
+        from .interval import evaluate
+
+        if grid.ndim != self.state_dim:
+            raise SpecificationError(
+                f"Inequality {self.description!r} is over {self.state_dim} dimensions, the grid has {grid.ndim}")
+        half = grid.eta / 2 + (0.0 if grow is None else np.asarray(grow, dtype=float))
+        out = np.empty(grid.n_cells, dtype=np.int8)
+        for begin in range(0, grid.n_cells, _CHUNK):
+            flat = np.arange(begin, min(grid.n_cells, begin + _CHUNK))
+            centres = grid.point(flat)
+            # the closed cell, rounded outward so the enclosure covers the exact cell
+            lower = np.nextafter(centres - half, -np.inf)
+            upper = np.nextafter(centres + half, np.inf)
+            values = evaluate(self._trace, lower, upper)
+            lo, hi = values.lower[:, 0], values.upper[:, 0]
+            truth = np.full(flat.size, UNKNOWN, dtype=np.int8)
+            truth[hi <= 0.0] = 1
+            truth[lo > 0.0] = 0
+            out[flat] = truth
+        return out
+
+
+@dataclass(frozen=True)
+class Intersection:
+    """The intersection of regions (boxes, unions, inequality sets): inside when inside all."""
+
+    parts: tuple
+
+    def __init__(self, *parts) -> None:
+        if not parts:
+            raise SpecificationError("Intersection needs at least one region")
+        object.__setattr__(self, "parts", tuple(_as_region(p) for p in parts))
+
+    def cell_truth(self, grid: Grid, grow: Sequence[float] | None = None) -> np.ndarray:
+        truth = None
+        for part in self.parts:
+            t = cell_truth(part, grid, grow)
+            truth = t if truth is None else _kleene_and(truth, t)
+        return truth
+
+
+Region = Union[Box, BoxUnion, Inequality, Intersection]
+
+
+def _as_region(value) -> Region:
+    if isinstance(value, (Inequality, Intersection)):
+        return value
+    return as_union(value)
+
+
+def _kleene_and(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.where((a == 0) | (b == 0), 0, np.where((a == 1) & (b == 1), 1, UNKNOWN))
+    return out.astype(np.int8)
+
+
+def cell_truth(region: Region | SetLike, grid: Grid, grow: Sequence[float] | None = None) -> np.ndarray:
+    """Per cell of ``grid`` (flat): 1 inside ``region``, 0 outside, 2 across its boundary (closed cells)."""
+    region = _as_region(region)
+    if isinstance(region, (Inequality, Intersection)):
+        return region.cell_truth(grid, grow)
+    inside = grid.cell_mask(region, "inside", grow=grow).reshape(-1)
+    touching = grid.cell_mask(region, "touching", grow=grow).reshape(-1)
+    truth = np.where(inside, 1, np.where(touching, UNKNOWN, 0)).astype(np.int8)
+    return truth
+
