@@ -172,3 +172,19 @@ def test_paper_demo_solves_reach_avoid_and_reports_reach_and_stay(tmp_path):
     assert "sampling periods" in s["value_at_x0_meaning"]
     assert s["steps_simulated"] <= s["value_at_x0"]
     check_files(tmp_path, s)
+
+
+def test_the_sequence_mission_demo_visits_a_then_b_then_w(tmp_path):
+    """`--spec sequence`: visit A, then B, then W avoiding the obstacles, at eta = 0.2; the summary gives
+    the automaton states, winning cells per automaton state and the first visit of each label, in order."""
+    from symcontrol.demo import VehicleDemoConfig, run_vehicle_demo
+
+    result = run_vehicle_demo(VehicleDemoConfig(spec="sequence"), tmp_path, figures=False)
+    s = json.loads((tmp_path / "summary.json").read_text())
+    assert s["simulated_spec"] == "mission" and s["x0_winning"] and s["status"] == "realizable"
+    assert s["automaton_states"] == ["visited 0", "visited 1", "visited 2", "visited 3"]
+    assert set(s["n_winning_per_automaton_state"]) == set(s["automaton_states"])
+    visits = s["first_visits"]
+    assert visits["A"]["step"] < visits["B"]["step"] < visits["W"]["step"] == s["steps_simulated"]
+    assert s["automaton_state_at_end"] == "visited 3" and s["collision_free"]
+    assert result.trajectory.automaton_states[-1] == 3

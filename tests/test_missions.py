@@ -233,3 +233,25 @@ def test_missions_check_their_parts():
         Mission("visit A", {"A": sc.Box([0], [1])})
     with pytest.raises(sc.SpecificationError, match="label 'A' must be a region"):
         Mission(sequence("A"), {"A": "the kitchen"})
+
+
+def test_a_sequence_mission_on_the_vehicle_closes_the_loop(exact_model):
+    """Visit A, then B, then W, avoiding the obstacles: the real vehicle (closed-form flow) under the
+    mission controller visits the labels in that order at sampling instants and never touches an
+    obstacle there; the automaton state it carries only moves forward."""
+    from symcontrol.systems import vehicle
+
+    A = sc.Box([1.4, 5.0], [2.0, 5.6], dims=(0, 1))
+    B = sc.Box([6.2, 8.0], [6.8, 8.6], dims=(0, 1))
+    mission = Mission(sequence("A", "B", "W"), {"A": A, "B": B, "W": vehicle.TARGET}, obstacles=vehicle.OBSTACLES)
+    res = sc.synthesize(exact_model, mission, x0=vehicle.X0)
+    assert res.realizable
+    per_state = res.statistics["n_winning_per_automaton_state"]
+    assert per_state["visited 0"] < per_state["visited 1"] < per_state["visited 2"]   # less left to do
+    traj = sc.simulate(vehicle.system(), res, vehicle.X0, max_steps=1000)
+    assert traj.status == "target-reached"
+    first = {name: int(np.flatnonzero(sc.BoxUnion([r]).contains(traj.states))[0]) for name, r in
+             (("A", A), ("B", B), ("W", vehicle.TARGET))}
+    assert first["A"] < first["B"] < first["W"] == traj.n_steps
+    assert not traj.collides(vehicle.OBSTACLES)
+    assert np.all(np.diff(traj.automaton_states) >= 0) and traj.automaton_states[-1] == 3

@@ -70,6 +70,7 @@ class Construction(str, Enum):
 class SpecKind(str, Enum):
     reach_and_stay = "reach-and-stay"
     reach_avoid = "reach-avoid"
+    sequence = "sequence"
 
 
 class SemanticsChoice(str, Enum):
@@ -96,7 +97,7 @@ def demo_vehicle(
     out: str = typer.Option("symcontrol-demo", "--out", metavar="DIR",
                             help="Directory for figures, trajectory.csv, summary.json (created if missing)."),
     construction: Construction = typer.Option(Construction.growth_bound, help="growth-bound: cells + growth bound (exact cover); paper: S_qD of Section 4."),
-    spec: SpecKind = typer.Option(SpecKind.reach_and_stay, help="reach-and-stay: the paper's full specification; reach-avoid: its first part."),
+    spec: SpecKind = typer.Option(SpecKind.reach_and_stay, help="reach-and-stay: the paper's full specification; reach-avoid: its first part; sequence: visit A, then B, then W (a mission)."),
     eta: Optional[float] = typer.Option(None, help="State quantization (default 0.2 for growth-bound, 0.05 for paper)."),
     theta: Optional[float] = typer.Option(None, help="Design parameter theta (paper construction; default epsilon)."),
     epsilon: Optional[float] = typer.Option(None, help="Precision epsilon (paper construction; default eta)."),
@@ -167,15 +168,26 @@ _TABLE_ROWS = (
 
 def _print_summary(summary: dict, out: Path) -> None:
     table = Table(title="vehicle demo", show_header=False)
+    mission = "automaton_states" in summary
     for key, label in _TABLE_ROWS:
         value = summary.get(key)
+        if mission and key in ("n_winning_in_target", "steps_in_target_after_arrival"):
+            continue  # a mission has no single target; its counts are per automaton state, below
+        if mission and key == "n_winning":
+            label = "winning product states (not yet accepted)"
         if isinstance(value, float):
             value = f"{value:.4g}"
         if key == "value_at_x0" and value is not None:
             # The full meaning is in summary.json (value_at_x0_meaning).
-            short = "a rank, not steps" if summary["simulated_spec"] == "reach-and-stay" else "worst-case periods to W"
+            short = {"reach-and-stay": "a rank, not steps", "mission": "worst-case periods to acceptance"}.get(
+                summary["simulated_spec"], "worst-case periods to W")
             value = f"{value} ({short})"
         table.add_row(label, escape(str(value)))
+    if mission:
+        for state, count in summary["n_winning_per_automaton_state"].items():
+            table.add_row(f"winning cells in automaton state {escape(state)!s}", str(count))
+        for name, visit in summary["first_visits"].items():
+            table.add_row(f"first visit of {escape(name)} (s)", "never" if visit is None else f"{visit['time_s']:g}")
     check = summary["check_between_instants"]
     table.add_row("between instants (check, not a guarantee)", escape(_describe_check(check)))
     console.print(table)

@@ -36,10 +36,12 @@ from typing import Callable
 import numpy as np
 
 from .abstraction import SymbolicModel
+from .automata import sequence
 from .errors import SpecificationError
 from .quantization import Quantization
 from .resources import Stopwatch, peak_memory_mb
-from .sets import lattice_points
+from .sets import Box, lattice_points
+from .missions import Mission, MissionResult
 from .simulation import CONTACT_SAMPLES, Contact, Trajectory, simulate
 from .spec import ReachAndStay, ReachAvoid, as_semantics
 from .synthesis import SynthesisResult, synthesize
@@ -78,8 +80,9 @@ class VehicleDemoConfig:
             raise SpecificationError(
                 f"construction must be one of {sorted(DEFAULT_ETA)}, got {self.construction!r}"
             )
-        if self.spec not in ("reach-and-stay", "reach-avoid"):
-            raise SpecificationError(f"spec must be 'reach-and-stay' or 'reach-avoid', got {self.spec!r}")
+        if self.spec not in ("reach-and-stay", "reach-avoid", "sequence"):
+            raise SpecificationError(
+                f"spec must be 'reach-and-stay', 'reach-avoid' or 'sequence', got {self.spec!r}")
         as_semantics(self.semantics)
         if self.construction == "growth-bound" and (self.theta is not None or self.epsilon is not None):
             raise SpecificationError(
@@ -107,8 +110,18 @@ def _spec(kind: str):
     D keeps abstract states in it, and the summary reports whether the closed loop
     stayed inside it.
     """
+    if kind == "sequence":
+        return Mission(sequence("A", "B", "W"), MISSION_LABELS, obstacles=vehicle.OBSTACLES)
     cls = ReachAndStay if kind == "reach-and-stay" else ReachAvoid
     return cls(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
+
+
+#: The regions of the demo's sequence mission ("visit A, then B, then W, avoiding the obstacles").
+MISSION_LABELS = {
+    "A": Box([1.4, 5.0], [2.0, 5.6], dims=(0, 1)),
+    "B": Box([6.2, 8.0], [6.8, 8.6], dims=(0, 1)),
+    "W": vehicle.TARGET,
+}
 
 
 def build_model(config: VehicleDemoConfig, progress: Progress | None = None) -> SymbolicModel:
@@ -165,7 +178,7 @@ def run_vehicle_demo(
         "status": result.status.value,
         "message": result.message,
         "n_winning": result.n_winning,
-        "n_winning_in_target": int(result.statistics["n_winning_in_target"]),
+        "n_winning_in_target": result.statistics.get("n_winning_in_target"),
         "x0_winning": result.realizable,
         "simulated_spec": simulated.spec.kind,
         "simulated_status": simulated.status.value,
@@ -184,6 +197,8 @@ def run_vehicle_demo(
         ),
         "units": UNITS,
     }
+    if isinstance(result, MissionResult):
+        summary.update(_mission_summary(result, trajectory, config.tau))
     files: list[Path] = []
     if out_dir is not None:
         files = _write_outputs(Path(out_dir), config, model, simulated, trajectory, contacts, summary, figures)
@@ -193,8 +208,26 @@ def run_vehicle_demo(
     return VehicleDemoResult(summary, model, result, simulated, trajectory, files)
 
 
+def _mission_summary(result: MissionResult, trajectory: Trajectory, tau: float) -> dict:
+    """Automaton states, winning product states per automaton state, and when each label was first visited."""
+    visits = {}
+    for name, region in MISSION_LABELS.items():
+        inside = np.flatnonzero(region.contains(trajectory.states))
+        visits[name] = None if inside.size == 0 else {"step": int(inside[0]),
+                                                      "time_s": time_of_step(int(inside[0]), tau)}
+    return {
+        "automaton_states": list(result.automaton.states),
+        "n_winning_per_automaton_state": dict(result.statistics["n_winning_per_automaton_state"]),
+        "automaton_state_at_end": (None if trajectory.automaton_states is None or not trajectory.automaton_states.size
+                                   else result.automaton.states[int(trajectory.automaton_states[-1])]),
+        "first_visits": visits,
+    }
+
+
 #: What ``value_at_x0`` counts, per simulated specification (see :mod:`symcontrol.synthesis`).
 VALUE_MEANING = {
+    "mission": "rounds of the product fixed point: the worst-case number of sampling periods from x0 until "
+               "the automaton accepts (every label visited in order)",
     "reach-avoid": "worst-case number of sampling periods from x0 to W (an upper bound on the arrival step)",
     "reach-and-stay": ("rank of the reach-and-stay fixed point: it never increases along the closed loop and "
                        "is 0 in the sets kept in W; not a number of steps"),
@@ -318,6 +351,7 @@ def _write_outputs(out: Path, config, model, simulated, trajectory, contacts, su
                          "not covered by the guarantee")
         files += save_figure(
             plot_workspace(trajectory, obstacles=vehicle.OBSTACLES, target=vehicle.TARGET, contacts=contacts,
+                           labels=MISSION_LABELS if config.spec == "sequence" else None,
                            title=f"Evolution of the vehicle from x0 = ({x0})\n{label}",
                            note="\n".join(notes) or None),
             out / "figure1_workspace",

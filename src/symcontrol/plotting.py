@@ -72,6 +72,7 @@ def plot_workspace(
     obstacles: SetLike | None = None,
     target: SetLike | None = None,
     contacts: Sequence | None = None,
+    labels: dict | None = None,
     limits: Sequence[Sequence[float]] = ((0.0, 10.0), (0.0, 10.0)),
     dims: tuple[int, int] = (0, 1),
     title: str | None = None,
@@ -83,7 +84,7 @@ def plot_workspace(
     over the path, with a cross where each goes deepest. When no period was simulated
     there is no closed loop to draw: only ``x0``, and, when ``x0`` is losing, a text
     saying so. ``note`` is added under the title (e.g. how long the path stayed in the
-    target).
+    target). ``labels`` (name -> box) are a mission's regions, drawn in green with their names.
 
     Raises
     ------
@@ -96,6 +97,13 @@ def plot_workspace(
     ax = fig.add_subplot()
     _draw_boxes(ax, obstacles, dims, "tab:blue", "obstacles", 0.85)
     _draw_boxes(ax, target, dims, "tab:red", "target W", 0.85)
+    for k, (name, region) in enumerate((labels or {}).items()):
+        if region is target:
+            continue
+        _draw_boxes(ax, region, dims, "tab:green", "mission regions" if k == 0 else None, 0.35)
+        lo, hi = as_union(region).bounding_box(max(dims) + 1)
+        ax.annotate(name, ((lo[dims[0]] + hi[dims[0]]) / 2, hi[dims[1]]), ha="center", va="bottom",
+                    fontsize=10, color="darkgreen", weight="bold")
     pts = trajectory.states[:, list(dims)]
     if trajectory.n_steps > 0:
         path = trajectory.dense_states[:, list(dims)]
@@ -175,7 +183,10 @@ def plot_winning_set(
     """
     grid = result.model.grid
     dims = _check_dims("plot_winning_set", grid.ndim, dims, "model")
-    win = result.winning.reshape(grid.shape)
+    winning = np.asarray(result.winning)
+    if winning.ndim == 2:  # a mission: the winning cells of its initial automaton state
+        winning = winning[result.automaton.index(result.automaton.initial)]
+    win = winning.reshape(grid.shape)
     other = tuple(d for d in range(grid.ndim) if d not in dims)
     share = win.mean(axis=other) if other else win.astype(float)
     if dims[0] > dims[1]:

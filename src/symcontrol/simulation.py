@@ -104,6 +104,7 @@ class Trajectory:
     arrival_index: int | None = None
     tau: float | None = None
     segments: Sequence[Callable[[np.ndarray], np.ndarray]] = ()
+    automaton_states: np.ndarray | None = None
 
     @property
     def n_steps(self) -> int:
@@ -296,7 +297,10 @@ def simulate(
     target_union = None if target is None else _target(target, system.state_dim)
     integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
     _check_system(system, controller, integ, tau)
+    if hasattr(controller, "reset"):  # a controller with memory (a mission's automaton state) starts afresh
+        controller.reset()
     times, states, inputs, abstract, values, segments = [0.0], [x.copy()], [], [], [], []
+    memory = []
     dense_t, dense_x = [np.zeros(1)], [x[None, :].copy()]        # one array per period
     arrival = None
     fractions = np.linspace(0.0, 1.0, dense_points + 1)[1:]
@@ -309,10 +313,12 @@ def simulate(
         except ControllerDomainError:
             abstract.append(-1)
             values.append(-1)
+            memory.append(-1)
             status = "initial-state-losing" if k == 0 else "left-winning-set"
             break
         abstract.append(decision.abstract_state)
         values.append(decision.value)
+        memory.append(getattr(decision, "automaton_state", -1))
         if decision.target_reached:
             status = "target-reached"
             break
@@ -344,6 +350,7 @@ def simulate(
         arrival_index=arrival,
         tau=tau,
         segments=tuple(segments),
+        automaton_states=np.asarray(memory, dtype=np.int64) if hasattr(controller, "reset") else None,
     )
 
 
@@ -463,7 +470,9 @@ def _crossing(g, a: float, b: float, g_inside: float, deepest, xtol: float, *, e
 
 
 def _as_controller(controller) -> ConcreteController:
-    if isinstance(controller, ConcreteController):
+    from .missions import MissionController
+
+    if isinstance(controller, (ConcreteController, MissionController)):
         return controller
     if hasattr(controller, "concrete_controller"):
         return controller.concrete_controller()
@@ -546,12 +555,15 @@ def _check_system(system: ControlSystem, controller: ConcreteController, integ: 
             f"{built_from!r} (model.provenance['system']); pass the system the model was built from"
         )
     result = controller.result
-    controlled = np.flatnonzero(np.asarray(result.control) >= 0)
+    control = np.asarray(result.control)
+    if control.ndim == 2:  # a mission: inputs per automaton state; any layer's input is enabled there
+        control = control.max(axis=0)
+    controlled = np.flatnonzero(control >= 0)
     if controlled.size == 0:
         return
     rng = np.random.default_rng(0)
     cells = np.sort(rng.choice(controlled, size=min(SYSTEM_PROBE_PAIRS, controlled.size), replace=False))
-    chosen = np.asarray(result.control)[cells].astype(np.int64)
+    chosen = control[cells].astype(np.int64)
     grid = model.grid
     points = grid.point(cells)
     applied = model.inputs[chosen]
