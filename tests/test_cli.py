@@ -136,3 +136,11 @@ def test_contacts_between_instants_get_a_visible_note(tmp_path, monkeypatch):
     assert ("note: the simulated path is inside an obstacle between sampling instants 1 time (first at "
             "t = 0.500 s, deepest 0.1); the guarantee covers the sampling instants only. Marked in red on "
             "Figure 1.") in text
+
+
+def test_a_failed_run_leaves_no_new_output_directory(tmp_path):
+    """--eta nan is refused when the grid is made, after --out was created: the empty directory goes."""
+    out = tmp_path / "new"
+    result = CliRunner().invoke(app, ["demo", "vehicle", "--eta", "nan", "--out", str(out), "--quiet"])
+    assert result.exit_code == 2 and "eta" in result.output
+    assert not out.exists()

@@ -43,8 +43,11 @@ def test_covering_radii_and_padding():
     S = vehicle.system().sampled(0.3)
     gb = vehicle.growth_bound()
     cov = covering(sc.GrowthBoundConstruction(gb, measurement_error=0.01), grid, inputs, S)
-    assert cov.rule == posts.RULE_EXACT_COVER and np.all(cov.z == 0)
+    assert cov.rule == posts.RULE_EXACT_COVER and np.all(cov.z == -1.0)   # no stationary dimension with z > 0
     np.testing.assert_allclose(cov.radius, gb(np.full(3, 0.11), inputs, 0.3) + 0.01)
+    # the source radius grows by a bound on the rounding of the stored grid points (tiny, positive)
+    grown = cov.r0 - 0.11
+    assert np.all(grown > 0) and np.all(grown < 1e-13)
     cov = covering(sc.GrowthBoundConstruction(gb, "scots"), grid, inputs, S)
     assert cov.rule == posts.RULE_SCOTS
     np.testing.assert_allclose(cov.z, 0.2 / 1e10)

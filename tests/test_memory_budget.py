@@ -74,3 +74,18 @@ def test_the_budget_is_settable_and_checked(budget, monkeypatch):
     budget(None)
     with pytest.raises(sc.ArgumentTypeError, match="SYMCONTROL_MEMORY_BUDGET must be"):
         memory_budget()
+
+
+def test_widening_the_offsets_is_checked_against_the_budget(budget):
+    """Offsets that need 2 bytes (a fast drift on a fine grid) widen the storage mid-build: that copy is
+    checked too, so the model is refused with ModelSizeError instead of exceeding the budget."""
+    system = sc.ControlSystem(lambda x, u: (u[0], u[1]), 2, 2)
+    inputs = np.array([[300.0, 0.0], [-300.0, 0.0], [0.0, 0.0]])       # 300 cells per step: int16 offsets
+    domain = sc.Box([0, 0], [1000, 20])
+    estimate = model_bytes(sc.Grid(domain, 1.0), len(inputs))
+    budget(int(estimate * 1.05))                                      # passes the up-front estimate
+    with pytest.raises(sc.ModelSizeError, match="offsets need 2-byte integers"):
+        sc.SymbolicModel.growth_bound(system, SAME, domain, 1.0, inputs, 1.0)
+    budget(None)
+    model = sc.SymbolicModel.growth_bound(system, SAME, domain, 1.0, inputs, 1.0)
+    assert model.post.dtype == np.int16

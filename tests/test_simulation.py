@@ -223,3 +223,20 @@ def test_run_lengths_must_be_integers_and_fit_the_memory_budget():
     with pytest.raises(sc.ModelSizeError, match=r"a run of max_steps=~10\^400 sampling periods .* above the memory "
                                                 r"budget .*; max_steps=\d+ or fewer would fit"):
         simulate(system, res, [0.1], max_steps=10**400)
+
+
+@pytest.mark.parametrize("tau", [0.3, 3.0])
+def test_thin_walls_anywhere_in_a_period_are_found(tau):
+    """A straight path x = 1 + t crosses a wall 3e-9 wide (depth 1.5e-9) wherever it stands in the
+    period: bounded Brent's tolerance is relative to t, so the search runs over the bracket's [0, 1]."""
+    from symcontrol.simulation import _Segment
+
+    system = vehicle.system()
+    segment = _Segment(system, sc.ClosedForm(), np.array([1.0, 1.0, 0.0]), np.array([1.0, 0.0]), tau)
+    traj = sc.Trajectory(times=np.array([0.0, tau]), states=np.array([[1.0, 1.0, 0.0], segment.end]),
+                         inputs=np.array([[1.0, 0.0]]), abstract_states=np.zeros(2, int), values=np.zeros(2, int),
+                         dense_times=np.zeros(1), dense_states=np.array([[1.0, 1.0, 0.0]]), status="x", tau=tau,
+                         segments=(segment,))
+    missed = [xw for xw in np.linspace(1.001, 1 + tau - 0.001, 60)
+              if not traj.collides(sc.Box([xw, 0.0], [xw + 3e-9, 3.0], dims=(0, 1)), dense=True)]
+    assert missed == []

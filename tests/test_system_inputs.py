@@ -284,3 +284,41 @@ def test_math_code_wrapped_in_vectorized_gets_the_pointwise_hint(n):
     with pytest.raises(sc.ArgumentTypeError, match="Vectorized needs numpy code over arrays; pass f directly for a "
                                                    "pointwise function"):
         sc.ControlSystem(sc.Vectorized(lambda x, u: tuple(math.sin(x[d]) for d in range(n))), n, 1)
+
+
+@pytest.mark.parametrize("w", [20.0, 38.0, 45.0])
+def test_exact_flows_of_fast_oscillators_pass_the_check(w):
+    """x'' = -w^2 x + u has the exact flow below; the check's reference (RK4) must converge before it
+    can refuse anything (with 16/32 substeps it refused w = 20)."""
+    f = sc.Vectorized(lambda x, u: np.stack([x[:, 1], -w * w * x[:, 0] + u[:, 0]], axis=1))
+
+    def flow(x, u, t):
+        c, s = np.cos(w * t), np.sin(w * t)
+        e = x[:, 0] - u[:, 0] / w**2
+        return np.stack([u[:, 0] / w**2 + c * e + s * x[:, 1] / w, -w * s * e + c * x[:, 1]], axis=1)
+
+    sc.ControlSystem(f, 2, 1, flow=flow)
+    with pytest.raises(sc.DynamicsError, match="does not solve"):
+        sc.ControlSystem(f, 2, 1, flow=lambda x, u, t: flow(x, -u, t))      # the input's sign flipped
+
+
+def test_a_flow_valid_on_part_of_the_space_can_skip_the_check():
+    f = lambda x, u: (1.0 / x[0],)                                          # noqa: E731
+    flow = lambda x, u, t: np.sqrt(x ** 2 + 2 * t)                          # noqa: E731 -- exact for x > 0
+    with pytest.raises(sc.DynamicsError, match="check_flow=False"):
+        sc.ControlSystem(f, 1, 1, flow=flow)
+    system = sc.ControlSystem(f, 1, 1, flow=flow, check_flow=False)
+    assert system.closed_form is flow
+
+
+def test_solve_ivp_gives_nan_successors_where_f_is_not_finite_instead_of_hanging():
+    """scipy's solve_ivp never returns when f is NaN at the start; symcontrol's SolveIVP marks the pair."""
+    system = sc.ControlSystem(sc.Vectorized(lambda x, u: u * np.sqrt(3.0 - x)), 1, 1, input_set=sc.Box([-1], [1]))
+    same = sc.GrowthBound(lambda r0, u, t: np.tile(r0 * np.exp(t), (len(u), 1)))
+    args = (system, same, sc.Box([0], [5]), 0.5, np.array([[-1.0], [1.0]]), 0.5)
+    with pytest.raises(sc.DynamicsError, match=r"not finite at the state x = \[3.5\]"):
+        sc.SymbolicModel.growth_bound(*args, integrator=sc.SolveIVP())
+    model = sc.SymbolicModel.growth_bound(*args, integrator=sc.SolveIVP(), nonfinite="unsafe")
+    assert model.parameters["n_nonfinite_pairs"] == 8          # the 4 cells above x = 3, both inputs
+    with pytest.raises(sc.ArgumentTypeError, match="one of solve_ivp's methods"):
+        sc.SolveIVP(method="Foo")

@@ -382,14 +382,19 @@ class SymbolicModel:
 
 def model_bytes(grid: Grid, n_inputs: int) -> int:
     """Estimated peak bytes of building and solving a model on ``grid``: one byte per box corner
-    coordinate (the narrowest storage), the 32-bit chunk scratch, and about 48 bytes of per-cell arrays."""
+    coordinate (the narrowest storage; a model whose offsets need wider integers is checked again
+    before it widens), a byte per pair for the counter solver, the chunk's scratch and float
+    arrays, and about 48 bytes of per-cell arrays."""
     return _model_bytes(grid.n_cells, grid.ndim, n_inputs)
 
 
 def _model_bytes(n_cells: int, n: int, n_inputs: int) -> int:
     M = max(1, n_inputs)
-    chunk = min(n_cells, max(1, (1 << 20) // M))
-    return n_cells * M * 2 * n + chunk * M * 2 * n * 4 + 48 * n_cells
+    chunk_pairs = min(n_cells, max(1, (1 << 20) // M)) * M
+    # per chunk pair: the int32 scratch box and about six float64 arrays of n values (states,
+    # successors, increments, margins) on the numpy path
+    # posts (1 byte per corner coordinate), counters of the counter solver (1 byte per pair at least)
+    return n_cells * M * (2 * n + 1) + chunk_pairs * (2 * n * 4 + 6 * n * 8) + 48 * n_cells
 
 
 def check_model_size(grid: Grid, n_inputs: int) -> None:

@@ -113,6 +113,8 @@ def demo_vehicle(
     """
     from .demo import VehicleDemoConfig, run_vehicle_demo
 
+    out_dir = None
+    existed = Path(out).is_dir() if out.strip() else True
     try:
         config = VehicleDemoConfig(
             construction=construction.value, spec=spec.value, eta=eta, theta=theta, epsilon=epsilon,
@@ -125,6 +127,8 @@ def demo_vehicle(
                       TimeElapsedColumn(), console=console, disable=quiet, transient=False) as bars:
             result = run_vehicle_demo(config, out_dir, progress=_Bars(bars))
     except (SymcontrolError, _OutputError) as exc:
+        if out_dir is not None and not existed and not any(out_dir.iterdir()):
+            out_dir.rmdir()  # created for this run, which wrote nothing: leave no trace
         console.print(f"[red]error:[/] {escape(str(exc))}")
         raise typer.Exit(2) from None
     _print_summary(result.summary, out_dir)

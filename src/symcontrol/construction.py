@@ -40,7 +40,9 @@ class Covering:
         Half-width of the post box per input ``(M, n)``, measurement error included;
         ``None`` when the growth bound is evaluated per cell (``radii`` below).
     z
-        SCOTS's padding of the box by the measurement error (``RULE_SCOTS`` only).
+        ``RULE_SCOTS``: SCOTS's padding of the box by the measurement error.
+        ``RULE_EXACT_COVER``: the radius of a stationary dimension (``r0``, or -1 where a
+        measurement error rules it out; see :mod:`symcontrol.kernels.posts`).
     r0
         Cell radius the growth bound starts from (eta/2 + measurement error).
     radii
@@ -205,20 +207,36 @@ class GrowthBoundConstruction:
         """The exact cover of ``[xi - r - z, xi + r + z]`` with ``r`` the growth bound from radius
         ``eta/2 + z``, or SCOTS's rule (box padded by ``z`` in the kernel)."""
         z = self.measurement(grid.eta)
-        r0 = grid.eta / 2.0 + z
+        if self.cover == Cover.SCOTS:
+            r0 = grid.eta / 2.0 + z
+            rule, pad, kernel_z = _posts.RULE_SCOTS, np.zeros_like(z), z
+        else:
+            # The stored grid point is the rounding of the lattice point k eta: the cell the
+            # growth bound starts from is grown by a bound on that difference, so it travels
+            # through the dynamics (to coupled coordinates too).
+            r0 = grid.eta / 2.0 + z + grid_point_rounding(grid)
+            # For the exact cover the kernel's z marks a stationary dimension's radius (see
+            # kernels.posts); with a measurement error the cell must grow, so none is stationary.
+            rule, pad, kernel_z = _posts.RULE_EXACT_COVER, z, np.where(z == 0.0, r0, -1.0)
         radii = self.growth_bound.radii(r0, inputs, tau)
-        rule = _posts.RULE_SCOTS if self.cover == Cover.SCOTS else _posts.RULE_EXACT_COVER
-        pad = np.zeros_like(z) if self.cover == Cover.SCOTS else z
         if radii.per_input is None:
-            return Covering(rule, None, z if self.cover == Cover.SCOTS else np.zeros_like(z), r0, radii, pad)
+            return Covering(rule, None, kernel_z, r0, radii, pad)
         radius = np.ascontiguousarray(radii.per_input + pad)
-        return Covering(rule, radius, z if self.cover == Cover.SCOTS else np.zeros_like(z), r0, radii, pad)
+        return Covering(rule, radius, kernel_z, r0, radii, pad)
 
     def parameters(self) -> dict:
         return {"cover": self.cover.value, "growth_bound": self.growth_bound.description}
 
 
 Construction = PaperConstruction | GrowthBoundConstruction
+
+
+def grid_point_rounding(grid: Grid) -> np.ndarray:
+    """A bound, per dimension, on ``|(first + i eta) - k eta|``: the stored grid point against the
+    lattice point it rounds (three roundings, each at most half an ulp of the largest magnitude)."""
+    extent = np.maximum(np.maximum(np.abs(grid.first), np.abs(grid.last)),
+                        (np.asarray(grid.shape) - 1) * grid.eta)
+    return extent * 2.0**-49
 
 
 def covering(construction: Construction, grid: Grid, inputs: np.ndarray, sampled: SampledSystem) -> Covering:

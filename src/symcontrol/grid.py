@@ -45,6 +45,10 @@ __all__ = ["Grid", "CellRelation"]
 
 CellRelation = Literal["inside", "touching", "centre", "scots-inside", "scots-touching"]
 
+#: Least ratio eta / |coordinate|: a cell spans at least 2^22 (about 4 million) floats, so that a
+#: motion lost to rounding (below half an ulp) is below 2^-23 cells (see kernels.posts).
+FLOAT_RESOLUTION = 2.0**-30
+
 #: Slack SCOTS v0.2 examples add to obstacle bounds beside eta/2.
 SCOTS_OBSTACLE_SLACK = 1e-10
 
@@ -117,6 +121,16 @@ class Grid:
             strides[d] = strides[d + 1] * self._shape[d + 1]
         self._strides = strides
         self._strides.setflags(write=False)
+        magnitude = np.maximum(np.abs(self._first), np.abs(self._first + (np.asarray(self._shape) - 1) * eta_arr))
+        too_fine = np.flatnonzero(eta_arr < FLOAT_RESOLUTION * magnitude)
+        if too_fine.size:
+            d = int(too_fine[0])
+            raise InvalidSetError(
+                f"eta={eta_arr[d]} is too fine for coordinates of magnitude {magnitude[d]:g} in dimension {d}: "
+                f"a cell must span at least {1 / FLOAT_RESOLUTION:.3g} floating-point numbers "
+                f"(eta >= {FLOAT_RESOLUTION:.3g} x |coordinate|), or motions within a cell are lost to rounding; "
+                "shift the coordinates closer to 0 or use a coarser eta"
+            )
         if math.prod(self._shape) >= 2**62:
             raise ModelSizeError(f"grid of shape {self._shape} has too many points to index")
         self._domain_mask: np.ndarray | None = None
@@ -257,6 +271,8 @@ class Grid:
         """Grid indices along ``d`` whose closed cells contain ``x`` exactly (at most two)."""
         eta = self._eta[d]
         t = x / eta - self._first_index[d]  # approximate index; the exact test below decides
+        if not abs(t) < 2.0**62:  # far outside the grid (or beyond float range)
+            return np.empty(0, dtype=np.int64)
         found = []
         for i in range(math.floor(t - 0.5) - 1, math.ceil(t + 0.5) + 2):
             if 0 <= i < self._shape[d] and _in_lattice_cell(x, int(self._first_index[d]) + i, eta):

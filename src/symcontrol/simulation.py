@@ -427,8 +427,12 @@ def _box_contacts(g, s: np.ndarray, dist: np.ndarray, bridge: np.ndarray):
     xtol = 1e-12 * max(float(s[-1]), 1.0)
 
     def deepest(a, c):
-        res = minimize_scalar(g, bounds=(a, c), method="bounded", options={"xatol": xtol})
-        return float(res.x), float(res.fun)
+        # bounded Brent's tolerance is relative to |t| (about 1.5e-8 t): search over [0, 1] of the bracket
+        width = c - a
+        res = minimize_scalar(lambda r: g(a + r * width), bounds=(0.0, 1.0), method="bounded",
+                              options={"xatol": 1e-12})
+        t = a + float(res.x) * width
+        return t, float(g(t))
 
     inside = dist <= 0
     i = 0

@@ -20,6 +20,7 @@ from .abstraction import SymbolicModel
 from .kernels import counters as _ct
 from .kernels import fixpoint as _fp
 from .kernels.threads import n_threads, run_split
+from .resources import memory_budget
 
 __all__ = ["SynthesisKernel", "CSR_BUDGET_BYTES"]
 
@@ -311,7 +312,8 @@ class _CounterSolver(_Solver):
         if self.csr is None:
             controllable = self.n_controllable / self.n_active
             csr_bytes = self.model.n_transitions * controllable * _pair_id_dtype(self.N * self.M).itemsize
-            if csr_bytes + 8 * self.N > CSR_BUDGET_BYTES:
+            # at most 1 GiB, and at most a quarter of the memory budget (the model holds the rest)
+            if csr_bytes + 8 * self.N > min(CSR_BUDGET_BYTES, memory_budget() // 4):
                 return _Predecessors.WINDOW_SCAN, setup, scan
             csr_setup = controllable * (self.model.n_transitions * _COST["csr_entry"]
                                         + self.model.n_enabled_pairs * _COST["csr_pair"])

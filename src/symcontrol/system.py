@@ -168,8 +168,12 @@ class ControlSystem:
         on ``[0, t]``: numpy code over arrays, ``x`` of shape ``(P, n)``, ``u`` of shape
         ``(P, m)`` and ``t`` a float, returning ``(P, n)``. It is taken as exact, so it
         is checked against an accurate integration of ``f`` at a few sampled states,
-        inputs and times (:data:`FLOW_CHECK_TIMES`); a disagreement is a
-        :class:`~symcontrol.errors.DynamicsError`.
+        inputs and times (:data:`FLOW_CHECK_TIMES`), against RK4 of ``f`` refined until it
+        converges; a disagreement is a :class:`~symcontrol.errors.DynamicsError`.
+    check_flow
+        ``False`` skips the comparison of ``flow`` with ``f`` (for a flow that holds only on
+        part of the state space away from the origin, where the check samples). The flow is
+        then trusted as it is.
     translation_invariant
         Coordinates ``f`` does not depend on (checked on random samples).
     name
@@ -186,6 +190,7 @@ class ControlSystem:
         flow: FlowFunction | None = None,
         translation_invariant: Sequence[int] = (),
         name: str = "system",
+        check_flow: bool = True,
     ) -> None:
         for label, value in (("state_dim", state_dim), ("input_dim", input_dim)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
@@ -216,7 +221,7 @@ class ControlSystem:
         x, u = self._probe_pairs(3, rng)
         self._check_output_shape(x, u)
         if flow is not None:
-            self._check_flow(*self._probe_pairs(FLOW_CHECK_PAIRS, rng))
+            self._check_flow(*self._probe_pairs(FLOW_CHECK_PAIRS, rng), solves_f=bool(check_flow))
         if inv:
             self._check_invariance()
 
@@ -299,7 +304,7 @@ class ControlSystem:
             why = f"shape {out.shape}"
         raise InvalidSetError(f"rhs of {self.name!r} {expected}; for P={rows} it returned {why}")
 
-    def _check_flow(self, x: np.ndarray, u: np.ndarray) -> None:
+    def _check_flow(self, x: np.ndarray, u: np.ndarray, *, solves_f: bool = True) -> None:
         """The flow's shape, then the flow against an integration of ``f`` (it is trusted as exact)."""
         flow = self.closed_form
         if not callable(flow):
@@ -323,7 +328,8 @@ class ControlSystem:
                                 f"and t = {FLOW_CHECK_TIMES[0]}: {type(exc).__name__}: {exc}") from exc
         if out.shape != (rows, n):
             raise InvalidSetError(f"the flow of {self.name!r} {expected}; for P={rows} it returned shape {out.shape}")
-        self._check_flow_solves_f(x, u)
+        if solves_f:
+            self._check_flow_solves_f(x, u)
 
     def _check_flow_solves_f(self, x: np.ndarray, u: np.ndarray) -> None:
         """Compare ``flow(x, u, t)`` with RK4 of ``f`` at ``k`` and ``2 k`` substeps.
@@ -337,12 +343,14 @@ class ControlSystem:
         for t in FLOW_CHECK_TIMES:
             with np.errstate(all="ignore"):
                 phi = np.asarray(self.closed_form(x, u, t), dtype=float)
-                coarse = _rk4(rhs, x, u, t, FLOW_CHECK_SUBSTEPS)[0]
-                fine = _rk4(rhs, x, u, t, 2 * FLOW_CHECK_SUBSTEPS)[0]
+                fine, coarse = self._converged_reference(rhs, x, u, t)
                 gap = np.abs(phi - fine)
-                tolerance = FLOW_CHECK_RTOL * (1.0 + np.maximum(np.abs(x), np.abs(fine))) + 10.0 * np.abs(fine - coarse)
-                # Not finite on either side: the flow may hold only on a domain (the builder checks successors).
-                wrong = (gap > tolerance) & np.isfinite(phi)
+                reference_error = np.abs(fine - coarse)
+                tolerance = FLOW_CHECK_RTOL * (1.0 + np.maximum(np.abs(x), np.abs(fine))) + 10.0 * reference_error
+                # Only where the reference converged (a stiff or fast sample proves nothing), and where both
+                # sides are finite (the flow may hold only on a domain; the builder checks successors).
+                trusted = reference_error <= FLOW_CHECK_RTOL * 1e-2 * (1.0 + np.abs(fine))
+                wrong = (gap > tolerance) & np.isfinite(phi) & trusted
             if wrong.any():
                 p, d = (int(k) for k in np.argwhere(wrong)[0])
                 raise DynamicsError(
@@ -350,8 +358,21 @@ class ControlSystem:
                     f"the input u = {_listed(u[p])} and t = {t}, flow(x, u, t) = {_listed(phi[p])} but integrating f "
                     f"gives {_listed(fine[p])} (coordinate {d} differs by {gap[p, d]:.3g}, tolerance "
                     f"{tolerance[p, d]:.3g}); a closed-form flow is taken as exact, so it must be xi_{{x,u}}(t) for "
-                    "the input held constant"
+                    "the input held constant (if it holds only on part of the state space, which the check "
+                    "samples around the origin, pass check_flow=False and keep the domain inside that part)"
                 )
+
+    @staticmethod
+    def _converged_reference(rhs, x, u, t):
+        """RK4 of ``f`` with ``k`` and ``2 k`` substeps, doubling ``k`` (up to 2^12) until they agree."""
+        substeps = FLOW_CHECK_SUBSTEPS
+        coarse = _rk4(rhs, x, u, t, substeps)[0]
+        while True:
+            fine = _rk4(rhs, x, u, t, 2 * substeps)[0]
+            converged = np.abs(fine - coarse) <= FLOW_CHECK_RTOL * 1e-2 * (1.0 + np.abs(fine))
+            if converged.all() or 2 * substeps >= 4096:
+                return fine, coarse
+            substeps, coarse = 2 * substeps, fine
 
     def _python_rhs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """The pointwise ``f`` over rows in plain Python (NaN where it raises), for small checks."""
@@ -522,8 +543,9 @@ class SolveIVP:
     def __post_init__(self) -> None:
         from .checks import integer, number
 
-        if not isinstance(self.method, str):
-            raise ArgumentTypeError(f"SolveIVP method must be a solve_ivp method name such as 'DOP853', "
+        methods = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+        if self.method not in methods:
+            raise ArgumentTypeError(f"SolveIVP method must be one of solve_ivp's methods {list(methods)}, "
                                     f"got {self.method!r}")
         object.__setattr__(self, "rtol", number(self.rtol, "SolveIVP rtol", positive=True))
         object.__setattr__(self, "atol", number(self.atol, "SolveIVP atol", positive=True))
@@ -550,9 +572,17 @@ class SolveIVP:
             xb = x[start : start + self.batch]
             ub = u[start : start + self.batch]
             p = xb.shape[0]
+            # A pair whose f is not finite somewhere on its way gets a NaN successor; meanwhile its
+            # derivative is 0, so that scipy's step control (which never returns on NaN) goes on.
+            poisoned = np.zeros(p, dtype=bool)
 
-            def rhs(_t, y, ub=ub, p=p):
-                return np.asarray(system.rhs(y.reshape(p, n), ub)).ravel()
+            def rhs(_t, y, ub=ub, p=p, poisoned=poisoned):
+                with np.errstate(all="ignore"):
+                    values = np.array(system.rhs(y.reshape(p, n), ub), dtype=float).reshape(p, n)
+                bad = ~np.all(np.isfinite(values), axis=1) | ~np.all(np.isfinite(y.reshape(p, n)), axis=1)
+                poisoned |= bad
+                values[poisoned] = 0.0
+                return values.ravel()
 
             t_end = float(times[-1])
             if t_end == 0.0:
@@ -565,6 +595,7 @@ class SolveIVP:
             if not sol.success:
                 raise BoundError(f"solve_ivp failed on {system.name!r}: {sol.message}")
             out[start : start + p] = sol.y.reshape(p, n, len(times)).transpose(0, 2, 1)
+            out[start : start + p][poisoned] = np.nan
         return out
 
 

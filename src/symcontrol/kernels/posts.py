@@ -14,10 +14,14 @@ One kernel serves the three covering rules of symcontrol:
     ``ROUNDING`` times ``(|xi| + |x_c| + r) / eta`` (the rounding of the computed
     successor, the centre and the arithmetic here), so floating-point error can
     only add cells -- also when a computed face lands exactly on a cell face,
-    where the true face may lie just beyond it. The one exception is a dimension
-    where the computed successor equals the centre bit for bit (``xi == x_c``):
-    it is trusted as exact, and a face exactly on a cell face keeps that cell the
-    last one, so a stationary input (``r == eta/2``) yields exactly the source cell.
+    where the true face may lie just beyond it. The growth bound starts from the
+    cell radius plus a bound on the rounding of the stored grid point
+    (:meth:`~symcontrol.construction.GrowthBoundConstruction.covering`), so that
+    difference travels through the dynamics. The one exception is a *stationary*
+    dimension: the successor equals the grid point bit for bit and the radius is
+    the source radius ``z[d]`` unchanged by the growth bound (the kernel's ``z``
+    carries it for this rule); that coordinate does not move, and the pair keeps
+    the source cell there (a stationary input keeps its cell to itself).
 ``RULE_SCOTS`` (SCOTS v0.2, ``Abstraction::compute_gb``)
     ``left = xi - r - z``, ``right = xi + r + z``; out of domain when
     ``left <= lower_left - eta/2`` or ``right >= upper_right + eta/2``; indices
@@ -186,16 +190,12 @@ def cover_pair(rule, i_multi, xi, r, first, eta, shape, z, lo, hi):
             else:
                 v = (disp - r[d]) / eta[d] + 0.5
                 w = (disp + r[d]) / eta[d] - 0.5
-                if disp == 0.0:
-                    # A successor equal to the centre bit for bit is trusted as exact (f is exactly 0):
-                    # a face exactly on a cell face keeps that cell the last one (a stationary input
-                    # keeps its cell to itself).
-                    lower_steps = math.floor(v)
-                    if lower_steps != v:
-                        lower_steps = math.floor(v - GUARD)
-                    upper_steps = math.ceil(w)
-                    if upper_steps != w:
-                        upper_steps = math.ceil(w + GUARD)
+                if rule == RULE_EXACT_COVER and disp == 0.0 and r[d] == z[d]:
+                    # A stationary dimension: the successor equals the grid point bit for bit and the
+                    # growth bound left the source radius z[d] unchanged (no motion, no coupling): the
+                    # coordinate does not move, so the cell holding the state still holds it.
+                    lower_steps = 0.0
+                    upper_steps = 0.0
                 else:
                     # Round both box ends outward, always: by GUARD cells, plus ROUNDING relative to
                     # the magnitudes involved (the rounding of xi, of the centre and of the divisions).
