@@ -11,8 +11,8 @@ import pytest
 
 from symcontrol.demo import VehicleDemoConfig, _check_summary, run_vehicle_demo, time_of_step
 from symcontrol.errors import SpecificationError
-from symcontrol.simulation import Trajectory
 from symcontrol.systems import vehicle
+from paths import crossing_trajectory
 
 SUMMARY_KEYS = {
     "n_states", "n_inputs", "n_enabled_pairs", "n_transitions", "abstraction_seconds", "synthesis_seconds",
@@ -104,18 +104,6 @@ def test_the_check_between_instants_is_reported_as_a_check(default_run):
     assert check["contact_free"] is True and check["n_contacts"] == 0 and check["contacts"] == []
     assert brute_force_contact_free(result.trajectory)          # agrees with fine sampling of the closed form
     assert "collision_free_between_samples" not in result.summary
-
-
-def crossing_trajectory():
-    """Straight through the obstacle [1, 1.2] x [0, 9] between two outside instants (tau = 1)."""
-    start, end = np.array([0.5, 0.4, 0.0]), np.array([1.5, 0.4, 0.0])
-    states = np.stack([start, end])
-
-    def segment(s):
-        return start + np.asarray(s, dtype=float)[:, None] * (end - start)
-
-    return Trajectory(np.array([0.0, 1.0]), states, np.array([[1.0, 0.0]]), np.zeros(2, int), np.zeros(2, int),
-                      np.array([0.0, 1.0]), states, "max-steps", tau=1.0, segments=(segment,))
 
 
 def test_contacts_are_listed_with_times_and_depth():

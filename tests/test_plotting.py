@@ -11,6 +11,7 @@ from symcontrol.simulation import Trajectory
 from symcontrol.spec import Reach, Safety
 from symcontrol.synthesis import synthesize
 from symcontrol.systems import vehicle
+from paths import crossing_trajectory
 
 
 def toy_trajectory():
@@ -58,19 +59,6 @@ def test_winning_set_projection_is_the_share_of_winning_headings():
     image = fig.axes[0].images[0].get_array()
     assert image.shape == (3, 3)
     assert image[0, 0] == 1 / 3 and image[2, 2] == 1.0
-
-
-def crossing_trajectory():
-    """One period of tau = 1 straight from (0.5, 0.4) to (1.5, 0.4): through the obstacle [1, 1.2] x [0, 9]
-    for t in [0.5, 0.7], while both instants are outside it."""
-    start, end = np.array([0.5, 0.4, 0.0]), np.array([1.5, 0.4, 0.0])
-    states = np.stack([start, end])
-
-    def segment(s):
-        return start + np.asarray(s, dtype=float)[:, None] * (end - start)
-
-    return Trajectory(np.array([0.0, 1.0]), states, np.array([[1.0, 0.0]]), np.zeros(2, int), np.zeros(2, int),
-                      np.array([0.0, 1.0]), states, "max-steps", tau=1.0, segments=(segment,))
 
 
 def test_contacts_between_instants_are_marked_in_red():

@@ -52,10 +52,10 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from .automata import Acceptance, Automaton
-from .errors import ArgumentTypeError, ControllerDomainError, SpecificationError
+from .controller import Decision
+from .errors import ControllerDomainError, SpecificationError
 from .grid import Grid
 from .regions import Inequality, Intersection, Region, _as_region, cell_truth
-from .sets import Box, BoxUnion
 from .spec import CellSpec, Semantics, Specification
 
 __all__ = ["Mission", "MissionResult", "MissionController", "MissionDecision"]
@@ -131,20 +131,13 @@ def _point_labels(region: Region, points: np.ndarray) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class MissionDecision:
-    """What the mission controller decided at one sampling instant."""
+class MissionDecision(Decision):
+    """A :class:`~symcontrol.controller.Decision` with the automaton state it was made in.
 
-    abstract_state: int
-    automaton_state: int
-    value: int
-    input_index: int
-    input: np.ndarray | None
-    in_target: bool
+    ``target_reached`` means the automaton accepted (finite acceptance): the mission is met.
+    """
 
-    @property
-    def target_reached(self) -> bool:
-        """The automaton accepted (finite acceptance): the mission is met, no input is needed."""
-        return self.input is None
+    automaton_state: int = -1
 
 
 @dataclass(frozen=True, eq=False)
@@ -268,7 +261,7 @@ class MissionController:
         done = self._finite and bool(self._accepting[state])
         j = -1 if done else int(res.control[state, cell])
         u = None if j < 0 else self.model.inputs[j].copy()
-        return MissionDecision(cell, state, value, j, u, done)
+        return MissionDecision(cell, value, j, u, done, automaton_state=state)
 
     def __call__(self, x) -> np.ndarray | None:
         return self.decide(x).input
