@@ -128,3 +128,35 @@ def test_states_just_outside_target_faces_all_enter_w(stay_result):
             assert s not in cells and cells.size >= 1
             traj = simulate(vehicle.system(), res, x0, max_steps=300, target=vehicle.TARGET, steps_after_arrival=3)
             assert traj.status == "stayed-after-arrival", (x0.tolist(), traj.status)
+
+
+@pytest.mark.parametrize("choose", ["least-norm", "smooth", "user"])
+def test_every_determinization_keeps_the_guarantee(stay_result, choose):
+    """Each choice applies an admissible input (checked here against the model's successors and the
+    values), and the closed loop still reaches W and stays there; smooth changes the input less."""
+    res = stay_result
+    picks = []
+
+    def prefer_slow(x, inputs):          # a user's rule: the slowest admissible input
+        picks.append(len(inputs))
+        return int(np.argmin(np.abs(inputs[:, 0])))
+
+    ctrl = sc.ConcreteController(res, choose=prefer_slow if choose == "user" else choose)
+    traj = simulate(vehicle.system(), ctrl, vehicle.X0, target=vehicle.TARGET, steps_after_arrival=10,
+                    max_steps=2000)
+    assert traj.status == "stayed-after-arrival" and not traj.collides(vehicle.OBSTACLES)
+    for k, s in enumerate(traj.abstract_states[:-1]):
+        j = int(np.flatnonzero((res.model.inputs == traj.inputs[k]).all(axis=1))[0])
+        succ = res.model.successors(s, j)
+        assert res.winning[succ].all()
+        v = res.value[s]
+        assert (res.value[succ] <= v).all() if res.stay[s] else (res.value[succ] < v).all()
+    if choose == "smooth":
+        default = simulate(vehicle.system(), res, vehicle.X0, target=vehicle.TARGET, steps_after_arrival=10,
+                           max_steps=2000)
+        variation = lambda t: np.abs(np.diff(t.inputs, axis=0)).sum()       # noqa: E731
+        assert variation(traj) < variation(default)
+    if choose == "user":
+        assert picks and max(picks) > 1
+    with pytest.raises(sc.ArgumentTypeError, match="choose must be one of"):
+        sc.ConcreteController(res, choose="fastest")

@@ -240,3 +240,12 @@ def test_thin_walls_anywhere_in_a_period_are_found(tau):
     missed = [xw for xw in np.linspace(1.001, 1 + tau - 0.001, 60)
               if not traj.collides(sc.Box([xw, 0.0], [xw + 3e-9, 3.0], dims=(0, 1)), dense=True)]
     assert missed == []
+
+
+def test_a_run_that_never_starts_still_reports_x0_inside_an_obstacle():
+    traj = sc.Trajectory(times=np.array([0.0]), states=np.array([[1.1, 4.0, 0.0]]), inputs=np.zeros((0, 2)),
+                         abstract_states=np.array([-1]), values=np.array([-1]), dense_times=np.zeros(1),
+                         dense_states=np.array([[1.1, 4.0, 0.0]]), status="initial-state-losing", tau=0.3)
+    contacts = traj.contacts(vehicle.OBSTACLES)          # x0 lies in the wall [1, 1.2] x [0, 9]
+    assert len(contacts) == 1 and contacts[0].depth == pytest.approx(0.1)
+    assert traj.collides(vehicle.OBSTACLES, dense=True) and traj.collides(vehicle.OBSTACLES)

@@ -65,6 +65,7 @@ _EXPORTS = {
     "SynthesisResult": "synthesis",
     "synthesize": "synthesis",
     "ConcreteController": "controller",
+    "Choice": "controller",
     "Trajectory": "simulation",
     "Contact": "simulation",
     "simulate": "simulation",
@@ -82,7 +83,7 @@ _EXPORTS = {
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from . import plotting
     from .abstraction import SymbolicModel, build_symbolic_model
-    from .controller import ConcreteController
+    from .controller import Choice, ConcreteController
     from .simulation import Contact, Trajectory, simulate
     from .spec import Reach, ReachAndStay, ReachAvoid, Safety, Semantics
     from .synthesis import Status, SynthesisResult, synthesize

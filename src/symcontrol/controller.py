@@ -44,13 +44,52 @@ True
 
 from __future__ import annotations
 
+import enum
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
-from .errors import ControllerDomainError
+from .errors import ArgumentTypeError, ControllerDomainError
 
-__all__ = ["Decision", "ConcreteController"]
+__all__ = ["Choice", "Decision", "ConcreteController"]
+
+
+class Choice(str, enum.Enum):
+    """Which admissible input the concrete controller applies (every one keeps the guarantee).
+
+    ``LEAST_VALUE`` the synthesized input (fastest descent of the value); ``LEAST_NORM`` the
+    smallest input (infinity norm); ``SMOOTH`` the closest to the previous input applied. A
+    function ``choose(x, inputs) -> index`` picks among the admissible ``inputs`` itself.
+    """
+
+    LEAST_VALUE = "least-value"
+    LEAST_NORM = "least-norm"
+    SMOOTH = "smooth"
+    USER = "user"
+
+
+def _as_choice(choose):
+    if callable(choose) and not isinstance(choose, (str, Choice)):
+        return _UserChoice(choose)
+    try:
+        choice = Choice(choose)
+    except ValueError:
+        names = ", ".join(repr(c.value) for c in Choice if c != Choice.USER)
+        raise ArgumentTypeError(f"choose must be one of {names} or a function (x, inputs) -> index, "
+                                f"got {choose!r}") from None
+    if choice == Choice.USER:
+        raise ArgumentTypeError("choose='user' needs the function itself: pass choose=my_function")
+    return choice
+
+
+class _UserChoice(str):
+    """The ``Choice.USER`` value carrying the user's function."""
+
+    def __new__(cls, function):
+        obj = super().__new__(cls, Choice.USER.value)
+        obj.function = function
+        return obj
 
 
 @dataclass(frozen=True)
@@ -86,12 +125,18 @@ class ConcreteController:
     ([1.0], [0.0], [-1.0])
     """
 
-    def __init__(self, result) -> None:
+    def __init__(self, result, *, choose: "Choice | str | Callable" = "least-value") -> None:
         self.result = result
         self.model = result.model
         self.grid = result.model.grid
         target = result.cells.target
         self._target = np.zeros(self.grid.n_cells, dtype=bool) if target is None else target
+        self.choose = _as_choice(choose)
+        self.previous_input: np.ndarray | None = None
+
+    def reset(self) -> None:
+        """Forget the previous input (the memory of ``choose="smooth"``); a run starts afresh."""
+        self.previous_input = None
 
     def decide(self, x) -> Decision:
         """Pick the abstract state for the measured state ``x`` and its input.
@@ -110,8 +155,30 @@ class ConcreteController:
         values = self.result.value[cells]
         best = cells[np.argmin(values)]
         j = int(self.result.control[best])
+        if j >= 0 and self.choose != Choice.LEAST_VALUE:
+            j = self._determinize(x, int(best), j)
         u = None if j < 0 else self.model.inputs[j].copy()
+        if u is not None:
+            self.previous_input = u
         return Decision(int(best), int(self.result.value[best]), j, u, bool(self._target[best]))
+
+    def _determinize(self, x: np.ndarray, abstract_state: int, stored: int) -> int:
+        """Among the admissible inputs of ``abstract_state`` (each keeps the guarantee), the chosen one."""
+        admissible = self.admissible_inputs(abstract_state)
+        if admissible.size == 0:  # cannot happen for a winning state; keep the synthesized input
+            return stored
+        inputs = self.model.inputs[admissible]
+        if self.choose == Choice.LEAST_NORM:
+            return int(admissible[np.argmin(np.abs(inputs).max(axis=1))])
+        if self.choose == Choice.SMOOTH:
+            if self.previous_input is None:
+                return stored
+            return int(admissible[np.argmin(np.abs(inputs - self.previous_input).max(axis=1))])
+        picked = int(self.choose.function(x, inputs))
+        if not 0 <= picked < len(admissible):
+            raise ControllerDomainError(
+                f"choose returned {picked!r}; it must index the {len(admissible)} admissible inputs it was given")
+        return int(admissible[picked])
 
     def __call__(self, x) -> np.ndarray | None:
         """The input to apply at ``x`` for the next ``tau``; ``None`` once the target is reached.

@@ -154,16 +154,20 @@ class Trajectory:
 
         This checks one simulated run; it is not a guarantee (the abstraction guarantees
         the sampling instants only), and a dip into a box shorter than the sample spacing
-        with no sign of it at the samples could still be missed.
+        with no sign of it at the samples could still be missed, as can the crossing of a
+        wall thinner than about 2e-9 (its depth, the half-width, is below the root
+        finder's resolution).
         """
         if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
             raise InvalidSetError(f"samples must be an integer >= 2, got {samples!r}")
-        if self.n_steps == 0:
-            return []
-        self._need_segments("contacts")
         boxes = list(as_union(obstacles))
         n = self.states.shape[1]
         lower, upper = (np.stack(b) for b in zip(*(box.bounds_in(n) for box in boxes)))
+        if self.n_steps == 0:  # the run is the one instant x0: a contact there is a contact
+            x0 = self.states[0]
+            depth = np.minimum(x0 - lower, upper - x0).min(axis=1)
+            return [Contact(boxes[b], 0.0, 0.0, float(depth[b]), 0.0, x0.copy()) for b in np.flatnonzero(depth >= 0)]
+        self._need_segments("contacts")
         found: list[tuple[int, float, float, float, float]] = []
         for k, segment in enumerate(self.segments):
             for b, entry, exit_, depth, deepest in _period_contacts(segment, self.tau, lower, upper, int(samples)):
@@ -297,7 +301,7 @@ def simulate(
     target_union = None if target is None else _target(target, system.state_dim)
     integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
     _check_system(system, controller, integ, tau)
-    if hasattr(controller, "reset"):  # a controller with memory (a mission's automaton state) starts afresh
+    if hasattr(controller, "reset"):  # a controller with memory (automaton state, previous input) starts afresh
         controller.reset()
     times, states, inputs, abstract, values, segments = [0.0], [x.copy()], [], [], [], []
     memory = []
@@ -350,7 +354,7 @@ def simulate(
         arrival_index=arrival,
         tau=tau,
         segments=tuple(segments),
-        automaton_states=np.asarray(memory, dtype=np.int64) if hasattr(controller, "reset") else None,
+        automaton_states=np.asarray(memory, dtype=np.int64) if hasattr(controller, "automaton_state") else None,
     )
 
 

@@ -160,11 +160,12 @@ class SynthesisResult:
         cells = self.winning_cells_containing(x)
         return None if cells.size == 0 else int(self.value[cells].min())
 
-    def concrete_controller(self):
-        """The refined controller for the real system (:class:`~symcontrol.controller.ConcreteController`)."""
+    def concrete_controller(self, *, choose="least-value"):
+        """The refined controller for the real system (:class:`~symcontrol.controller.ConcreteController`);
+        ``choose`` picks among the admissible inputs (:class:`~symcontrol.controller.Choice`)."""
         from .controller import ConcreteController
 
-        return ConcreteController(self)
+        return ConcreteController(self, choose=choose)
 
     def summary(self) -> dict:
         """Status, specification, semantics, statistics and message, as plain values."""
