@@ -255,3 +255,14 @@ def test_a_sequence_mission_on_the_vehicle_closes_the_loop(exact_model):
     assert first["A"] < first["B"] < first["W"] == traj.n_steps
     assert not traj.collides(vehicle.OBSTACLES)
     assert np.all(np.diff(traj.automaton_states) >= 0) and traj.automaton_states[-1] == 3
+
+
+def test_a_formula_mission_wins_where_the_pattern_does():
+    """F(A & F B) as text, translated by progression, gives the same values from every start as the
+    sequence pattern (both are the minimal automaton of the same language)."""
+    regions = {"A": sc.Box([5.5], [6.5]), "B": sc.Box([-0.5], [0.5])}
+    model = line_model()
+    pattern = sc.synthesize(model, Mission(sequence("A", "B"), regions), semantics="epsilon-close")
+    formula = sc.synthesize(model, Mission(sc.ltlf_automaton("F (A & F B)"), regions), semantics="epsilon-close")
+    for x in range(7):
+        assert pattern.value_at([float(x)]) == formula.value_at([float(x)])

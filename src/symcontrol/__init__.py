@@ -20,6 +20,7 @@ _EXPORTS = {
     "Inequality": "regions",
     "Intersection": "regions",
     "Mission": "missions",
+    "ltlf_automaton": "ltl",
     "MissionResult": "missions",
     "patrol": "automata",
     "recurrence": "automata",
@@ -89,6 +90,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from .synthesis import Status, SynthesisResult, synthesize
     from .solvers import SynthesisKernel
     from .automata import Acceptance, Automaton, patrol, recurrence, sequence
+    from .ltl import ltlf_automaton
     from .missions import Mission, MissionResult
     from .regions import Inequality, Intersection
     from .resources import memory_budget, set_memory_budget
