@@ -20,6 +20,8 @@ _EXPORTS = {
     "Inequality": "regions",
     "Intersection": "regions",
     "Mission": "missions",
+    "audit": "auditing",
+    "AuditReport": "auditing",
     "ltlf_automaton": "ltl",
     "MissionResult": "missions",
     "patrol": "automata",
@@ -90,6 +92,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from .synthesis import Status, SynthesisResult, synthesize
     from .solvers import SynthesisKernel
     from .automata import Acceptance, Automaton, patrol, recurrence, sequence
+    from .auditing import AuditReport, audit
     from .ltl import ltlf_automaton
     from .missions import Mission, MissionResult
     from .regions import Inequality, Intersection

@@ -108,44 +108,62 @@ def parse_guard(text: str) -> Guard:
     """
     if not isinstance(text, str):
         raise SpecificationError(f"a guard must be a string such as 'A & !B', got {text!r}")
-    tokens: list[tuple[str, str, int]] = []
-    position = 0
-    while position < len(text):
-        match = _TOKEN.match(text, position)
-        if match is None:  # only trailing whitespace is left
-            break
-        arrow, symbol, name, other = match.groups()
-        start = match.start(match.lastindex)
-        if other is not None:
-            raise SpecificationError(f"guard {text!r}: unexpected character {other!r} at position {start}")
-        if arrow:
-            tokens.append(("op", "->", start))
-        elif symbol:
-            tokens.append(("op", "!" if symbol == "~" else symbol, start))
-        else:
-            keyword = _KEYWORDS.get(name.lower())
-            if keyword in ("true", "false"):
-                tokens.append(("const", keyword, start))
-            elif keyword is not None:
-                tokens.append(("op", keyword, start))
+    return Guard(text, FormulaParser(text, "guard").parse())
+
+
+class FormulaParser:
+    """Tokenizer and recursive descent for Boolean formulas over labels (never Python's ``eval``).
+
+    Precedence: implication < or < and < :meth:`operand` < prefix operators < atom.
+    Subclasses add operators: :attr:`OPERATORS` are the names read as operators (the
+    temporal ones of :mod:`symcontrol.ltl`), :attr:`PREFIX` the prefix operators and
+    the node each makes, and :meth:`operand` a binary operator above ``and``.
+    """
+
+    OPERATORS: frozenset = frozenset()
+    PREFIX = {"!": "not"}
+
+    def __init__(self, text: str, what: str) -> None:
+        self.text, self.what, self.index = text, what, 0
+        self.tokens = self._tokenize()
+
+    def parse(self) -> tuple:
+        tree = self.implication()
+        if self.index != len(self.tokens):
+            kind, value, start = self.tokens[self.index]
+            self.fail(f"unexpected {value!r} at position {start}")
+        return tree
+
+    def fail(self, message: str):
+        raise SpecificationError(f"{self.what} {self.text!r}: {message}")
+
+    def _tokenize(self) -> list[tuple]:
+        tokens: list[tuple] = []
+        position = 0
+        while position < len(self.text):
+            match = _TOKEN.match(self.text, position)
+            if match is None:  # only trailing whitespace is left
+                break
+            arrow, symbol, name, other = match.groups()
+            start = match.start(match.lastindex)
+            if other is not None:
+                self.fail(f"unexpected character {other!r} at position {start}")
+            if arrow:
+                tokens.append(("op", "->", start))
+            elif symbol:
+                tokens.append(("op", "!" if symbol == "~" else symbol, start))
+            elif name in self.OPERATORS:
+                tokens.append(("op", name, start))
+            elif _KEYWORDS.get(name.lower()) in ("true", "false"):
+                tokens.append(("const", name.lower() == "true", start))
+            elif name.lower() in _KEYWORDS:
+                tokens.append(("op", _KEYWORDS[name.lower()], start))
             elif name.startswith("__"):
-                raise SpecificationError(f"guard {text!r}: the name {name!r} at position {start} is not a label")
+                self.fail(f"the name {name!r} at position {start} is not a label")
             else:
                 tokens.append(("var", name, start))
-        position = match.end()
-    parser = _Parser(text, tokens)
-    tree = parser.implication()
-    if parser.index != len(tokens):
-        kind, value, start = tokens[parser.index]
-        raise SpecificationError(f"guard {text!r}: unexpected {value!r} at position {start}")
-    return Guard(text, tree)
-
-
-class _Parser:
-    """Recursive descent: implication < or < and < not < atom."""
-
-    def __init__(self, text: str, tokens: list[tuple[str, str, int]]) -> None:
-        self.text, self.tokens, self.index = text, tokens, 0
+            position = match.end()
+        return tokens
 
     def _peek(self, value: str) -> bool:
         return self.index < len(self.tokens) and self.tokens[self.index][:2] == ("op", value)
@@ -166,34 +184,38 @@ class _Parser:
         return node
 
     def conjunction(self) -> tuple:
-        node = self.negation()
+        node = self.operand()
         while self._peek("&"):
             self.index += 1
-            node = ("and", node, self.negation())
+            node = ("and", node, self.operand())
         return node
 
-    def negation(self) -> tuple:
-        if self._peek("!"):
-            self.index += 1
-            return ("not", self.negation())
+    def operand(self) -> tuple:
+        return self.prefixed()
+
+    def prefixed(self) -> tuple:
+        for op, node in self.PREFIX.items():
+            if self._peek(op):
+                self.index += 1
+                return (node, self.prefixed())
         return self.atom()
 
     def atom(self) -> tuple:
         if self.index >= len(self.tokens):
-            raise SpecificationError(f"guard {self.text!r}: ends where a label or '(' is expected")
+            self.fail("ends where a label or '(' is expected")
         kind, value, start = self.tokens[self.index]
         self.index += 1
         if kind == "var":
             return ("var", value)
         if kind == "const":
-            return ("const", value == "true")
+            return ("const", value)
         if value == "(":
             node = self.implication()
             if not self._peek(")"):
-                raise SpecificationError(f"guard {self.text!r}: '(' at position {start} is not closed")
+                self.fail(f"'(' at position {start} is not closed")
             self.index += 1
             return node
-        raise SpecificationError(f"guard {self.text!r}: unexpected {value!r} at position {start}")
+        self.fail(f"unexpected {value!r} at position {start}")
 
 
 def _eval2(node: tuple, valuation: Mapping[str, bool]) -> bool:

@@ -104,6 +104,8 @@ def demo_vehicle(
     tau: float = typer.Option(0.3, help="Sampling time."),
     semantics: SemanticsChoice = typer.Option(SemanticsChoice.guaranteed, help="guaranteed: for the real system; epsilon-close: the paper's reading."),
     steps_after_arrival: int = typer.Option(100, help="Sampling instants simulated after reaching W (reach-and-stay); >= 0."),
+    audit_pairs: int = typer.Option(2000, help="sc.audit: (state, input) pairs whose real successors are checked against their posts; 0 skips."),
+    audit_runs: int = typer.Option(10, help="sc.audit: closed-loop runs from random winning states checked against the specification; 0 skips."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
 ) -> None:
     """The vehicle of Section 5: reach W avoiding the obstacles, then stay in W.
@@ -119,6 +121,7 @@ def demo_vehicle(
         config = VehicleDemoConfig(
             construction=construction.value, spec=spec.value, eta=eta, theta=theta, epsilon=epsilon,
             tau=tau, semantics=semantics.value, steps_after_arrival=steps_after_arrival,
+            audit_pairs=audit_pairs, audit_runs=audit_runs,
         )
         out_dir = _output_directory(out)
         console.print(f"[bold]symcontrol demo vehicle[/]: {config.construction} construction, eta={config.eta}, "
@@ -194,6 +197,11 @@ def _print_summary(summary: dict, out: Path) -> None:
             table.add_row(f"first visit of {escape(name)} (s)", "never" if visit is None else f"{visit['time_s']:g}")
     check = summary["check_between_instants"]
     table.add_row("between instants (check, not a guarantee)", escape(_describe_check(check)))
+    if "audit" in summary:
+        a = summary["audit"]
+        table.add_row("audit (sc.audit, true dynamics)",
+                      f"{a['post_violations']} of {a['n_pairs']} sampled posts unsound; "
+                      f"{a['run_violations']} of {a['n_runs']} runs violate the spec")
     console.print(table)
     console.print(escape(summary["message"]))
     if summary.get("fallback_reason"):

@@ -36,6 +36,7 @@ from typing import Callable
 import numpy as np
 
 from .abstraction import SymbolicModel
+from .auditing import audit
 from .automata import sequence
 from .errors import SpecificationError
 from .quantization import Quantization
@@ -70,9 +71,12 @@ class VehicleDemoConfig:
     x0: tuple[float, float, float] = vehicle.X0
     steps_after_arrival: int = 100
     max_steps: int = 5000
+    audit_pairs: int = 2000
+    audit_runs: int = 10
 
     def __post_init__(self) -> None:
-        for name, flag in (("steps_after_arrival", " (--steps-after-arrival)"), ("max_steps", "")):
+        for name, flag in (("steps_after_arrival", " (--steps-after-arrival)"), ("max_steps", ""),
+                           ("audit_pairs", " (--audit-pairs)"), ("audit_runs", " (--audit-runs)")):
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
                 raise SpecificationError(f"{name}{flag} must be an integer >= 0, got {value!r}")
@@ -199,6 +203,15 @@ def run_vehicle_demo(
     }
     if isinstance(result, MissionResult):
         summary.update(_mission_summary(result, trajectory, config.tau))
+    elif config.audit_pairs or config.audit_runs:
+        with watch("audit"):
+            report = audit(simulated, system, n_pairs=config.audit_pairs, n_runs=config.audit_runs)
+        summary["audit"] = {
+            **report.summary(),
+            "what": ("sc.audit: real successors (closed-form flow) of states sampled in cells against their post "
+                     "boxes, and closed loops from states sampled in winning cells against the specification"),
+            "seconds": round(watch.seconds["audit"], 3),
+        }
     files: list[Path] = []
     if out_dir is not None:
         files = _write_outputs(Path(out_dir), config, model, simulated, trajectory, contacts, summary, figures)

@@ -34,17 +34,13 @@ Examples
 from __future__ import annotations
 
 import itertools
-import re
 from typing import Iterable
 
-from .automata import Acceptance, Automaton
+from .automata import Acceptance, Automaton, FormulaParser
 from .errors import SpecificationError
 
 __all__ = ["parse_ltl", "ltlf_automaton"]
 
-_TOKEN = re.compile(r"\s*(?:(->)|([!~&|()])|([A-Za-z_][A-Za-z0-9_]*)|(\S))")
-_WORDS = {"and": "&", "or": "|", "not": "!"}
-_TEMPORAL = {"X", "F", "G"}
 TRUE = ("const", True)
 FALSE = ("const", False)
 
@@ -56,99 +52,21 @@ def parse_ltl(text: str) -> tuple:
     """Parse an LTLf formula into a tree of tuples; a clear error naming the position otherwise."""
     if not isinstance(text, str):
         raise SpecificationError(f"an LTL formula must be a string such as 'F (A & F B)', got {text!r}")
-    tokens = []
-    position = 0
-    while position < len(text):
-        match = _TOKEN.match(text, position)
-        if match is None:
-            break
-        arrow, symbol, name, other = match.groups()
-        start = match.start(match.lastindex)
-        if other is not None:
-            raise SpecificationError(f"formula {text!r}: unexpected character {other!r} at position {start}")
-        if arrow:
-            tokens.append(("op", "->", start))
-        elif symbol:
-            tokens.append(("op", "!" if symbol == "~" else symbol, start))
-        elif name in _TEMPORAL or name == "U":
-            tokens.append(("op", name, start))
-        elif name.lower() in _WORDS:
-            tokens.append(("op", _WORDS[name.lower()], start))
-        elif name.lower() in ("true", "false"):
-            tokens.append(("const", name.lower() == "true", start))
-        elif name.startswith("__"):
-            raise SpecificationError(f"formula {text!r}: the name {name!r} at position {start} is not a label")
-        else:
-            tokens.append(("var", name, start))
-        position = match.end()
-    parser = _Parser(text, tokens)
-    tree = parser.implication()
-    if parser.index != len(tokens):
-        raise SpecificationError(f"formula {text!r}: unexpected {tokens[parser.index][1]!r} at position "
-                                 f"{tokens[parser.index][2]}")
-    return tree
+    return _LtlParser(text, "formula").parse()
 
 
-class _Parser:
-    """implication < or < and < until < unary (! X F G) < atom."""
+class _LtlParser(FormulaParser):
+    """The guard grammar plus ``X``, ``F``, ``G`` (prefix) and ``U`` (right-associative, above ``&``)."""
 
-    def __init__(self, text, tokens) -> None:
-        self.text, self.tokens, self.index = text, tokens, 0
+    OPERATORS = frozenset({"X", "F", "G", "U"})
+    PREFIX = {"!": "not", "X": "X", "F": "F", "G": "G"}
 
-    def _peek(self, value) -> bool:
-        return self.index < len(self.tokens) and self.tokens[self.index][:2] == ("op", value)
-
-    def implication(self):
-        left = self.disjunction()
-        if self._peek("->"):
-            self.index += 1
-            return ("or", ("not", left), self.implication())
-        return left
-
-    def disjunction(self):
-        node = self.conjunction()
-        while self._peek("|"):
-            self.index += 1
-            node = ("or", node, self.conjunction())
-        return node
-
-    def conjunction(self):
-        node = self.until()
-        while self._peek("&"):
-            self.index += 1
-            node = ("and", node, self.until())
-        return node
-
-    def until(self):
-        left = self.unary()
+    def operand(self) -> tuple:
+        left = self.prefixed()
         if self._peek("U"):
             self.index += 1
-            return ("U", left, self.until())
+            return ("U", left, self.operand())
         return left
-
-    def unary(self):
-        for op in ("!", "X", "F", "G"):
-            if self._peek(op):
-                self.index += 1
-                return ("not" if op == "!" else op, self.unary())
-        return self.atom()
-
-    def atom(self):
-        if self.index >= len(self.tokens):
-            raise SpecificationError(f"formula {self.text!r}: ends where a label or '(' is expected")
-        kind, value, start = self.tokens[self.index]
-        self.index += 1
-        if kind == "var":
-            return ("var", value)
-        if kind == "const":
-            return ("const", value)
-        if value == "(":
-            node = self.implication()
-            if not self._peek(")"):
-                raise SpecificationError(f"formula {self.text!r}: '(' at position {start} is not closed")
-            self.index += 1
-            return node
-        raise SpecificationError(f"formula {self.text!r}: unexpected {value!r} at position {start}")
 
 
 # -- normal form: negations pushed to labels, & and | as frozensets ---------------------------------

@@ -1,0 +1,176 @@
+"""Auditing a synthesized controller against the true dynamics: posts, and closed-loop runs.
+
+(The module is ``auditing`` so that ``symcontrol.audit`` stays the function.)
+
+:func:`audit` checks two things no symbolic model can check about itself:
+
+(a) **posts** -- for ``n_pairs`` sampled (state in a cell, enabled input) pairs, the
+    real successor, integrated accurately (the system's closed form, else
+    ``solve_ivp`` at ``rtol=1e-10``), must lie in the closed cells of the pair's
+    post box. The margin is the infinity-norm distance by which it lies outside
+    (0 when inside); any positive margin is an unsound post.
+(b) **closed loop** -- from ``n_runs`` initial states sampled in winning cells, the
+    concrete controller runs on the true dynamics. At sampling instants a run
+    violates the specification when it enters an obstacle or leaves the safe set,
+    leaves the winning set, fails to reach the target within ``max_steps`` (reach
+    specifications) or leaves the target after its controller entered a stay set
+    (reach-and-stay). Between instants, contacts with obstacles are counted
+    separately (:meth:`~symcontrol.simulation.Trajectory.contacts`; not part of
+    the guarantee).
+
+Each violation comes with a reproducer (the state, the input, what was expected).
+
+Examples
+--------
+>>> import numpy as np
+>>> import symcontrol as sc
+>>> sys = sc.ControlSystem(lambda x, u: (u[0],), 1, 1, flow=lambda x, u, t: x + u * t)
+>>> same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
+>>> model = sc.SymbolicModel.growth_bound(sys, same, sc.Box([0], [6]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.5)
+>>> report = audit(sc.synthesize(model, sc.Reach(sc.Box([3.5], [5.5]))), sys, n_pairs=200, n_runs=20)
+>>> report.post_violations, report.run_violations
+(0, 0)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .checks import integer
+from .errors import ArgumentTypeError, ControllerDomainError
+from .sets import as_union
+from .system import ClosedForm, ControlSystem, SolveIVP
+
+__all__ = ["AuditReport", "audit"]
+
+
+@dataclass(frozen=True)
+class AuditReport:
+    """Counts, worst margins and reproducers of :func:`audit` (see the module docstring)."""
+
+    n_pairs: int
+    post_violations: int
+    worst_post_margin: float
+    n_runs: int
+    run_violations: int
+    runs_with_contacts_between_instants: int
+    worst_contact_depth: float
+    integrator: str
+    reproducers: tuple = field(default=())
+
+    def summary(self) -> dict:
+        return {"n_pairs": self.n_pairs, "post_violations": self.post_violations,
+                "worst_post_margin": self.worst_post_margin, "n_runs": self.n_runs,
+                "run_violations": self.run_violations,
+                "runs_with_contacts_between_instants": self.runs_with_contacts_between_instants,
+                "worst_contact_depth": self.worst_contact_depth, "integrator": self.integrator,
+                "reproducers": list(self.reproducers[:5])}
+
+
+def audit(result, system: ControlSystem, *, n_pairs: int = 10_000, n_runs: int = 100, max_steps: int = 2000,
+          seed: int = 0) -> AuditReport:
+    """Check ``result``'s model and controller against ``system``'s true dynamics (module docstring)."""
+    from .synthesis import SynthesisResult
+
+    if not isinstance(result, SynthesisResult):
+        raise ArgumentTypeError(f"audit needs a SynthesisResult, got {type(result).__name__}")
+    if not isinstance(system, ControlSystem):
+        raise ArgumentTypeError(f"audit needs the ControlSystem the model was built from, got {type(system).__name__}")
+    n_pairs = integer(n_pairs, "n_pairs", minimum=0)
+    n_runs = integer(n_runs, "n_runs", minimum=0)
+    max_steps = integer(max_steps, "max_steps", minimum=1)
+    model = result.model
+    if model.tau is None:
+        raise ArgumentTypeError("audit needs a model built by a construction (it records tau)")
+    integ = ClosedForm() if system.closed_form is not None else SolveIVP(rtol=1e-10, atol=1e-12)
+    rng = np.random.default_rng(seed)
+    reproducers: list[dict] = []
+    post_bad, worst = _audit_posts(model, system, integ, n_pairs, rng, reproducers)
+    run_bad, with_contacts, deepest = _audit_runs(result, system, n_runs, max_steps, rng, reproducers)
+    return AuditReport(n_pairs, post_bad, worst, n_runs, run_bad, with_contacts, deepest, repr(integ),
+                       tuple(reproducers))
+
+
+def _sample_in_cells(grid, cells: np.ndarray, rng) -> np.ndarray:
+    """Uniform points in the closed lattice cells of ``cells``."""
+    lattice = grid.first_index + grid.multi_index(cells)
+    return (lattice + rng.uniform(-0.5, 0.5, size=lattice.shape)) * grid.eta
+
+
+def _audit_posts(model, system, integ, n_pairs, rng, reproducers) -> tuple[int, float]:
+    enabled = np.argwhere(model.enabled_mask())
+    if n_pairs == 0 or enabled.size == 0:
+        return 0, 0.0
+    pick = enabled[rng.integers(0, len(enabled), size=n_pairs)]
+    cells, inputs = pick[:, 0], pick[:, 1]
+    grid = model.grid
+    x = _sample_in_cells(grid, cells, rng)
+    successors = np.asarray(integ.flow(system, x, model.inputs[inputs], float(model.tau)), dtype=float)
+    lattice = grid.first_index + grid.multi_index(cells)
+    box = model.post[cells, inputs].astype(np.int64)
+    low = (lattice + box[:, 0, :] - 0.5) * grid.eta
+    high = (lattice + box[:, 1, :] + 0.5) * grid.eta
+    margin = np.maximum(low - successors, successors - high).max(axis=1)
+    margin = np.where(np.isfinite(margin), np.maximum(margin, 0.0), np.inf)
+    bad = np.flatnonzero(margin > 0)
+    for p in bad[:5]:
+        reproducers.append({"kind": "post", "state": x[p].tolist(), "input": model.inputs[inputs[p]].tolist(),
+                            "successor": successors[p].tolist(), "box_low": low[p].tolist(),
+                            "box_high": high[p].tolist(), "margin": float(margin[p])})
+    return int(bad.size), float(margin.max())
+
+
+def _audit_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[int, int, float]:
+    from .simulation import simulate
+
+    winning = np.flatnonzero(result.winning & result.model.active)
+    if n_runs == 0 or winning.size == 0:
+        return 0, 0, 0.0
+    grid = result.model.grid
+    starts = _sample_in_cells(grid, winning[rng.integers(0, winning.size, size=n_runs)], rng)
+    spec = result.spec
+    obstacles = None if spec.obstacles is None else as_union(spec.obstacles)
+    safe = None if spec.safe is None else as_union(spec.safe)
+    target = None if spec.target_set is None else as_union(spec.target_set)
+    bad_runs, with_contacts, deepest = 0, 0, 0.0
+    for x0 in starts:
+        controller = result.concrete_controller()
+        steps_after = 20 if spec.kind == "reach-and-stay" else None
+        try:
+            traj = simulate(system, controller, x0, max_steps=max_steps, target=target, steps_after_arrival=steps_after)
+        except ControllerDomainError:
+            traj = None
+        reason = _violation(result, traj, obstacles, safe, target)
+        if reason is not None:
+            bad_runs += 1
+            if len(reproducers) < 10:
+                reproducers.append({"kind": "run", "x0": x0.tolist(), "violation": reason})
+        if traj is not None and obstacles is not None and traj.n_steps:
+            contacts = traj.contacts(obstacles)
+            if contacts:
+                with_contacts += 1
+                deepest = max(deepest, max(c.depth for c in contacts))
+    return bad_runs, with_contacts, deepest
+
+
+def _violation(result, traj, obstacles, safe, target) -> str | None:
+    if traj is None:
+        return "the controller had no winning cell for a sampled winning state"
+    if traj.status in ("left-winning-set", "initial-state-losing"):
+        return f"the run ended with status {traj.status!r} at step {traj.n_steps}"
+    if obstacles is not None and obstacles.contains(traj.states).any():
+        return f"an obstacle at sampling instant {int(np.flatnonzero(obstacles.contains(traj.states))[0])}"
+    if safe is not None and not safe.contains(traj.states).all():
+        return f"outside the safe set at sampling instant {int(np.flatnonzero(~safe.contains(traj.states))[0])}"
+    kind = result.spec.kind
+    if kind in ("reach", "reach-avoid") and traj.status != "target-reached":
+        return f"the target was not reached in {traj.n_steps} steps (status {traj.status!r})"
+    if kind == "reach-and-stay":
+        if traj.arrival_index is None:
+            return f"the target was not reached in {traj.n_steps} steps"
+        stays = np.flatnonzero(result.stay[traj.abstract_states[traj.abstract_states >= 0]])
+        if stays.size and not target.contains(traj.states[stays[0]:]).all():
+            return "left the target after entering a set kept in it"
+    return None
