@@ -176,3 +176,16 @@ def test_the_sequence_mission_demo_visits_a_then_b_then_w(tmp_path):
     assert visits["A"]["step"] < visits["B"]["step"] < visits["W"]["step"] == s["steps_simulated"]
     assert s["automaton_state_at_end"] == "visited 3" and s["collision_free"]
     assert result.trajectory.automaton_states[-1] == 3
+
+
+def test_the_demo_applies_the_smooth_choice_by_default(tmp_path):
+    """Figure 2's chattering steering is the least-value choice at work; the demo applies the admissible
+    input closest to the previous one, which changes the inputs less, and still reaches and stays in W."""
+    from symcontrol.demo import VehicleDemoConfig, run_vehicle_demo
+
+    smooth = run_vehicle_demo(VehicleDemoConfig(audit_pairs=0, audit_runs=0), figures=False)
+    fastest = run_vehicle_demo(VehicleDemoConfig(choose="least-value", audit_pairs=0, audit_runs=0), figures=False)
+    assert smooth.summary["input_choice"] == "smooth" and fastest.summary["input_choice"] == "least-value"
+    variation = [np.abs(np.diff(r.trajectory.inputs, axis=0)).sum() for r in (smooth, fastest)]
+    assert variation[0] < 0.9 * variation[1]
+    assert smooth.summary["reached_target"] and smooth.summary["steps_in_target_after_arrival"] == 100

@@ -73,6 +73,12 @@ class SpecKind(str, Enum):
     sequence = "sequence"
 
 
+class ChoiceKind(str, Enum):
+    smooth = "smooth"
+    least_value = "least-value"
+    least_norm = "least-norm"
+
+
 class SemanticsChoice(str, Enum):
     guaranteed = "guaranteed"
     epsilon_close = "epsilon-close"
@@ -104,6 +110,7 @@ def demo_vehicle(
     tau: float = typer.Option(0.3, help="Sampling time."),
     semantics: SemanticsChoice = typer.Option(SemanticsChoice.guaranteed, help="guaranteed: for the real system; epsilon-close: the paper's reading."),
     steps_after_arrival: int = typer.Option(100, help="Sampling instants simulated after reaching W (reach-and-stay); >= 0."),
+    choose: ChoiceKind = typer.Option(ChoiceKind.smooth, help="Which admissible input the controller applies: smooth (closest to the previous one), least-value (the synthesized one), least-norm."),
     audit_pairs: int = typer.Option(2000, help="sc.audit: (state, input) pairs whose real successors are checked against their posts; 0 skips."),
     audit_runs: int = typer.Option(10, help="sc.audit: closed-loop runs from random winning states checked against the specification; 0 skips."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
@@ -121,7 +128,7 @@ def demo_vehicle(
         config = VehicleDemoConfig(
             construction=construction.value, spec=spec.value, eta=eta, theta=theta, epsilon=epsilon,
             tau=tau, semantics=semantics.value, steps_after_arrival=steps_after_arrival,
-            audit_pairs=audit_pairs, audit_runs=audit_runs,
+            audit_pairs=audit_pairs, audit_runs=audit_runs, choose=choose.value,
         )
         out_dir = _output_directory(out)
         console.print(f"[bold]symcontrol demo vehicle[/]: {config.construction} construction, eta={config.eta}, "

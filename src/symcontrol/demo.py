@@ -73,6 +73,7 @@ class VehicleDemoConfig:
     max_steps: int = 5000
     audit_pairs: int = 2000
     audit_runs: int = 10
+    choose: str = "smooth"
 
     def __post_init__(self) -> None:
         for name, flag in (("steps_after_arrival", " (--steps-after-arrival)"), ("max_steps", ""),
@@ -88,6 +89,9 @@ class VehicleDemoConfig:
             raise SpecificationError(
                 f"spec must be 'reach-and-stay', 'reach-avoid' or 'sequence', got {self.spec!r}")
         as_semantics(self.semantics)
+        if self.choose not in ("least-value", "least-norm", "smooth"):
+            raise SpecificationError(
+                f"choose (--choose) must be 'least-value', 'least-norm' or 'smooth', got {self.choose!r}")
         if self.construction == "growth-bound" and (self.theta is not None or self.epsilon is not None):
             raise SpecificationError(
                 "theta and epsilon belong to the paper's construction (--construction paper); the "
@@ -170,7 +174,9 @@ def run_vehicle_demo(
             else "nor has its reach-avoid part (see simulated_message)"
         )
     system = vehicle.system()
-    controller = simulated.concrete_controller()
+    # A mission's controller carries its automaton state; the others pick among the admissible inputs.
+    controller = (simulated.concrete_controller() if isinstance(simulated, MissionResult)
+                  else simulated.concrete_controller(choose=config.choose))
     after = config.steps_after_arrival if simulated.spec.kind == "reach-and-stay" else None
     trajectory = simulate(
         system, controller, x0, max_steps=config.max_steps,
@@ -200,6 +206,8 @@ def run_vehicle_demo(
             if simulated.realizable else "none: x0 is not related to a winning abstract state"
         ),
         "units": UNITS,
+        "input_choice": ("least-value (a mission's controller)" if isinstance(simulated, MissionResult)
+                         else config.choose),
     }
     if isinstance(result, MissionResult):
         summary.update(_mission_summary(result, trajectory, config.tau))
@@ -370,7 +378,8 @@ def _write_outputs(out: Path, config, model, simulated, trajectory, contacts, su
             out / "figure1_workspace",
         )
         files += save_figure(plot_inputs(trajectory, ("v0", "delta"),
-                                         title=f"Evolution of the input signals\n{label}"), out / "figure2_inputs")
+                                         title=f"Evolution of the input signals ({summary['input_choice']} inputs)\n{label}"),
+            out / "figure2_inputs")
         files += save_figure(
             plot_winning_set(simulated, obstacles=vehicle.OBSTACLES, target=vehicle.TARGET,
                              title=f"Winning set projected on (x, y): share of winning headings\n{label}"),
