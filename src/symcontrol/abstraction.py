@@ -397,22 +397,30 @@ def _model_bytes(n_cells: int, n: int, n_inputs: int) -> int:
     return n_cells * M * (2 * n + 1) + chunk_pairs * (2 * n * 4 + 6 * n * 8) + 48 * n_cells
 
 
-def check_model_size(grid: Grid, n_inputs: int) -> None:
-    """Refuse, before allocating, a model whose estimate exceeds the memory budget (:mod:`symcontrol.resources`)."""
+def check_model_size(grid: Grid, n_inputs: int, *, widened_bytes: int = 0) -> None:
+    """Refuse, before allocating, a model whose estimate exceeds the memory budget (:mod:`symcontrol.resources`).
+
+    ``widened_bytes`` > 0: the build found offsets that need integers of that size and is about
+    to copy its storage into them (held beside the rest while it is made).
+    """
     from .resources import check_memory
     from .sets import lattice_range
 
     lo, hi = grid.domain.bounding_box(grid.ndim)
+    n = grid.ndim
 
     def at(spacing: list[float]) -> float:
         cells = 1
         for d, eta in enumerate(spacing):
             k_lo, k_hi = lattice_range(lo[d], hi[d], eta)
             cells *= max(1, k_hi - k_lo + 1)
-        return _model_bytes(cells, grid.ndim, n_inputs)
+        return _model_bytes(cells, n, n_inputs) + cells * n_inputs * 2 * n * widened_bytes
 
-    check_memory(f"a model of {grid.n_cells:,} cells x {n_inputs:,} inputs", model_bytes(grid, n_inputs),
-                 spacing_name="eta", spacing=grid.eta.tolist(), estimate=at)
+    what = f"a model of {grid.n_cells:,} cells x {n_inputs:,} inputs"
+    if widened_bytes:
+        what += f" whose offsets need {widened_bytes}-byte integers"
+    nbytes = model_bytes(grid, n_inputs) + grid.n_cells * n_inputs * 2 * n * widened_bytes
+    check_memory(what, nbytes, spacing_name="eta", spacing=grid.eta.tolist(), estimate=at)
 
 
 def _check_types(**arguments) -> None:

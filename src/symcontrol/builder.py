@@ -230,7 +230,9 @@ class BuildPlan:
             n_nonfinite += int(nonfinite.sum())
             needed = _fitting_dtype(stats, post.dtype, n)
             if needed != post.dtype:
-                _check_widening(post, needed, grid)
+                from .abstraction import check_model_size
+
+                check_model_size(grid, M, widened_bytes=np.dtype(needed).itemsize)
                 log.info("widening post-box storage from %s to %s", post.dtype, needed)
                 post = post.astype(needed)
             post[begin:end] = buffer
@@ -504,26 +506,6 @@ def _margin_mode(margin: IntegrationMargin, n: int) -> tuple[int, np.ndarray, fl
     if isinstance(margin, StepDoublingMargin):
         return 2, np.zeros(n), float(margin.safety)
     return None
-
-
-def _check_widening(post: np.ndarray, dtype: np.dtype, grid: Grid) -> None:
-    """Offsets need a wider type: refuse (ModelSizeError) if the build would then exceed the budget.
-
-    The estimate before the build assumes one byte per offset (most models); the widened copy
-    is held beside the rest while it is made.
-    """
-    from .abstraction import _model_bytes
-    from .resources import check_memory
-
-    cells, inputs, n = post.shape[0], post.shape[1], grid.ndim
-    size = np.dtype(dtype).itemsize
-
-    def at(spacing: list[float]) -> float:
-        scaled = max(1, int(cells * float(np.prod([e / s for e, s in zip(grid.eta, spacing)]))))
-        return _model_bytes(scaled, n, inputs) + scaled * inputs * 2 * n * size
-
-    check_memory(f"a model of {cells:,} cells x {inputs:,} inputs whose offsets need {size}-byte integers",
-                 at(grid.eta.tolist()), spacing_name="eta", spacing=grid.eta.tolist(), estimate=at)
 
 
 def _active_states(grid: Grid, avoid_mask: np.ndarray | None) -> np.ndarray:

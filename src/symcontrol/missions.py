@@ -162,19 +162,9 @@ class MissionResult:
     x0: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name in ("winning", "value", "control", "x0"):
-            array = getattr(self, name)
-            if array is not None:
-                array = np.array(array)
-                array.setflags(write=False)
-                object.__setattr__(self, name, array)
-        truth = {}
-        for name, array in self.truth.items():
-            array = np.array(array)
-            array.setflags(write=False)
-            truth[name] = array
-        object.__setattr__(self, "truth", MappingProxyType(truth))
-        object.__setattr__(self, "statistics", MappingProxyType(dict(self.statistics)))
+        from .synthesis import freeze
+
+        freeze(self, ("winning", "value", "control", "x0"))
 
     @property
     def automaton(self) -> Automaton:

@@ -134,6 +134,10 @@ class Specification:
     def target_set(self) -> SetLike | None:
         return None
 
+    def _default_safe(self, grid: Grid) -> SetLike | None:
+        """The safe set when ``safe`` is not given: none (only the obstacles and D restrict)."""
+        return None
+
     def cells(
         self,
         grid: Grid,
@@ -151,10 +155,7 @@ class Specification:
         inner, outer = _RELATIONS[semantics]
         grow = measurement_error if semantics == Semantics.GUARANTEED else None
         safe = np.ones(grid.shape, dtype=bool) if grid.domain_mask is None else grid.domain_mask.copy()
-        safe_set = self.safe
-        if safe_set is None and self.kind == "safety":
-            # "Always stay safe" with no safe set means: always stay in the domain D, read as any set is.
-            safe_set = grid.domain
+        safe_set = self.safe if self.safe is not None else self._default_safe(grid)
         if safe_set is not None:
             safe &= grid.cell_mask(as_union(safe_set), inner, grow=grow)
         if self.obstacles is not None:
@@ -177,6 +178,10 @@ class Safety(Specification):
     """
 
     kind = "safety"
+
+    def _default_safe(self, grid: Grid) -> SetLike | None:
+        # "Always stay safe" with no safe set means: always stay in the domain D, read as any set is.
+        return grid.domain
 
 
 @dataclass(frozen=True)

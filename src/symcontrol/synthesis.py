@@ -129,13 +129,7 @@ class SynthesisResult:
     x0: np.ndarray | None = None
 
     def __post_init__(self) -> None:
-        for name in ("winning", "value", "control", "stay", "x0"):
-            array = getattr(self, name)
-            if array is not None:
-                array = np.array(array)  # a private copy, so no outside reference can change it
-                array.setflags(write=False)
-                object.__setattr__(self, name, array)
-        object.__setattr__(self, "statistics", MappingProxyType(dict(self.statistics)))
+        freeze(self, ("winning", "value", "control", "stay", "x0"))
 
     @property
     def realizable(self) -> bool:
@@ -171,6 +165,22 @@ class SynthesisResult:
         """Status, specification, semantics, statistics and message, as plain values."""
         return {"status": self.status.value, "spec": self.spec.kind, "semantics": self.cells.semantics.value,
                 **self.statistics, "message": self.message}
+
+
+def freeze(result, arrays: tuple[str, ...]) -> None:
+    """Make a frozen result a value: private read-only copies of its ``arrays`` (and of the arrays of a
+    ``truth`` mapping, when it has one), and a read-only ``statistics`` mapping."""
+    def frozen(array):
+        array = np.array(array)  # a private copy, so no outside reference can change it
+        array.setflags(write=False)
+        return array
+
+    for name in arrays:
+        if getattr(result, name) is not None:
+            object.__setattr__(result, name, frozen(getattr(result, name)))
+    if hasattr(result, "truth"):
+        object.__setattr__(result, "truth", MappingProxyType({k: frozen(v) for k, v in result.truth.items()}))
+    object.__setattr__(result, "statistics", MappingProxyType(dict(result.statistics)))
 
 
 def synthesize(
