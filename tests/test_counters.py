@@ -56,11 +56,11 @@ def test_counts_are_the_bad_cells_of_each_box(kind, shape, n_inputs):
     N, M = model.grid.n_cells, model.n_inputs
     bad = (rng.random(N) < 0.3).astype(np.uint8)
     states = np.flatnonzero(rng.random(N) < 0.7).astype(np.int64)
-    sat, sat_strides = fp.sat_serial(bad, strides, np.zeros_like(grid_shape), grid_shape, 256)
+    sat, sat_strides = fp.sat_serial(bad, strides, np.zeros_like(grid_shape), grid_shape, np.zeros_like(grid_shape), 256)
     counters = np.zeros(N * M, dtype=np.uint16)
     n_good = np.zeros(N, dtype=np.uint8)
     first = np.empty(states.size, dtype=np.int32)
-    ct.count_bad(0, states.size, states, model.post, strides, sat, sat_strides, 1000, counters, n_good, first)
+    ct.count_bad(0, states.size, states, model.post, strides, np.zeros_like(strides), sat, sat_strides, 1000, counters, n_good, first)
     succ = bf.explicit(model)
     for q, s in enumerate(states):
         pairs = [j for j in range(M) if (s, j) in succ]
@@ -69,7 +69,7 @@ def test_counts_are_the_bad_cells_of_each_box(kind, shape, n_inputs):
         good = [j for j in pairs if bad_cells[j] == 0]
         assert n_good[s] == len(good) and first[q] == (good[0] if good else -1)
     clipped = np.zeros(N * M, dtype=np.uint8)
-    ct.count_bad(0, states.size, states, model.post, strides, sat, sat_strides, 1, clipped, n_good, first)
+    ct.count_bad(0, states.size, states, model.post, strides, np.zeros_like(strides), sat, sat_strides, 1, clipped, n_good, first)
     assert all(clipped[s * M + j] == min(counters[s * M + j], 1) for s in states for j in range(M) if (s, j) in succ)
 
 

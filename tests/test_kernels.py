@@ -24,7 +24,7 @@ def test_region_sat_counts_boxes(shape):
     bad = (rng.random(int(np.prod(shape))) < 0.3).astype(np.uint8)
     origin = np.maximum(shape // 4, 0)
     ext = shape - origin
-    sat, sat_strides = fp.sat_serial(bad, strides_of(shape), origin, ext, 256)
+    sat, sat_strides = fp.sat_serial(bad, strides_of(shape), origin, ext, np.zeros_like(ext), 256)
     dense = bad.reshape(shape)
     for _ in range(40):
         lo = np.array([rng.integers(0, e) for e in ext])
@@ -37,7 +37,7 @@ def test_whole_grid_sat_matches_cumulative_sums():
     rng = np.random.default_rng(0)
     shape = np.array([6, 5, 7], dtype=np.int64)
     mask = (rng.random(int(np.prod(shape))) < 0.5).astype(np.uint8)
-    sat, _ = fp.sat_serial(mask, strides_of(shape), np.zeros(3, dtype=np.int64), shape, 256)
+    sat, _ = fp.sat_serial(mask, strides_of(shape), np.zeros(3, dtype=np.int64), shape, np.zeros(3, dtype=np.int64), 256)
     expected = np.zeros(tuple(shape + 1), dtype=np.int64)
     expected[1:, 1:, 1:] = mask.reshape(shape).cumsum(0).cumsum(1).cumsum(2)
     assert np.array_equal(sat.reshape(tuple(shape + 1)), expected)
@@ -54,8 +54,8 @@ def test_candidates_are_the_exact_dilation(reach):
     flag = (rng.random(n_cells) < 0.7).astype(np.uint8)
     lo = np.full(3, reach[0], dtype=np.int64)
     hi = np.full(3, reach[1], dtype=np.int64)
-    origin, ext = fp.region_bounds(frontier, strides, shape, np.minimum(-hi, 0), np.maximum(-lo, 0))
-    got = fp.candidates_serial(frontier, strides, origin, ext, lo, hi, flag, 256)
+    origin, ext = fp.region_bounds(frontier, strides, shape, np.minimum(-hi, 0), np.maximum(-lo, 0), np.zeros_like(lo), False)
+    got = fp.candidates_serial(frontier, strides, origin, ext, lo, hi, np.zeros_like(lo), flag, 256)
     fronts = {tuple(np.unravel_index(f, tuple(shape))) for f in frontier}
     expected = []
     for s in range(n_cells):
@@ -66,26 +66,30 @@ def test_candidates_are_the_exact_dilation(reach):
     assert got.tolist() == expected
 
 
-def test_threaded_and_single_thread_candidates_agree():
-    """The threaded sweeps give the same candidates and tables as the fused single-thread kernels."""
+@pytest.mark.parametrize("period", [(0, 0, 0), (0, 70, 0), (60, 0, 40)])
+def test_threaded_and_single_thread_candidates_agree(period):
+    """The threaded sweeps give the same candidates and tables as the fused single-thread kernels
+    (periodic axes included)."""
 
     rng = np.random.default_rng(5)
     shape = np.array([60, 70, 40], dtype=np.int64)
     n_cells = int(np.prod(shape))
     solver = _Solver.__new__(_Solver)
     solver.strides, solver.grid_shape, solver.n = strides_of(shape), shape, 3
+    solver.period = np.array(period, dtype=np.int64)
     solver.reach_lo = np.array([-3, -2, -4], dtype=np.int64)
     solver.reach_hi = np.array([2, 3, 1], dtype=np.int64)
     frontier = np.sort(rng.choice(n_cells, size=3000, replace=False)).astype(np.int64)
     flag = (rng.random(n_cells) < 0.8).astype(np.uint8)
     big = solver._candidates(frontier, flag)          # 168,000 cells: above the threshold, threaded
     origin, ext = fp.region_bounds(frontier, solver.strides, shape, np.minimum(-solver.reach_hi, 0),
-                                   np.maximum(-solver.reach_lo, 0))
-    small = fp.candidates_serial(frontier, solver.strides, origin, ext, solver.reach_lo, solver.reach_hi, flag, 256)
+                                   np.maximum(-solver.reach_lo, 0), solver.period, False)
+    small = fp.candidates_serial(frontier, solver.strides, origin, ext, solver.reach_lo, solver.reach_hi,
+                                 solver.period, flag, 256)
     assert np.array_equal(big, small)
     bad = (rng.random(n_cells) < 0.2).astype(np.uint8)
     sat_threaded, strides_t = solver._sat(bad, origin, ext)
-    sat_single, strides_s = fp.sat_serial(bad, solver.strides, origin, ext, 256)
+    sat_single, strides_s = fp.sat_serial(bad, solver.strides, origin, ext, solver.period, 256)
     assert np.array_equal(sat_threaded, sat_single) and np.array_equal(strides_t, strides_s)
 
 

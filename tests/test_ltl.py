@@ -52,6 +52,9 @@ FORMULAS = [
     "!F (A & B)",
     "F (A & F (B & F (C & F A)))",
     "G (A -> X !A) & F C",
+    "!X A",                        # weak next: holds at the last position
+    "G (A -> !X !B)",
+    "F (A & !X !B)",
 ]
 
 

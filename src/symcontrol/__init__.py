@@ -23,6 +23,7 @@ _EXPORTS = {
     "audit": "auditing",
     "AuditReport": "auditing",
     "ltlf_automaton": "ltl",
+    "ltl_buchi_automaton": "ltl",
     "MissionResult": "missions",
     "patrol": "automata",
     "recurrence": "automata",
@@ -93,7 +94,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from .solvers import SynthesisKernel
     from .automata import Acceptance, Automaton, patrol, recurrence, sequence
     from .auditing import AuditReport, audit
-    from .ltl import ltlf_automaton
+    from .ltl import ltl_buchi_automaton, ltlf_automaton
     from .missions import Mission, MissionResult
     from .regions import Inequality, Intersection
     from .resources import memory_budget, set_memory_budget

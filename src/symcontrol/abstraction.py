@@ -179,7 +179,9 @@ class SymbolicModel:
         return self.post[:, :, 0, 0] <= self.post[:, :, 1, 0]
 
     def post_box(self, state: int, input_index: int) -> tuple[np.ndarray, np.ndarray] | None:
-        """Lower and upper multi-index of the successor box, or ``None`` if disabled."""
+        """Lower and upper multi-index of the successor box, or ``None`` if disabled. Along a
+        periodic dimension the indices may lie outside ``0 .. shape[d] - 1``: they are read
+        modulo ``shape[d]`` (the box spans at most one turn)."""
         box = self.post[state, input_index].astype(np.int64)
         if box[0, 0] > box[1, 0]:
             return None
@@ -193,6 +195,7 @@ class SymbolicModel:
             return np.empty(0, dtype=np.int64)
         lo, hi = box
         axes = [np.arange(a, b + 1) for a, b in zip(lo, hi)]
+        axes = [axis % self.grid.shape[d] if self.grid.period_cells[d] else axis for d, axis in enumerate(axes)]
         mesh = np.meshgrid(*axes, indexing="ij")
         return self.grid.flat_index(np.stack([m.ravel() for m in mesh], axis=1))
 
@@ -225,16 +228,25 @@ class SymbolicModel:
         """A model from explicit successor boxes (absolute multi-indices, shape ``(n_cells, M, n)``).
 
         Useful for any user-made over-approximation (Remark 4.3) and for tests; ``tau`` is
-        the sampling time the boxes stand for (needed to simulate a controller).
+        the sampling time the boxes stand for (needed to simulate a controller). Along a
+        periodic dimension of ``grid`` a box may cross the seam (indices read modulo the
+        turn); one a turn wide or more is the whole turn.
         """
-        lower = np.asarray(lower, dtype=np.int64)
-        upper = np.asarray(upper, dtype=np.int64)
+        lower = np.asarray(lower, dtype=np.int64).copy()
+        upper = np.asarray(upper, dtype=np.int64).copy()
         n_cells, M = grid.n_cells, np.atleast_2d(inputs).shape[0]
         multi = grid.multi_index(np.arange(n_cells))[:, None, :]
         if enabled is None:
             enabled = np.ones((n_cells, M), dtype=bool)
         enabled = enabled & np.all(lower <= upper, axis=2)
-        enabled &= np.all((lower >= 0) & (upper < np.asarray(grid.shape)), axis=2)
+        inside = (lower >= 0) & (upper < np.asarray(grid.shape))
+        for d in grid.periodic:
+            turn = grid.shape[d]
+            whole = upper[..., d] - lower[..., d] + 1 >= turn
+            lower[..., d] = np.where(whole, multi[..., d], lower[..., d])
+            upper[..., d] = np.where(whole, multi[..., d] + turn - 1, upper[..., d])
+            inside[..., d] = True
+        enabled &= np.all(inside, axis=2)
         post = np.zeros((n_cells, M, 2, grid.ndim), dtype=np.int32)
         post[:, :, 0, :] = lower - multi
         post[:, :, 1, :] = upper - multi
@@ -259,6 +271,7 @@ class SymbolicModel:
         integration_margin: IntegrationMargin | None = None,
         avoid: SetLike | None = None,
         avoid_relation: CellRelation = "touching",
+        periodic: Sequence[int] = (),
         progress: Progress | None = None,
         nonfinite: NonFinite = "error",
     ) -> "SymbolicModel":
@@ -271,6 +284,9 @@ class SymbolicModel:
             Optional set (or a specification, whose obstacles are taken) whose cells get
             no outgoing transitions and are never integrated (``avoid_relation`` picks
             which cells: ``touching`` by default, as for guaranteed obstacles).
+        periodic
+            Dimensions that are angles: D's extent there is one turn, read modulo its
+            length (see :class:`~symcontrol.grid.Grid`); ``f`` is checked to be periodic.
         nonfinite
             ``"error"`` (default): a pair whose nominal successor is not finite (``f``
             undefined there, or a solution escaping within tau) raises
@@ -294,7 +310,7 @@ class SymbolicModel:
         if U is None:
             raise InvalidSetError("the paper's construction needs the input set U (input_set=...)")
         quantization.validate(domain=domain, input_set=U)
-        grid = Grid(domain, quantization.eta)
+        grid = Grid(domain, quantization.eta, periodic=periodic)
         inputs = lattice_points(U, quantization.mu, ndim=system.input_dim)
         check_model_size(grid, len(inputs))
         sampled = system.sampled(quantization.tau, integrator=integrator)
@@ -320,6 +336,7 @@ class SymbolicModel:
         integrator: Integrator | None = None,
         avoid=None,
         avoid_relation: CellRelation | None = None,
+        periodic: Sequence[int] = (),
         progress: Progress | None = None,
         nonfinite: NonFinite = "error",
     ) -> "SymbolicModel":
@@ -341,6 +358,10 @@ class SymbolicModel:
         avoid
             A set, or a specification whose obstacles are taken: those cells get no
             transitions and are never integrated.
+        periodic
+            Dimensions that are angles (the vehicle's heading): D's extent there is one
+            turn, ``eta`` is refined to divide it, post boxes wrap around (see
+            :class:`~symcontrol.grid.Grid`); ``f`` is checked to be periodic.
         nonfinite
             ``"error"`` (default): a pair whose nominal successor is not finite (``f``
             undefined there, or a solution escaping within tau) raises
@@ -364,7 +385,7 @@ class SymbolicModel:
         if scots and integrator is not None:
             raise InvalidSetError("the SCOTS profile integrates with RK4: set ScotsProfile(substeps=...) instead "
                                   f"of integrator={integrator!r}")
-        grid = Grid(domain, eta, scots_rounding=scots)
+        grid = Grid(domain, eta, scots_rounding=scots, periodic=periodic)
         check_model_size(grid, len(np.atleast_2d(np.asarray(inputs))))
         sampled = system.sampled(tau, integrator=RK4(profile.substeps) if scots else integrator)
         construction = GrowthBoundConstruction(growth_bound, Cover.SCOTS if scots else Cover.EXACT,

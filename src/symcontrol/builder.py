@@ -175,6 +175,7 @@ class BuildPlan:
         self.first = np.ascontiguousarray(grid.first, dtype=float)
         self.eta = np.ascontiguousarray(grid.eta, dtype=float)
         self.shape = np.asarray(grid.shape, dtype=np.int64)
+        self.period = np.ascontiguousarray(grid.period_cells, dtype=np.int64)
         self.compiled = _CompiledDynamics.prepare(sampled, inputs, covering, margin)
         self.reduced = None
         if self.compiled is None and sampled.system.translation_invariant:
@@ -200,6 +201,7 @@ class BuildPlan:
         bad_rows = np.flatnonzero(~np.all(np.isfinite(inputs), axis=1))
         if bad_rows.size:
             raise InvalidSetError(f"inputs must be finite; row {int(bad_rows[0])} is {inputs[bad_rows[0]].tolist()}")
+        _check_periodic(system, grid, inputs)
         covering = construction.covering(grid, inputs, sampled.tau)
         margin = construction.margin_for(sampled)
         return cls(sampled, grid, inputs, covering, margin, _active_states(grid, avoid_mask), nonfinite)
@@ -272,8 +274,8 @@ class BuildPlan:
             _posts.compute_post_boxes, end - begin,
             multi, rep_row, self.active_u8[begin:end], final, inc, _invariant_positions(self.sampled, n),
             radius, margin, 0 if margin.shape[0] == 1 else 1,
-            self.first, self.eta, self.shape, cov.rule, cov.z, self.domain_sat, self.domain_sat_strides,
-            out, stats, min_items=256,
+            self.first, self.eta, self.shape, self.period, cov.rule, cov.z, self.domain_sat,
+            self.domain_sat_strides, out, stats, min_items=256,
         )
         return stats, nonfinite
 
@@ -445,7 +447,7 @@ class _CompiledDynamics:
         run_split(
             self.module.posts, multi.shape[0],
             multi, active, self.groups, self.constants, plan.inputs, plan.first, plan.eta, plan.shape,
-            plan.sampled.tau, self.h, self.substeps, self.margin_mode, self.margin_value, self.safety,
+            plan.period, plan.sampled.tau, self.h, self.substeps, self.margin_mode, self.margin_value, self.safety,
             radius, rows, cov.r0, pad, cov.rule, cov.z, plan.domain_sat, plan.domain_sat_strides, out, stats,
             bad_radius, nonfinite, nonfinite_xi, min_items=64, balance=8,
         )
@@ -480,6 +482,37 @@ def _trace_inputs(system, inputs: np.ndarray):
     for j, r in enumerate(rows):
         constants[j, : len(r)] = r
     return representatives, groups, constants
+
+
+#: Relative difference between ``f(x, u)`` and ``f(x + P e_d, u)`` above which a dimension
+#: declared periodic is refused (the check runs on sampled states and inputs).
+PERIODIC_TOLERANCE = 1e-9
+
+
+def _check_periodic(system, grid: Grid, inputs: np.ndarray, samples: int = 256) -> None:
+    """Refuse a periodic dimension along which ``f`` is not periodic: a model read modulo the
+    period would then not over-approximate the system. Checked on sampled grid points and inputs
+    (a necessary condition, cheap; the user's declaration is what the guarantee rests on)."""
+    if not grid.periodic:
+        return
+    rng = np.random.default_rng(0)
+    states = grid.point(rng.integers(0, grid.n_cells, size=samples))
+    states += (rng.random(states.shape) - 0.5) * grid.eta
+    u = inputs[rng.integers(0, inputs.shape[0], size=samples)]
+    base = np.asarray(system.rhs(states, u), dtype=float)
+    for d in grid.periodic:
+        for turns in (1.0, -1.0):
+            moved = states.copy()
+            moved[:, d] += turns * grid.period[d]
+            other = np.asarray(system.rhs(moved, u), dtype=float)
+            scale = 1.0 + np.maximum(np.abs(base), np.abs(other))
+            bad = np.flatnonzero(np.any(~(np.abs(other - base) <= PERIODIC_TOLERANCE * scale), axis=1))
+            if bad.size:
+                k = int(bad[0])
+                raise DynamicsError(
+                    f"dimension {d} is declared periodic with period {grid.period[d]:.17g}, but f is not periodic "
+                    f"along it: f(x, u) = {base[k].tolist()} at x = {states[k].tolist()}, u = {u[k].tolist()}, and "
+                    f"{other[k].tolist()} at x {'+' if turns > 0 else '-'} {grid.period[d]:.17g} e_{d}")
 
 
 def _rhs_at(system, x: np.ndarray, u: np.ndarray) -> str:
@@ -524,7 +557,8 @@ def _outside_domain_table(grid: Grid) -> tuple[np.ndarray, np.ndarray]:
 
     outside = (~grid.domain_mask).astype(np.uint8).reshape(-1)
     shape = np.asarray(grid.shape, dtype=np.int64)
-    return _fp.sat_serial(outside, np.asarray(grid.strides, dtype=np.int64), np.zeros_like(shape), shape, 256)
+    return _fp.sat_serial(outside, np.asarray(grid.strides, dtype=np.int64), np.zeros_like(shape), shape,
+                          np.zeros_like(shape), 256)
 
 
 class _Tally:

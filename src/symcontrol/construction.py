@@ -233,10 +233,14 @@ Construction = PaperConstruction | GrowthBoundConstruction
 
 def grid_point_rounding(grid: Grid) -> np.ndarray:
     """A bound, per dimension, on ``|(first + i eta) - k eta|``: the stored grid point against the
-    lattice point it rounds (three roundings, each at most half an ulp of the largest magnitude)."""
+    lattice point it rounds (three roundings, each at most half an ulp of the largest magnitude),
+    plus, in a periodic dimension, the seam ``|P - n eta|`` (a state there may lie that far beyond
+    the cell it is assigned, see :meth:`~symcontrol.grid.Grid.containing_cells`; a post box's
+    index read a turn away stands for a cell shifted by ``n eta``, not ``P``, a difference far
+    below the cover's guard)."""
     extent = np.maximum(np.maximum(np.abs(grid.first), np.abs(grid.last)),
                         (np.asarray(grid.shape) - 1) * grid.eta)
-    return extent * 2.0**-49
+    return extent * 2.0**-49 + 2.0 * grid.seam
 
 
 def covering(construction: Construction, grid: Grid, inputs: np.ndarray, sampled: SampledSystem) -> Covering:

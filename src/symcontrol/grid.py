@@ -17,6 +17,12 @@ turned into cells with the relations offered here:
 
 Flat indices are C-ordered over :attr:`Grid.shape` (last dimension fastest).
 
+A dimension can be *periodic* (an angle): the domain's extent ``[a, a + P]`` there is one
+turn of period ``P``, the grid has ``n = ceil(P / eta)`` points ``k eta'`` with the spacing
+refined to ``eta' = P / n`` (never coarser than asked) so that the cells tile the circle,
+and indices wrap modulo ``n`` (:attr:`Grid.period_cells`). States, sets and post boxes are
+read modulo ``P``; see :meth:`Grid.containing_cells` for the exact rule at the seam.
+
 Examples
 --------
 >>> from symcontrol import Box, Grid
@@ -31,7 +37,9 @@ Examples
 
 from __future__ import annotations
 
+import itertools
 import math
+import operator
 from fractions import Fraction
 from typing import Literal, Sequence
 
@@ -80,6 +88,7 @@ class Grid:
         eta: float | Sequence[float],
         *,
         scots_rounding: bool = False,
+        periodic: Sequence[int] = (),
     ) -> None:
         union = as_union(domain)
         ndim = max(max(b.constrained_dims) for b in union) + 1
@@ -95,10 +104,22 @@ class Grid:
         if np.any(~np.isfinite(eta_arr)) or np.any(eta_arr <= 0):
             raise InvalidSetError(f"the state quantization eta must be positive, got {eta_arr.tolist()}")
         lo, hi = union.bounding_box(ndim)
+        self._periodic = _periodic_dims(periodic, ndim, union, lo, hi, scots_rounding)
+        self._period = np.zeros(ndim)
+        self._period_cells = np.zeros(ndim, dtype=np.int64)
+        for d in self._periodic:
+            self._period[d] = hi[d] - lo[d]
+            cells = math.ceil(self._period[d] / eta_arr[d] - LATTICE_TOL)
+            self._period_cells[d] = cells
+            eta_arr[d] = self._period[d] / cells
         first_index = np.empty(ndim, dtype=np.int64)
         last_index = np.empty(ndim, dtype=np.int64)
         for d in range(ndim):
-            if scots_rounding:
+            if d in self._periodic:
+                # one turn [a, a + P): its n lattice points k eta (k eta = a + P is the first again)
+                first_index[d] = math.ceil(lo[d] / eta_arr[d] - LATTICE_TOL)
+                last_index[d] = first_index[d] + self._period_cells[d] - 1
+            elif scots_rounding:
                 first_index[d], last_index[d] = _scots_range(lo[d], hi[d], eta_arr[d])
             else:
                 first_index[d], last_index[d] = lattice_range(lo[d], hi[d], eta_arr[d])
@@ -131,6 +152,14 @@ class Grid:
                 f"(eta >= {FLOAT_RESOLUTION:.3g} x |coordinate|), or motions within a cell are lost to rounding; "
                 "shift the coordinates closer to 0 or use a coarser eta"
             )
+        self._seam = np.zeros(ndim)
+        for d in self._periodic:
+            # P - n eta in exact arithmetic: the gap (> 0) or overlap (< 0) of the cells at the seam,
+            # a few ulps; containing_cells and the construction's grid-point rounding account for it.
+            seam = Fraction(float(hi[d])) - Fraction(float(lo[d])) - self._period_cells[d] * Fraction(eta_arr[d])
+            self._seam[d] = abs(float(seam))
+        self._period.setflags(write=False)
+        self._period_cells.setflags(write=False)
         if math.prod(self._shape) >= 2**62:
             raise ModelSizeError(f"grid of shape {self._shape} has too many points to index")
         self._domain_mask: np.ndarray | None = None
@@ -205,6 +234,39 @@ class Grid:
     def scots_rounding(self) -> bool:
         return self._scots_rounding
 
+    @property
+    def periodic(self) -> tuple[int, ...]:
+        """The periodic dimensions (sorted)."""
+        return self._periodic
+
+    @property
+    def period(self) -> np.ndarray:
+        """Period ``P`` per dimension (0 where the dimension is not periodic)."""
+        return self._period
+
+    @property
+    def period_cells(self) -> np.ndarray:
+        """Cells per turn (``shape[d]``) where dimension ``d`` is periodic, else 0: what kernels wrap by."""
+        return self._period_cells
+
+    @property
+    def seam(self) -> np.ndarray:
+        """``|P - n eta|`` per periodic dimension (0 elsewhere): how far apart, at most, the last
+        cell's upper face and the first cell's lower face lie after one turn (a few ulps)."""
+        return self._seam
+
+    def wrap(self, x: np.ndarray) -> np.ndarray:
+        """States with their periodic coordinates reduced into ``[a, a + P)`` (the domain's turn),
+        in floating point: for reading and drawing. The controller reduces exactly
+        (:meth:`containing_cells`)."""
+        out = np.array(x, dtype=float, copy=True)
+        if not self._periodic:
+            return out
+        lo, _ = self._domain.bounding_box(self.ndim)
+        for d in self._periodic:
+            out[..., d] = lo[d] + np.mod(out[..., d] - lo[d], self._period[d])
+        return out
+
     def axis(self, dim: int) -> np.ndarray:
         """Coordinates of the grid points along one dimension."""
         return self._first[dim] + np.arange(self._shape[dim]) * self._eta[dim]
@@ -269,6 +331,8 @@ class Grid:
 
     def _containing_axis(self, d: int, x: float) -> np.ndarray:
         """Grid indices along ``d`` whose closed cells contain ``x`` exactly (at most two)."""
+        if d in self._periodic:
+            return self._containing_periodic(d, x)
         eta = self._eta[d]
         t = x / eta - self._first_index[d]  # approximate index; the exact test below decides
         if not abs(t) < 2.0**62:  # far outside the grid (or beyond float range)
@@ -278,6 +342,30 @@ class Grid:
             if 0 <= i < self._shape[d] and _in_lattice_cell(x, int(self._first_index[d]) + i, eta):
                 found.append(i)
         return np.asarray(found, dtype=np.int64)
+
+    def _containing_periodic(self, d: int, x: float) -> np.ndarray:
+        """:meth:`_containing_axis` on a turn: the cells holding ``x - m P`` for some integer ``m``,
+        in exact arithmetic. The cells' span ``n eta`` misses ``P`` by :attr:`seam` (a few ulps):
+        a point in that sliver lies in neither neighbouring cell, and gets both (the cells'
+        radius in every construction includes the seam, see
+        :func:`~symcontrol.construction.grid_point_rounding`)."""
+        n = int(self._period_cells[d])
+        k0 = int(self._first_index[d])
+        eta = Fraction(float(self._eta[d]))
+        lo, hi = self._domain.bounding_box(self.ndim)
+        period = Fraction(float(hi[d])) - Fraction(float(lo[d]))
+        lower_face = (k0 - Fraction(1, 2)) * eta
+        turns = math.floor((Fraction(x) - lower_face) / period)
+        found = set()
+        for m in (turns - 1, turns, turns + 1):
+            scaled = 2 * (Fraction(x) - m * period) / eta - 2 * k0   # 2 (position / eta - k0)
+            base = math.floor(scaled / 2)
+            for i in (base - 1, base, base + 1):
+                if 0 <= i < n and 2 * i - 1 <= scaled <= 2 * i + 1:
+                    found.add(i)
+        if not found:  # in the seam's sliver: between the last cell and the first
+            found = {0, n - 1}
+        return np.asarray(sorted(found), dtype=np.int64)
 
     # -- sets to cells -------------------------------------------------------------------
     def cell_mask(self, region: SetLike, relation: CellRelation, *, grow: Sequence[float] | None = None) -> np.ndarray:
@@ -317,6 +405,27 @@ class Grid:
         return mask.reshape(self._shape)
 
     def _axis_mask(self, d: int, lo: float, hi: float, relation: CellRelation, half: float) -> np.ndarray:
+        if d in self._periodic:
+            return self._periodic_axis_mask(d, lo, hi, relation, half)
+        return self._line_axis_mask(d, lo, hi, relation, half)
+
+    def _periodic_axis_mask(self, d: int, lo: float, hi: float, relation: CellRelation, half: float) -> np.ndarray:
+        """:meth:`_line_axis_mask` on a turn: the set ``[lo, hi]`` read modulo ``P`` (its copies
+        shifted by whole turns); a set at least a turn wide holds every cell."""
+        period = self._period[d]
+        if hi - lo >= period * (1 - LATTICE_TOL):
+            return np.ones(self._shape[d], dtype=bool)
+        axis = self.axis(d)
+        reach = half * self._eta[d]
+        # the turns m for which [lo - m P, hi - m P] can meet a cell
+        first_turn = math.floor((lo - axis[-1] - reach) / period)
+        last_turn = math.ceil((hi - axis[0] + reach) / period)
+        mask = np.zeros(self._shape[d], dtype=bool)
+        for m in range(first_turn, last_turn + 1):
+            mask |= self._line_axis_mask(d, lo - m * period, hi - m * period, relation, half)
+        return mask
+
+    def _line_axis_mask(self, d: int, lo: float, hi: float, relation: CellRelation, half: float) -> np.ndarray:
         if relation in ("scots-inside", "scots-touching"):
             # SCOTS v0.2 examples compare floating coordinates directly.
             x = self.axis(d)
@@ -359,10 +468,53 @@ class Grid:
                 edges = np.array(sorted(cuts))
                 pieces.append((edges[:-1] + edges[1:]) / 2.0)
             mids = np.stack([m.ravel() for m in np.meshgrid(*pieces, indexing="ij")], axis=1)
-            flat_mask[flat] = bool(union.contains(mids * self._eta).all())
+            flat_mask[flat] = bool(self._contains_modulo(union, mids * self._eta).all())
+
+    def _contains_modulo(self, union: BoxUnion, points: np.ndarray) -> np.ndarray:
+        """``union.contains`` with periodic coordinates read modulo their period (shifts by one
+        turn either way: the points lie within a cell of the turn)."""
+        inside = np.zeros(points.shape[0], dtype=bool)
+        for shift in itertools.product((0.0, -1.0, 1.0), repeat=len(self._periodic)):
+            moved = points.copy()
+            for d, turns in zip(self._periodic, shift):
+                moved[:, d] += turns * self._period[d]
+            inside |= union.contains(moved)
+        return inside
 
     def __repr__(self) -> str:
-        return f"Grid(shape={self._shape}, eta={self._eta.tolist()}, first={self._first.tolist()})"
+        periodic = f", periodic={self._periodic}" if self._periodic else ""
+        return f"Grid(shape={self._shape}, eta={self._eta.tolist()}, first={self._first.tolist()}{periodic})"
+
+
+def _periodic_dims(periodic, ndim: int, union: BoxUnion, lo: np.ndarray, hi: np.ndarray,
+                   scots_rounding: bool) -> tuple[int, ...]:
+    """The periodic dimensions, checked: distinct indices of the state, each spanned by every box
+    of D (one turn ``[a, a + P]``, the same in every box)."""
+    if isinstance(periodic, (int, np.integer)) and not isinstance(periodic, bool):
+        periodic = (periodic,)
+    try:
+        dims = [operator.index(d) for d in periodic]
+    except TypeError:
+        raise InvalidSetError(f"periodic must be a sequence of dimension indices, got {show(periodic)}") from None
+    for d in dims:
+        if not 0 <= d < ndim:
+            raise InvalidSetError(f"periodic dimension {d} is not a dimension of the {ndim}-dimensional state")
+    if len(set(dims)) != len(dims):
+        raise InvalidSetError(f"periodic dimensions must be distinct, got {list(dims)}")
+    if dims and scots_rounding:
+        raise InvalidSetError("SCOTS v0.2 has no periodic dimensions: use the exact cover (profile=None) "
+                              f"with periodic={list(dims)}")
+    for d in dims:
+        for b in union:
+            b_lo, b_hi = b.bounds_in(ndim)
+            if b_lo[d] != lo[d] or b_hi[d] != hi[d]:
+                raise InvalidSetError(
+                    f"periodic dimension {d}: every box of D must span the same turn [{lo[d]}, {hi[d]}], "
+                    f"{b!r} spans [{b_lo[d]}, {b_hi[d]}]")
+        if not hi[d] > lo[d]:
+            raise InvalidSetError(f"periodic dimension {d}: the domain's extent [{lo[d]}, {hi[d]}] must be one "
+                                  "turn of positive length (its period)")
+    return tuple(sorted(dims))
 
 
 def _scots_range(lower: float, upper: float, eta: float) -> tuple[int, int]:

@@ -187,7 +187,9 @@ class MissionResult:
     def _read(self, state: int, cell: int, x: np.ndarray) -> int:
         """The automaton's move from ``state`` on the labels of the concrete state ``x`` in ``cell``:
         a cell inside (outside) a region reads the label true (false), as the abstraction did; a cell
-        across the boundary reads the label of ``x`` itself."""
+        across the boundary reads the label of ``x`` itself (periodic coordinates in their turn)."""
+        if self.model.grid.periodic:
+            x = self.model.grid.wrap(x)
         present = []
         for name, truth in self.truth.items():
             t = int(truth[cell])

@@ -92,20 +92,35 @@ class Inequality:
             raise SpecificationError(
                 f"Inequality {self.description!r} is over {self.state_dim} dimensions, the grid has {grid.ndim}")
         half = grid.eta / 2 + (0.0 if grow is None else np.asarray(grow, dtype=float))
+        turn_lo, _ = grid.domain.bounding_box(grid.ndim)
         out = np.empty(grid.n_cells, dtype=np.int8)
         for begin in range(0, grid.n_cells, _CHUNK):
             flat = np.arange(begin, min(grid.n_cells, begin + _CHUNK))
             centres = grid.point(flat)
-            # the closed cell, rounded outward so the enclosure covers the exact cell
-            lower = np.nextafter(centres - half, -np.inf)
-            upper = np.nextafter(centres + half, np.inf)
-            values = evaluate(self._trace, lower, upper)
-            lo, hi = values.lower[:, 0], values.upper[:, 0]
-            truth = np.full(flat.size, UNKNOWN, dtype=np.int8)
-            truth[hi <= 0.0] = 1
-            truth[lo > 0.0] = 0
+            truth = self._box_truth(evaluate, centres - half, centres + half)
+            # A periodic coordinate is read in its turn [a, a + P): a cell across the seam holds
+            # points of both ends, so it is also read a turn away, and decided only where both agree.
+            for d in grid.periodic:
+                for shift, crosses in ((grid.period[d], centres[:, d] - half[d] < turn_lo[d]),
+                                       (-grid.period[d], centres[:, d] + half[d] > turn_lo[d] + grid.period[d])):
+                    rows = np.flatnonzero(crosses)
+                    if rows.size:
+                        moved = centres[rows].copy()
+                        moved[:, d] += shift
+                        other = self._box_truth(evaluate, moved - half, moved + half)
+                        truth[rows] = np.where(other == truth[rows], truth[rows], UNKNOWN)
             out[flat] = truth
         return out
+
+    def _box_truth(self, evaluate, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
+        """1 / 0 / UNKNOWN per box: ``g <= 0`` on all of it, on none of it, or not decided."""
+        # the closed box, rounded outward so the enclosure covers the exact cell
+        values = evaluate(self._trace, np.nextafter(lower, -np.inf), np.nextafter(upper, np.inf))
+        lo, hi = values.lower[:, 0], values.upper[:, 0]
+        truth = np.full(lower.shape[0], UNKNOWN, dtype=np.int8)
+        truth[hi <= 0.0] = 1
+        truth[lo > 0.0] = 0
+        return truth
 
 
 @dataclass(frozen=True)

@@ -301,6 +301,9 @@ def simulate(
     target_union = None if target is None else _target(target, system.state_dim)
     integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
     _check_system(system, controller, integ, tau)
+    grid = controller.model.grid
+    if grid.periodic:
+        x = grid.wrap(x)
     if hasattr(controller, "reset"):  # a controller with memory (automaton state, previous input) starts afresh
         controller.reset()
     times, states, inputs, abstract, values, segments = [0.0], [x.copy()], [], [], [], []
@@ -337,7 +340,9 @@ def simulate(
         segments.append(segment)
         dense_t.append((k + fractions) * tau)
         dense_x.append(np.vstack([segment(fractions[:-1] * tau), segment.end[None, :]]))
-        x = segment.end
+        # A periodic coordinate (an angle) is kept in its turn [a, a + P): the states, their sets
+        # and pictures read it there. f is periodic in it, so this changes the run by an ulp.
+        x = grid.wrap(segment.end) if grid.periodic else segment.end
         inputs.append(u)
         k += 1
         times.append(k * tau)

@@ -97,6 +97,9 @@ class _Solver:
         self.N = model.grid.n_cells
         self.reach_lo = model.reach_lower
         self.reach_hi = model.reach_upper
+        self.period = np.ascontiguousarray(model.grid.period_cells, dtype=np.int64)
+        #: The extent of a summed-area table over the whole grid (two turns on a periodic axis).
+        self.table_shape = np.where(self.period > 0, 2 * self.period - 1, self.grid_shape)
         self.progress = progress
         self.iterations = 0
         self.rounds = 0
@@ -109,17 +112,18 @@ class _Solver:
         """Flagged states whose post boxes can reach a frontier cell."""
         # The region must hold the candidates and the frontier itself (offsets need not contain 0).
         origin, ext = _fp.region_bounds(frontier, self.strides, self.grid_shape,
-                                        np.minimum(-self.reach_hi, 0), np.maximum(-self.reach_lo, 0))
+                                        np.minimum(-self.reach_hi, 0), np.maximum(-self.reach_lo, 0),
+                                        self.period, False)
         cells = math.prod(int(v) for v in ext)
         self.work += cells
         if cells < _PARALLEL_CELLS:
             return _fp.candidates_serial(frontier, self.strides, origin, ext, self.reach_lo, self.reach_hi,
-                                         flag, _CHUNK)
+                                         self.period, flag, _CHUNK)
         mark = _fp.mark_frontier(frontier, self.strides, origin, ext)
         for axis in range(self.n):
             outer, length, inner = _split_shape(ext, axis)
             run_split(_fp.dilate_axis, outer * -(-inner // _CHUNK), mark, outer, length, inner, _CHUNK,
-                      self.reach_lo[axis], self.reach_hi[axis], min_items=1)
+                      self.reach_lo[axis], self.reach_hi[axis], bool(self.period[axis] > 0), min_items=1)
         return _fp.collect_marked(mark, self.strides, origin, ext, flag)
 
     def _sat(self, bad: np.ndarray, origin: np.ndarray, ext: np.ndarray):
@@ -127,11 +131,11 @@ class _Solver:
         padded = ext + 1
         cells = math.prod(int(v) for v in padded)
         if cells < _PARALLEL_CELLS:
-            return _fp.sat_serial(bad, self.strides, origin, ext, _CHUNK)
+            return _fp.sat_serial(bad, self.strides, origin, ext, self.period, _CHUNK)
         sat_strides = _fp.local_strides(padded)
         sat = np.zeros(cells, dtype=np.int32)
         run_split(_fp.sat_fill, math.prod(int(v) for v in ext[:-1]), bad, self.strides, origin, ext,
-                  sat_strides, sat, min_items=1)
+                  sat_strides, self.period, sat, min_items=1)
         for axis in range(self.n):
             outer, length, inner = _split_shape(padded, axis)
             run_split(_fp.sweep_sum, outer * -(-inner // _CHUNK), sat, outer, length, inner, _CHUNK, min_items=1)
@@ -139,12 +143,14 @@ class _Solver:
 
     def _check(self, cands: np.ndarray, bad: np.ndarray, prefer: np.ndarray) -> np.ndarray:
         """Per candidate, an input whose post box holds no bad cell, or -1."""
-        origin, ext = _fp.region_bounds(cands, self.strides, self.grid_shape, self.reach_lo, self.reach_hi)
+        origin, ext = _fp.region_bounds(cands, self.strides, self.grid_shape, self.reach_lo, self.reach_hi,
+                                        self.period, True)
         sat, sat_strides = self._sat(bad, origin, ext)
         self.work += sat.size + cands.shape[0] * self.post.shape[1]
         out = np.empty(cands.shape[0], dtype=np.int32)
         run_split(_fp.check_states, cands.shape[0],
-                  cands, self.post, self.strides, sat, sat_strides, origin, bad, prefer, out, min_items=256)
+                  cands, self.post, self.strides, self.period, sat, sat_strides, origin, bad, prefer, out,
+                  min_items=256)
         return out
 
     def _tick(self, count: int = 1) -> None:
@@ -311,6 +317,8 @@ class _CounterSolver(_Solver):
         csr_setup = 0.0
         if self.csr is None:
             controllable = self.n_controllable / self.n_active
+            if self.period.any():  # boxes wrap: predecessors come from (wrapping) window scans
+                return _Predecessors.WINDOW_SCAN, setup, scan
             csr_bytes = self.model.n_transitions * controllable * _pair_id_dtype(self.N * self.M).itemsize
             # at most 1 GiB, and at most a quarter of the memory budget (the model holds the rest)
             if csr_bytes + 8 * self.N > min(CSR_BUDGET_BYTES, memory_budget() // 4):
@@ -324,7 +332,8 @@ class _CounterSolver(_Solver):
     @property
     def window(self) -> int:
         """States whose boxes can hold a given cell, at most (the model's reach window)."""
-        return math.prod(int(v) for v in self.reach_hi - self.reach_lo + 1)
+        width = self.reach_hi - self.reach_lo + 1
+        return math.prod(int(v) for v in np.where(self.period > 0, np.minimum(width, self.period), width))
 
     # -- building blocks ----------------------------------------------------------------------
     def _csr(self) -> tuple[np.ndarray, np.ndarray]:
@@ -357,10 +366,10 @@ class _CounterSolver(_Solver):
             self.n_good = np.empty(self.N, dtype=_counter_dtype(self.M))
         if cap is None:
             cap = int(np.iinfo(self.counters.dtype).max)
-        sat, sat_strides = self._sat(bad, np.zeros(self.n, dtype=np.int64), self.grid_shape)
+        sat, sat_strides = self._sat(bad, np.zeros(self.n, dtype=np.int64), self.table_shape)
         first = np.empty(states.size, dtype=np.int32)
-        run_split(_ct.count_bad, states.size, states, self.post, self.strides, sat, sat_strides, cap,
-                  self.counters, self.n_good, first, min_items=256)
+        run_split(_ct.count_bad, states.size, states, self.post, self.strides, self.period, sat, sat_strides,
+                  cap, self.counters, self.n_good, first, min_items=256)
         self.work += sat.size + states.size * self.M
         return states, first
 
@@ -371,8 +380,8 @@ class _CounterSolver(_Solver):
                                                      self.counters, self.n_good, live, bad, value, control)
         else:
             tail, level, visited = _ct.propagate_scan(reach, queue, tail, level, self.post, self.strides,
-                                                      self.grid_shape, self.reach_lo, self.reach_hi,
-                                                      self.counters, self.n_good, live, bad, value, control)
+                                                      self.grid_shape, self.period, self.reach_lo,
+                                                      self.reach_hi, self.counters, self.n_good, live, bad, value, control)
         self.work += visited
         return level
 

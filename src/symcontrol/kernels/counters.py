@@ -29,7 +29,7 @@ from . import startup  # numba's registries, loaded lean, before any kernel
 import numpy as np
 from numba import njit
 
-from .fixpoint import _unravel
+from .fixpoint import _unravel, wrap_box
 from .posts import _box_count
 
 startup.invalidate_stale_cache(__file__, "posts.py", "rules.py", "fixpoint.py")
@@ -52,10 +52,11 @@ def largest_volume(post):
 
 
 @njit(cache=True, nogil=True)
-def count_bad(begin, end, states, post, grid_strides, sat, sat_strides, cap, counters, n_good, first_good):
+def count_bad(begin, end, states, post, grid_strides, period, sat, sat_strides, cap, counters, n_good, first_good):
     """For states ``states[begin:end]``: per enabled pair, the bad cells in its box (clipped to
     ``cap``) into ``counters``; per state, the number of pairs with none into ``n_good`` and the
-    first such input (or -1) into ``first_good``. ``sat`` is the padded table of the whole grid."""
+    first such input (or -1) into ``first_good``. ``sat`` is the padded table of the whole grid
+    (two turns along a periodic axis, see :mod:`.fixpoint`)."""
     n = grid_strides.shape[0]
     M = post.shape[1]
     multi = np.empty(n, dtype=np.int64)
@@ -72,6 +73,8 @@ def count_bad(begin, end, states, post, grid_strides, sat, sat_strides, cap, cou
             for d in range(n):
                 lo[d] = multi[d] + post[s, j, 0, d]
                 hi[d] = multi[d] + post[s, j, 1, d]
+                if period[d] > 0:
+                    wrap_box(lo, hi, d, period[d])
             bad = _box_count(sat, sat_strides, lo, hi, n)
             counters[s * M + j] = min(bad, cap)
             if bad == 0:
@@ -237,10 +240,13 @@ def propagate_csr(reach, queue, tail, level, offsets, entries, M, counters, n_go
 
 
 @njit(cache=True, nogil=True)
-def propagate_scan(reach, queue, tail, level, post, grid_strides, grid_shape, reach_lo, reach_hi,
+def propagate_scan(reach, queue, tail, level, post, grid_strides, grid_shape, period, reach_lo, reach_hi,
                    counters, n_good, live, bad, value, control):
     """As :func:`propagate_csr`, finding the predecessor pairs of a cell ``t`` by testing the
     boxes of the live states in the window ``t - reach_hi .. t - reach_lo``."""
+    if period.any():
+        return _propagate_scan_periodic(reach, queue, tail, level, post, grid_strides, grid_shape, period,
+                                        reach_lo, reach_hi, counters, n_good, live, bad, value, control)
     n = grid_strides.shape[0]
     M = post.shape[1]
     cell = np.empty(n, dtype=np.int64)
@@ -283,5 +289,79 @@ def propagate_scan(reach, queue, tail, level, post, grid_strides, grid_shape, re
                         tail = _flip(reach, s, j, level, live, bad, value, control, queue, tail)
                         break
             if not _next_row(idx, lo, hi):
+                break
+    return tail, level, visited
+
+
+@njit(cache=True)
+def _propagate_scan_periodic(reach, queue, tail, level, post, grid_strides, grid_shape, period, reach_lo,
+                             reach_hi, counters, n_good, live, bad, value, control):
+    """:func:`propagate_scan` on a grid with periodic axes: the window wraps there (at most one
+    turn of source positions, so each state is met once), and a box of offsets ``[a, b]`` holds
+    the cell when ``(offset - a) mod period <= b - a``."""
+    n = grid_strides.shape[0]
+    M = post.shape[1]
+    cell = np.empty(n, dtype=np.int64)
+    lo = np.empty(n, dtype=np.int64)
+    hi = np.empty(n, dtype=np.int64)
+    pos = np.empty(n, dtype=np.int64)
+    head = 0
+    level_end = tail
+    visited = np.int64(0)
+    while head < tail:
+        if head == level_end:
+            level += 1
+            level_end = tail
+        t = queue[head]
+        head += 1
+        _unravel(t, grid_strides, cell)
+        for d in range(n):
+            if period[d] > 0:
+                lo[d] = cell[d] - reach_hi[d]
+                hi[d] = min(cell[d] - reach_lo[d], lo[d] + period[d] - 1)
+            else:
+                lo[d] = max(cell[d] - reach_hi[d], 0)
+                hi[d] = min(cell[d] - reach_lo[d], grid_shape[d] - 1)
+            pos[d] = lo[d]
+        empty = False
+        for d in range(n):
+            if lo[d] > hi[d]:
+                empty = True
+        if empty:
+            continue
+        while True:
+            s = np.int64(0)
+            for d in range(n):
+                coordinate = pos[d] % period[d] if period[d] > 0 else pos[d]
+                s += coordinate * grid_strides[d]
+            if live[s]:
+                for j in range(M):
+                    visited += 1
+                    if post[s, j, 0, 0] > post[s, j, 1, 0]:
+                        continue
+                    inside = True
+                    for d in range(n):
+                        offset = cell[d] - pos[d]
+                        a = post[s, j, 0, d]
+                        b = post[s, j, 1, d]
+                        if period[d] > 0:
+                            if (offset - a) % period[d] > b - a:
+                                inside = False
+                                break
+                        elif offset < a or offset > b:
+                            inside = False
+                            break
+                    if inside and _hit(reach, s, s * M + j, counters, n_good):
+                        tail = _flip(reach, s, j, level, live, bad, value, control, queue, tail)
+                        break
+            # odometer over the window, last axis fastest
+            d = n - 1
+            while d >= 0:
+                pos[d] += 1
+                if pos[d] <= hi[d]:
+                    break
+                pos[d] = lo[d]
+                d -= 1
+            if d < 0:
                 break
     return tail, level, visited

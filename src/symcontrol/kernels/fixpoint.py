@@ -13,6 +13,11 @@ threads by :func:`symcontrol.kernels.threads.run_split`.
 "All successors of (s, u) are allowed" is tested in constant time with a
 summed-area table of the cells that are *not* allowed, built over the region
 (grown once more by the reach, so every box of every candidate fits).
+
+Periodic dimensions (``period[d]`` cells per turn, 0 elsewhere): a region spans the
+whole turn there, dilation wraps around, and the summed-area table covers two turns
+(indices ``0 .. 2 period - 2``, the second a copy of the first), so that a box that
+wraps -- brought to start in the first turn -- is one box of the table.
 """
 
 from __future__ import annotations
@@ -45,31 +50,41 @@ def _prod(values, start, stop):
 
 
 @njit(cache=True)
-def _row_offsets(row, ext, origin, grid_strides, sat_strides):
-    """For region row ``row`` (all dimensions but the last), its first cell's flat index in the
-    grid and in the padded table (whose interior starts at 1 in every dimension)."""
+def _row_offsets(row, ext, origin, grid_strides, sat_strides, period):
+    """For region row ``row`` (all dimensions but the last), the flat index in the grid of its
+    cell at last-axis index 0 (periodic axes read modulo their period) and its first cell's
+    index in the padded table (whose interior starts at 1 in every dimension)."""
     n = ext.shape[0]
     rem = np.int64(row)
-    g = (origin[n - 1]) * grid_strides[n - 1]
+    g = np.int64(0)
     idx = np.int64(1)
     for d in range(n - 2, -1, -1):
         i_d = rem % ext[d]
         rem //= ext[d]
-        g += (origin[d] + i_d) * grid_strides[d]
+        cell = origin[d] + i_d
+        if period[d] > 0:
+            cell %= period[d]
+        g += cell * grid_strides[d]
         idx += (i_d + 1) * sat_strides[d]
     return g, idx
 
 
 @njit(cache=True, nogil=True)
-def sat_fill(begin, end, bad_full, grid_strides, origin, ext, sat_strides, sat):
+def sat_fill(begin, end, bad_full, grid_strides, origin, ext, sat_strides, period, sat):
     """Copy rows ``begin .. end - 1`` of the region (all axes but the last) of ``bad_full``
     into the interior of the padded table ``sat`` (zeros elsewhere)."""
     n = ext.shape[0]
     length = ext[n - 1]
+    last_period = period[n - 1]
     for row in range(begin, end):
-        g, idx = _row_offsets(row, ext, origin, grid_strides, sat_strides)
-        for k in range(length):
-            sat[idx + k] = bad_full[g + k]
+        g, idx = _row_offsets(row, ext, origin, grid_strides, sat_strides, period)
+        if last_period > 0:
+            for k in range(length):
+                sat[idx + k] = bad_full[g + (origin[n - 1] + k) % last_period]
+        else:
+            g += origin[n - 1]
+            for k in range(length):
+                sat[idx + k] = bad_full[g + k]
 
 
 @njit(cache=True, nogil=True)
@@ -114,9 +129,10 @@ def mark_frontier(frontier, grid_strides, origin, ext):
 
 
 @njit(cache=True, nogil=True)
-def dilate_axis(begin, end, mark, outer, length, inner, chunk, lo_off, hi_off):
+def dilate_axis(begin, end, mark, outer, length, inner, chunk, lo_off, hi_off, cyclic):
     """``mark[k] = any(mark[k + lo_off .. k + hi_off])`` along the middle axis of ``mark`` seen as
-    ``(outer, length, inner)``, for tasks ``begin .. end - 1`` (as in :func:`sweep_sum`)."""
+    ``(outer, length, inner)``, for tasks ``begin .. end - 1`` (as in :func:`sweep_sum`); indices
+    read modulo ``length`` when ``cyclic`` (a periodic axis, which the region spans whole)."""
     n_chunks = (inner + chunk - 1) // chunk
     prefix = np.zeros((length + 1, chunk), dtype=np.int32)
     for task in range(begin, end):
@@ -133,26 +149,41 @@ def dilate_axis(begin, end, mark, outer, length, inner, chunk, lo_off, hi_off):
         for k in range(length):
             lo = k + lo_off
             hi = k + hi_off
+            row = base + k * inner
+            if cyclic:
+                if hi - lo + 1 >= length:
+                    lo = 0
+                    hi = length - 1
+                else:
+                    lo %= length
+                    hi = lo + (hi_off - lo_off)
+                if hi >= length:  # the window wraps: [lo, length) and [0, hi - length]
+                    for b in range(width):
+                        count = prefix[length, b] - prefix[lo, b] + prefix[hi - length + 1, b]
+                        mark[row + b] = 1 if count > 0 else 0
+                    continue
             if lo < 0:
                 lo = 0
             if hi > length - 1:
                 hi = length - 1
-            row = base + k * inner
             for b in range(width):
                 mark[row + b] = 1 if lo <= hi and prefix[hi + 1, b] > prefix[lo, b] else 0
 
 
 @njit(cache=True)
 def collect_marked(mark, grid_strides, origin, ext, flag_full):
-    """Global flat indices of the marked region cells whose ``flag_full`` is set."""
+    """Global flat indices of the marked region cells whose ``flag_full`` is set (the region lies
+    in the grid)."""
     n = ext.shape[0]
     out = np.empty(mark.shape[0], dtype=np.int64)
     count = 0
     rows = _prod(ext, 0, n - 1)
     length = ext[n - 1]
     dummy = np.ones(n, dtype=np.int64)
+    no_period = np.zeros(n, dtype=np.int64)
     for row in range(rows):
-        g, _ = _row_offsets(row, ext, origin, grid_strides, dummy)
+        g, _ = _row_offsets(row, ext, origin, grid_strides, dummy, no_period)
+        g += origin[n - 1]
         local = row * length
         for k in range(length):
             if mark[local + k] != 0 and flag_full[g + k] != 0:
@@ -190,7 +221,8 @@ def _unravel_by_inverse(flat, strides, inverse, out):
 
 
 @njit(cache=True, nogil=True)
-def check_states(begin, end, cands, post, grid_strides, sat, sat_strides, sat_origin, bad_full, prefer, out):
+def check_states(begin, end, cands, post, grid_strides, period, sat, sat_strides, sat_origin, bad_full, prefer,
+                 out):
     """For candidates ``begin .. end - 1``, an input whose post box holds no bad cell, else -1.
 
     ``prefer[s]`` (an input index or -1) is tried first; the search stops at the
@@ -202,13 +234,13 @@ def check_states(begin, end, cands, post, grid_strides, sat, sat_strides, sat_or
     hi = np.empty(n, dtype=np.int64)
     inverse = 1.0 / grid_strides
     for q in range(begin, end):
-        out[q] = _first_good_input(cands[q], post, grid_strides, inverse, sat, sat_strides, sat_origin, bad_full,
-                                   prefer, multi, lo, hi)
+        out[q] = _first_good_input(cands[q], post, grid_strides, inverse, period, sat, sat_strides, sat_origin,
+                                   bad_full, prefer, multi, lo, hi)
 
 
 @njit(cache=True)
-def _first_good_input(s, post, grid_strides, inverse, sat, sat_strides, sat_origin, bad_full, prefer, multi,
-                      lo, hi):
+def _first_good_input(s, post, grid_strides, inverse, period, sat, sat_strides, sat_origin, bad_full, prefer,
+                      multi, lo, hi):
     n = grid_strides.shape[0]
     M = post.shape[1]
     _unravel_by_inverse(s, grid_strides, inverse, multi)
@@ -229,10 +261,14 @@ def _first_good_input(s, post, grid_strides, inverse, sat, sat_strides, sat_orig
         for d in range(n):
             a = multi[d] + post[s, j, 0, d]
             c = multi[d] + post[s, j, 1, d]
-            g_lo += a * grid_strides[d]
-            g_hi += c * grid_strides[d]
             lo[d] = a - sat_origin[d]
             hi[d] = c - sat_origin[d]
+            if period[d] > 0:
+                wrap_box(lo, hi, d, period[d])   # the table's origin is 0 on a periodic axis
+                a = lo[d]
+                c = hi[d] if hi[d] < period[d] else hi[d] - period[d]
+            g_lo += a * grid_strides[d]
+            g_hi += c * grid_strides[d]
         if bad_full[g_lo] != 0 or bad_full[g_hi] != 0:
             continue
         if _box_count(sat, sat_strides, lo, hi, n) == 0:
@@ -241,9 +277,19 @@ def _first_good_input(s, post, grid_strides, inverse, sat, sat_strides, sat_orig
 
 
 @njit(cache=True)
-def region_bounds(cells, grid_strides, grid_shape, grow_lo, grow_hi):
+def wrap_box(lo, hi, d, turn):
+    """Shift the box's axis ``d`` (at most one turn of ``turn`` cells wide) by whole turns so
+    that it starts in the first turn: ``0 <= lo[d] < turn``, ``hi[d] <= lo[d] + turn - 1``."""
+    shift = (lo[d] // turn) * turn
+    lo[d] -= shift
+    hi[d] -= shift
+
+
+@njit(cache=True)
+def region_bounds(cells, grid_strides, grid_shape, grow_lo, grow_hi, period, two_turns):
     """Bounding box of flat ``cells`` grown by ``[grow_lo, grow_hi]`` and clipped to the grid:
-    ``(origin, extent)``."""
+    ``(origin, extent)``. On a periodic axis the region is the whole turn, or (``two_turns``,
+    for a summed-area table) two turns, indices ``0 .. 2 period - 2``."""
     n = grid_strides.shape[0]
     lo = np.empty(n, dtype=np.int64)
     hi = np.empty(n, dtype=np.int64)
@@ -260,6 +306,10 @@ def region_bounds(cells, grid_strides, grid_shape, grow_lo, grow_hi):
             if multi[d] > hi[d]:
                 hi[d] = multi[d]
     for d in range(n):
+        if period[d] > 0:
+            lo[d] = 0
+            hi[d] = 2 * period[d] - 2 if two_turns else period[d] - 1
+            continue
         lo[d] += grow_lo[d]
         if lo[d] < 0:
             lo[d] = 0
@@ -270,7 +320,7 @@ def region_bounds(cells, grid_strides, grid_shape, grow_lo, grow_hi):
 
 
 @njit(cache=True)
-def candidates_serial(frontier, grid_strides, origin, ext, reach_lo, reach_hi, flag_full, chunk):
+def candidates_serial(frontier, grid_strides, origin, ext, reach_lo, reach_hi, period, flag_full, chunk):
     """Mark, dilate and collect on one thread (small regions): see :func:`dilate_axis`."""
     n = ext.shape[0]
     mark = mark_frontier(frontier, grid_strides, origin, ext)
@@ -278,18 +328,19 @@ def candidates_serial(frontier, grid_strides, origin, ext, reach_lo, reach_hi, f
         outer = _prod(ext, 0, axis)
         inner = _prod(ext, axis + 1, n)
         tasks = outer * ((inner + chunk - 1) // chunk)
-        dilate_axis(0, tasks, mark, outer, ext[axis], inner, chunk, reach_lo[axis], reach_hi[axis])
+        dilate_axis(0, tasks, mark, outer, ext[axis], inner, chunk, reach_lo[axis], reach_hi[axis],
+                    period[axis] > 0)
     return collect_marked(mark, grid_strides, origin, ext, flag_full)
 
 
 @njit(cache=True)
-def sat_serial(bad_full, grid_strides, origin, ext, chunk):
+def sat_serial(bad_full, grid_strides, origin, ext, period, chunk):
     """Padded summed-area table of ``bad_full`` over a region, on one thread (small regions)."""
     n = ext.shape[0]
     padded = ext + 1
     sat_strides = local_strides(padded)
     sat = np.zeros(_prod(padded, 0, n), dtype=np.int32)
-    sat_fill(0, _prod(ext, 0, n - 1), bad_full, grid_strides, origin, ext, sat_strides, sat)
+    sat_fill(0, _prod(ext, 0, n - 1), bad_full, grid_strides, origin, ext, sat_strides, period, sat)
     for axis in range(n):
         outer = _prod(padded, 0, axis)
         inner = _prod(padded, axis + 1, n)

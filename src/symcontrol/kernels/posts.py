@@ -78,6 +78,7 @@ def compute_post_boxes(
     first,
     eta,
     shape,
+    period,
     rule,
     z,
     domain_sat,
@@ -108,8 +109,8 @@ def compute_post_boxes(
     margin : float64 (R', M, n)
         Extra half-width per pair (integration margin); ``margin_rows`` is 0 when a
         single row is broadcast, else 1.
-    first, eta, shape
-        Grid geometry.
+    first, eta, shape, period
+        Grid geometry (``period``: cells per turn of a periodic dimension, else 0).
     rule : int
         RULE_LATTICE, RULE_EXACT_COVER or RULE_SCOTS.
     z : float64 (n,)
@@ -128,13 +129,13 @@ def compute_post_boxes(
     hi = np.empty(n, dtype=np.int64)
     for p in range(begin, end):
         _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, margin, margin_rows,
-                     first, eta, shape, rule, z, domain_sat, domain_sat_strides, out, state_stats,
+                     first, eta, shape, period, rule, z, domain_sat, domain_sat_strides, out, state_stats,
                      check_domain, lo, hi)
 
 
 @njit(cache=True)
 def _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, margin, margin_rows,
-                 first, eta, shape, rule, z, domain_sat, domain_sat_strides, out, state_stats,
+                 first, eta, shape, period, rule, z, domain_sat, domain_sat_strides, out, state_stats,
                  check_domain, lo, hi):
     """Post boxes of all inputs at one state (see :func:`compute_post_boxes`)."""
     M = radius.shape[0]
@@ -144,6 +145,8 @@ def _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, 
     mrow = row * margin_rows
     xi = np.empty(n)
     r = np.empty(n)
+    scratch_lo = np.empty(n, dtype=np.int64)
+    scratch_hi = np.empty(n, dtype=np.int64)
     begin_state(p, state_stats, n)
     for j in range(M):
         enabled = active[p] != 0
@@ -158,9 +161,9 @@ def _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, 
                 else:
                     xi[d] = final[row, j, d]
                 r[d] = radius[j, d] + margin[mrow, j, d]
-            enabled = cover_pair(rule, states_multi[p], xi, r, first, eta, shape, z, lo, hi)
+            enabled = cover_pair(rule, states_multi[p], xi, r, first, eta, shape, period, z, lo, hi)
         if enabled and check_domain:
-            enabled = _box_count(domain_sat, domain_sat_strides, lo, hi, n) == 0
+            enabled = in_domain(domain_sat, domain_sat_strides, lo, hi, period, scratch_lo, scratch_hi)
         record_pair(p, j, enabled, states_multi[p], lo, hi, out, state_stats)
 
 
@@ -172,10 +175,12 @@ def begin_state(p, state_stats, n):
 
 
 @njit(cache=True)
-def cover_pair(rule, i_multi, xi, r, first, eta, shape, z, lo, hi):
+def cover_pair(rule, i_multi, xi, r, first, eta, shape, period, z, lo, hi):
     """Grid-index box ``[lo, hi]`` covering the successors of the cell ``i_multi`` whose nominal
     successor is ``xi`` with half-width ``r`` (per dimension); ``False`` when the box leaves the
-    grid or a value is not finite (the pair is then disabled)."""
+    grid or a value is not finite (the pair is then disabled). Along a periodic dimension
+    (``period[d]`` cells per turn, else 0) the box never leaves the grid: its indices are read
+    modulo the period, and it spans at most one turn."""
     n = i_multi.shape[0]
     for d in range(n):
         i_d = i_multi[d]
@@ -202,8 +207,22 @@ def cover_pair(rule, i_multi, xi, r, first, eta, shape, z, lo, hi):
                     slack = GUARD + ROUNDING * (abs(xi[d]) + abs(x_c) + r[d]) / eta[d]
                     lower_steps = math.floor(v - slack)
                     upper_steps = math.ceil(w + slack)
+            if period[d] > 0:
+                # A turn: indices wrap modulo period[d]. A box a turn wide or more is the whole turn;
+                # otherwise its offsets are kept as computed (small, so the reach stays local),
+                # brought within a turn of the source when the motion wound around.
+                turn = float(period[d])
+                if upper_steps - lower_steps + 1.0 >= turn:
+                    lower_steps = 0.0
+                    upper_steps = turn - 1.0
+                elif not abs(lower_steps) < 2.0**52:
+                    return False
+                elif lower_steps < -turn or lower_steps > turn:
+                    shift = math.floor(lower_steps / turn) * turn
+                    lower_steps -= shift
+                    upper_steps -= shift
             # Leave the grid in floating point, before an integer conversion could overflow.
-            if i_d + lower_steps < 0.0 or i_d + upper_steps > shape[d] - 1.0:
+            elif i_d + lower_steps < 0.0 or i_d + upper_steps > shape[d] - 1.0:
                 return False
             lo[d] = i_d + np.int64(lower_steps)
             hi[d] = i_d + np.int64(upper_steps)
@@ -216,9 +235,25 @@ def cover_pair(rule, i_multi, xi, r, first, eta, shape, z, lo, hi):
                 return False
             lo[d] = np.int64(math.floor((left - first[d] + half) / eta[d]))
             hi[d] = np.int64(math.floor((right - first[d] + half) / eta[d]))
-        if lo[d] < 0 or hi[d] > shape[d] - 1 or lo[d] > hi[d]:
+        if lo[d] > hi[d] or (period[d] == 0 and (lo[d] < 0 or hi[d] > shape[d] - 1)):
             return False
     return True
+
+
+@njit(cache=True)
+def in_domain(domain_sat, domain_sat_strides, lo, hi, period, scratch_lo, scratch_hi):
+    """Whether the box ``[lo, hi]`` holds no grid point outside D (``domain_sat`` counts them). D is
+    the same along a periodic dimension (every box of D spans the turn), so there the box is read
+    at index 0."""
+    n = lo.shape[0]
+    for d in range(n):
+        if period[d] > 0:
+            scratch_lo[d] = 0
+            scratch_hi[d] = 0
+        else:
+            scratch_lo[d] = lo[d]
+            scratch_hi[d] = hi[d]
+    return _box_count(domain_sat, domain_sat_strides, scratch_lo, scratch_hi, n) == 0
 
 
 @njit(cache=True)

@@ -40,7 +40,7 @@ import math
 import numpy as np
 from numba import njit
 from symcontrol.kernels.generated import lookup
-from symcontrol.kernels.posts import _box_count, begin_state, cover_pair, record_pair
+from symcontrol.kernels.posts import begin_state, cover_pair, in_domain, record_pair
 '''
 
 #: A vectorized evaluator of the user's pointwise ``f``: ``rhs_batch(x (P, n), u (P, m), out)``.
@@ -163,7 +163,8 @@ def posts_kernel(n: int, pointwise_radius: bool) -> str:
         lines += ['radius_user = lookup("__MODULE_KEY__:radius")', "", ""]
     lines += [
         "@njit(cache=True, nogil=True, error_model=\"numpy\")",
-        "def posts(begin, end, states_multi, active, groups, W, inputs, first, eta, shape, tau, h, substeps,",
+        "def posts(begin, end, states_multi, active, groups, W, inputs, first, eta, shape, period, tau, h,",
+        "          substeps,",
         "          margin_mode, margin_value, safety, radius, radius_rows, r0, pad, rule, z, domain_sat,",
         "          domain_sat_strides, out, state_stats, bad_radius, nonfinite, nonfinite_xi):",
         f"    n = {n}",
@@ -171,6 +172,8 @@ def posts_kernel(n: int, pointwise_radius: bool) -> str:
         "    check_domain = domain_sat.shape[0] > 0",
         "    lo = np.empty(n, dtype=np.int64)",
         "    hi = np.empty(n, dtype=np.int64)",
+        "    scratch_lo = np.empty(n, dtype=np.int64)",
+        "    scratch_hi = np.empty(n, dtype=np.int64)",
         "    xi = np.empty(n)",
         "    r = np.empty(n)",
         "    buf = np.empty(n)",
@@ -221,9 +224,10 @@ def posts_kernel(n: int, pointwise_radius: bool) -> str:
         "                    for d in range(n):",
         "                        nonfinite_xi[p, d] = xi[d]",
         "                nonfinite[p, 0] += 1",
-        "            enabled = cover_pair(rule, i_multi, xi, r, first, eta, shape, z, lo, hi)",
+        "            enabled = cover_pair(rule, i_multi, xi, r, first, eta, shape, period, z, lo, hi)",
         "            if enabled and check_domain:",
-        "                enabled = _box_count(domain_sat, domain_sat_strides, lo, hi, n) == 0",
+        "                enabled = in_domain(domain_sat, domain_sat_strides, lo, hi, period, scratch_lo,",
+        "                                    scratch_hi)",
         "            record_pair(p, j, enabled, i_multi, lo, hi, out, state_stats)",
     ]
     return "\n".join(lines) + "\n"
