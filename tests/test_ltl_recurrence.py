@@ -202,3 +202,12 @@ def test_formulas_outside_the_fragment_are_refused_naming_the_fragment(text):
 def test_the_parser_rejects_what_is_not_a_formula(text):
     with pytest.raises(SpecificationError, match=re.escape(repr(text))):
         ltl_buchi_automaton(text)
+
+
+def test_operator_runs_read_as_nested_prefix_operators():
+    """``GF A`` is ``G F A`` (as Spot reads it); ``FG A`` is persistence and refused as such."""
+    from symcontrol.ltl import parse_ltl
+
+    assert parse_ltl("GF A & XF B") == parse_ltl("G F A & X F B")
+    with pytest.raises(SpecificationError, match="persistence"):
+        ltl_buchi_automaton("FG A")

@@ -123,6 +123,9 @@ class FormulaParser:
     OPERATORS: frozenset = frozenset()
     PREFIX = {"!": "not"}
 
+    #: Letters of prefix operators that may be written together (``GF``); none in guards.
+    PREFIX_RUNS: frozenset = frozenset()
+
     def __init__(self, text: str, what: str) -> None:
         self.text, self.what, self.index = text, what, 0
         self.tokens = self._tokenize()
@@ -154,6 +157,9 @@ class FormulaParser:
                 tokens.append(("op", "!" if symbol == "~" else symbol, start))
             elif name in self.OPERATORS:
                 tokens.append(("op", name, start))
+            elif len(name) > 1 and set(name) <= self.PREFIX_RUNS:
+                # "GF", "FG", "XX": a run of prefix operators written together, as Spot reads it
+                tokens.extend(("op", letter, start + k) for k, letter in enumerate(name))
             elif _KEYWORDS.get(name.lower()) in ("true", "false"):
                 tokens.append(("const", name.lower() == "true", start))
             elif name.lower() in _KEYWORDS:

@@ -65,6 +65,7 @@ class _LtlParser(FormulaParser):
 
     OPERATORS = frozenset({"X", "F", "G", "U"})
     PREFIX = {"!": "not", "X": "X", "F": "F", "G": "G"}
+    PREFIX_RUNS = frozenset({"X", "F", "G"})
 
     def operand(self) -> tuple:
         left = self.prefixed()
