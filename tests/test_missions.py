@@ -266,3 +266,46 @@ def test_a_formula_mission_wins_where_the_pattern_does():
     formula = sc.synthesize(model, Mission(sc.ltlf_automaton("F (A & F B)"), regions), semantics="epsilon-close")
     for x in range(7):
         assert pattern.value_at([float(x)]) == formula.value_at([float(x)])
+
+
+@pytest.mark.parametrize("pattern", ["sequence", "patrol"])
+def test_any_admissible_choice_keeps_the_missions_promise(pattern):
+    """A mission controller choosing at random among its admissible inputs, against an environment
+    choosing successor cells at random: a sequence is accepted within value(x0) steps, a patrol
+    visits an accepting automaton state at least every (largest value + 1) steps."""
+    rng = np.random.default_rng(7)
+    runs = 0
+    for seed in range(30):
+        model = random_model(np.random.default_rng(400 + seed), shape=(6, 5))
+        regions = random_regions(np.random.default_rng(500 + seed), (6, 5))
+        automaton = sequence("A", "B") if pattern == "sequence" else patrol("A", "B")
+        res = sc.synthesize(model, Mission(automaton, regions), semantics="guaranteed")
+        starts = [c for c in range(model.grid.n_cells)
+                  if res.is_winning(model.grid.point(c)) and res.value_at(model.grid.point(c)) > 0]
+        if not starts:
+            continue
+        sizes = []
+        ctrl = res.concrete_controller(choose=lambda x, inputs: (sizes.append(len(inputs)),
+                                                                  rng.integers(len(inputs)))[1])
+        bound = int(res.value[res.winning].max()) + 1
+        for start in rng.choice(starts, size=min(5, len(starts)), replace=False):
+            ctrl.reset()
+            x = model.grid.point(int(start))
+            promised = res.value_at(x)
+            since_accepting = 0
+            for step in range(60):
+                decision = ctrl.decide(x)
+                if automaton.accepting_mask[decision.automaton_state]:
+                    since_accepting = 0
+                    if pattern == "sequence":
+                        assert decision.target_reached and step <= promised
+                        break
+                assert since_accepting <= bound
+                since_accepting += 1
+                successors = model.successors(decision.abstract_state, decision.input_index)
+                x = model.grid.point(int(rng.choice(successors)))
+            else:
+                assert pattern == "patrol"
+            runs += 1
+        assert max(sizes, default=1) >= 1
+    assert runs >= 10

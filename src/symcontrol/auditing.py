@@ -14,7 +14,10 @@
     violates the specification when it enters an obstacle or leaves the safe set,
     leaves the winning set, fails to reach the target within ``max_steps`` (reach
     specifications) or leaves the target after its controller entered a stay set
-    (reach-and-stay). Between instants, contacts with obstacles are counted
+    (reach-and-stay). A mission (:class:`~symcontrol.missions.MissionResult`) runs its
+    controller with memory: a co-safe mission must be accepted within the value of its
+    initial product state, a Büchi mission must visit an accepting automaton state
+    at least every (largest value + 1) periods. Between instants, contacts with obstacles are counted
     separately (:meth:`~symcontrol.simulation.Trajectory.contacts`; not part of
     the guarantee).
 
@@ -72,10 +75,11 @@ class AuditReport:
 def audit(result, system: ControlSystem, *, n_pairs: int = 10_000, n_runs: int = 100, max_steps: int = 2000,
           seed: int = 0) -> AuditReport:
     """Check ``result``'s model and controller against ``system``'s true dynamics (module docstring)."""
+    from .missions import MissionResult
     from .synthesis import SynthesisResult
 
-    if not isinstance(result, SynthesisResult):
-        raise ArgumentTypeError(f"audit needs a SynthesisResult, got {type(result).__name__}")
+    if not isinstance(result, (SynthesisResult, MissionResult)):
+        raise ArgumentTypeError(f"audit needs a SynthesisResult or a MissionResult, got {type(result).__name__}")
     if not isinstance(system, ControlSystem):
         raise ArgumentTypeError(f"audit needs the ControlSystem the model was built from, got {type(system).__name__}")
     n_pairs = integer(n_pairs, "n_pairs", minimum=0)
@@ -88,7 +92,8 @@ def audit(result, system: ControlSystem, *, n_pairs: int = 10_000, n_runs: int =
     rng = np.random.default_rng(seed)
     reproducers: list[dict] = []
     post_bad, worst = _audit_posts(model, system, integ, n_pairs, rng, reproducers)
-    run_bad, with_contacts, deepest = _audit_runs(result, system, n_runs, max_steps, rng, reproducers)
+    runs = _audit_mission_runs if isinstance(result, MissionResult) else _audit_runs
+    run_bad, with_contacts, deepest = runs(result, system, n_runs, max_steps, rng, reproducers)
     return AuditReport(n_pairs, post_bad, worst, n_runs, run_bad, with_contacts, deepest, repr(integ),
                        tuple(reproducers))
 
@@ -146,6 +151,59 @@ def _audit_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[in
         except ControllerDomainError:
             traj = None
         reason = _violation(result, traj, obstacles, safe, target)
+        if reason is not None:
+            bad_runs += 1
+            if len(reproducers) < 10:
+                reproducers.append({"kind": "run", "x0": x0.tolist(), "violation": reason})
+        if traj is not None and obstacles is not None and traj.n_steps:
+            contacts = traj.contacts(obstacles)
+            if contacts:
+                with_contacts += 1
+                deepest = max(deepest, max(c.depth for c in contacts))
+    return bad_runs, with_contacts, deepest
+
+
+def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[int, int, float]:
+    from .automata import Acceptance
+    from .simulation import simulate
+
+    model, automaton = result.model, result.automaton
+    cells = np.flatnonzero(result.winning.any(axis=0) & model.active)
+    if n_runs == 0 or cells.size == 0:
+        return 0, 0, 0.0
+    # initial states whose product state (read at x) wins: sampled in cells where some does
+    starts = []
+    for _ in range(50):
+        for x in _sample_in_cells(model.grid, cells[rng.integers(0, cells.size, size=n_runs)], rng):
+            if len(starts) < n_runs and result.is_winning(x):
+                starts.append(x)
+        if len(starts) == n_runs:
+            break
+    spec = result.spec
+    obstacles = None if spec.obstacles is None else as_union(spec.obstacles)
+    safe = None if spec.safe is None else as_union(spec.safe)
+    finite = automaton.acceptance == Acceptance.FINITE
+    bound = int(result.value[result.winning].max()) + 1
+    bad_runs, with_contacts, deepest = 0, 0, 0.0
+    for x0 in starts:
+        promised = result.value_at(x0)
+        try:
+            # a Büchi run: its first accepting visit within its value, then a whole round at most
+            horizon = max_steps if finite else min(max_steps, promised + bound + 1)
+            traj = simulate(system, result.concrete_controller(), x0, max_steps=horizon)
+        except ControllerDomainError:
+            traj = None
+        reason = _violation(result, traj, obstacles, safe, None)
+        if reason is None:
+            accepting = np.flatnonzero(automaton.accepting_mask[traj.automaton_states[traj.automaton_states >= 0]])
+            if finite and (traj.status != "target-reached" or traj.n_steps > promised):
+                reason = (f"the mission was not accepted within its value {promised} (status {traj.status!r} after "
+                          f"{traj.n_steps} steps)")
+            elif not finite:
+                visits = np.concatenate([[-1], accepting, [traj.n_steps]])
+                gap = int(np.diff(visits).max())
+                if gap > bound:
+                    reason = f"{gap} periods without an accepting automaton state (at most {bound} promised)"
         if reason is not None:
             bad_runs += 1
             if len(reproducers) < 10:

@@ -71,6 +71,7 @@ class SpecKind(str, Enum):
     reach_and_stay = "reach-and-stay"
     reach_avoid = "reach-avoid"
     sequence = "sequence"
+    patrol = "patrol"
 
 
 class ChoiceKind(str, Enum):
@@ -103,7 +104,7 @@ def demo_vehicle(
     out: str = typer.Option("symcontrol-demo", "--out", metavar="DIR",
                             help="Directory for figures, trajectory.csv, summary.json (created if missing)."),
     construction: Construction = typer.Option(Construction.growth_bound, help="growth-bound: cells + growth bound (exact cover); paper: S_qD of Section 4."),
-    spec: SpecKind = typer.Option(SpecKind.reach_and_stay, help="reach-and-stay: the paper's full specification; reach-avoid: its first part; sequence: visit A, then B, then W (a mission)."),
+    spec: SpecKind = typer.Option(SpecKind.reach_and_stay, help="reach-and-stay: the paper's full specification; reach-avoid: its first part; sequence: visit A, then B, then W (a mission); patrol: visit A and W infinitely often (a Büchi mission)."),
     eta: Optional[float] = typer.Option(None, help="State quantization (default 0.2 for growth-bound, 0.05 for paper)."),
     theta: Optional[float] = typer.Option(None, help="Design parameter theta (paper construction; default epsilon)."),
     epsilon: Optional[float] = typer.Option(None, help="Precision epsilon (paper construction; default eta)."),

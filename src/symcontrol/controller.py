@@ -52,7 +52,7 @@ import numpy as np
 
 from .errors import ArgumentTypeError, ControllerDomainError
 
-__all__ = ["Choice", "Decision", "ConcreteController"]
+__all__ = ["Choice", "Decision", "ConcreteController", "determinize"]
 
 
 class Choice(str, enum.Enum):
@@ -106,6 +106,32 @@ class Decision:
     def target_reached(self) -> bool:
         """The state is in a target cell of a reach specification: it is met, no input is needed."""
         return self.input is None
+
+
+def determinize(choose: Choice, all_inputs: np.ndarray, enabled: np.ndarray, admissible: Callable[[int], bool],
+                x: np.ndarray, previous_input: np.ndarray | None, stored: int) -> int:
+    """The input index ``choose`` picks among the admissible ones (``admissible(j)``: input ``j``
+    keeps the guarantee) of the ``enabled`` input indices at the measured state ``x``; ``stored``
+    (the synthesized input, admissible) for least-value, and for smooth with no previous input.
+    Least-norm and smooth test the inputs in order of preference and stop at the first admissible."""
+    if choose == Choice.LEAST_VALUE or (choose == Choice.SMOOTH and previous_input is None):
+        return stored
+    inputs = all_inputs[enabled]
+    if choose in (Choice.LEAST_NORM, Choice.SMOOTH):
+        centre = 0.0 if choose == Choice.LEAST_NORM else previous_input
+        order = np.argsort(np.abs(inputs - centre).max(axis=1), kind="stable")
+        for k in order:
+            if admissible(int(enabled[k])):
+                return int(enabled[k])
+        return stored  # cannot happen: the stored input is admissible
+    keep = np.asarray([j for j in enabled if admissible(int(j))], dtype=np.int64)
+    if keep.size == 0:
+        return stored
+    picked = int(choose.function(x, all_inputs[keep]))
+    if not 0 <= picked < len(keep):
+        raise ControllerDomainError(
+            f"choose returned {picked!r}; it must index the {len(keep)} admissible inputs it was given")
+    return int(keep[picked])
 
 
 class ConcreteController:
@@ -164,21 +190,8 @@ class ConcreteController:
 
     def _determinize(self, x: np.ndarray, abstract_state: int, stored: int) -> int:
         """Among the admissible inputs of ``abstract_state`` (each keeps the guarantee), the chosen one."""
-        admissible = self.admissible_inputs(abstract_state)
-        if admissible.size == 0:  # cannot happen for a winning state; keep the synthesized input
-            return stored
-        inputs = self.model.inputs[admissible]
-        if self.choose == Choice.LEAST_NORM:
-            return int(admissible[np.argmin(np.abs(inputs).max(axis=1))])
-        if self.choose == Choice.SMOOTH:
-            if self.previous_input is None:
-                return stored
-            return int(admissible[np.argmin(np.abs(inputs - self.previous_input).max(axis=1))])
-        picked = int(self.choose.function(x, inputs))
-        if not 0 <= picked < len(admissible):
-            raise ControllerDomainError(
-                f"choose returned {picked!r}; it must index the {len(admissible)} admissible inputs it was given")
-        return int(admissible[picked])
+        return determinize(self.choose, self.model.inputs, self.model.enabled_inputs(abstract_state),
+                           lambda j: self._admissible(abstract_state, j), x, self.previous_input, stored)
 
     def __call__(self, x) -> np.ndarray | None:
         """The input to apply at ``x`` for the next ``tau``; ``None`` once the target is reached.
@@ -200,17 +213,15 @@ class ConcreteController:
         value; for safety and reach-and-stay, those whose successors all win with a
         value no larger than the state's (strictly smaller outside the stay sets).
         """
-        res = self.result
-        if not res.winning[abstract_state]:
+        if not self.result.winning[abstract_state]:
             return np.empty(0, dtype=np.int64)
-        v = res.value[abstract_state]
-        stays = bool(res.stay[abstract_state])
-        keep = []
-        for j in self.model.enabled_inputs(abstract_state):
-            succ = self.model.successors(abstract_state, j)
-            if not res.winning[succ].all():
-                continue
-            vs = res.value[succ]
-            if (vs <= v).all() if stays else (vs < v).all():
-                keep.append(j)
-        return np.asarray(keep, dtype=np.int64)
+        return np.asarray([j for j in self.model.enabled_inputs(abstract_state)
+                           if self._admissible(abstract_state, int(j))], dtype=np.int64)
+
+    def _admissible(self, abstract_state: int, j: int) -> bool:
+        res = self.result
+        succ = self.model.successors(abstract_state, j)
+        if not res.winning[succ].all():
+            return False
+        v, vs = res.value[abstract_state], res.value[succ]
+        return bool((vs <= v).all() if res.stay[abstract_state] else (vs < v).all())

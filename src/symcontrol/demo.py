@@ -3,13 +3,13 @@
 Two constructions are offered:
 
 ``growth-bound`` (default, eta = 0.2)
-    cells with the vehicle's growth bound and the exact cover. A stationary
-    input keeps a cell to itself, so the paper's full specification -- reach W
-    avoiding the obstacles, then remain in W forever -- is realizable. The
-    domain is SCOTS's ``[0, 10]^2 x [-3.5, 3.5]``: headings are not wrapped, and
-    with the paper's ``[-pi, pi]`` the cells at eta = 0.2 stop at +-3.1, which
-    leaves the car no room to turn while heading left in the last corridors
-    (x0 is then losing).
+    cells with the vehicle's growth bound and the exact cover, on the paper's
+    ``D = [0, 10]^2 x [-pi, pi]`` with the heading periodic (32 cells of
+    ``2 pi / 32`` per turn: eta refined to tile it). A stationary input keeps a
+    cell to itself, so the paper's full specification -- reach W avoiding the
+    obstacles, then remain in W forever -- is realizable. (Without wrapping, the
+    cells of ``[-pi, pi]`` stop short of a turn and x0 loses; SCOTS's example
+    uses ``[-3.5, 3.5]`` instead, kept for the parity benchmark.)
 ``paper`` (default eta = theta = epsilon = 0.05)
     the paper's S_qD. Its successor sets reach at least two grid points beyond
     the nominal successor in every direction, so no nonempty part of W can be
@@ -37,7 +37,7 @@ import numpy as np
 
 from .abstraction import SymbolicModel
 from .auditing import audit
-from .automata import sequence
+from .automata import patrol, sequence
 from .errors import SpecificationError
 from .quantization import Quantization
 from .resources import Stopwatch, peak_memory_mb
@@ -51,6 +51,12 @@ from .systems import vehicle
 __all__ = ["VehicleDemoConfig", "VehicleDemoResult", "run_vehicle_demo", "DEFAULT_ETA"]
 
 Progress = Callable[[str, float, float | None], None]
+
+#: The demo's specifications: the paper's (reach-and-stay), its reach-avoid part, and two missions.
+SPECS = ("reach-and-stay", "reach-avoid", "sequence", "patrol")
+
+#: Sampling periods a patrol is simulated for (several rounds; it never ends by itself).
+PATROL_STEPS = 1500
 
 #: Default state quantization per construction.
 DEFAULT_ETA = {"growth-bound": 0.2, "paper": 0.05}
@@ -85,9 +91,8 @@ class VehicleDemoConfig:
             raise SpecificationError(
                 f"construction must be one of {sorted(DEFAULT_ETA)}, got {self.construction!r}"
             )
-        if self.spec not in ("reach-and-stay", "reach-avoid", "sequence"):
-            raise SpecificationError(
-                f"spec must be 'reach-and-stay', 'reach-avoid' or 'sequence', got {self.spec!r}")
+        if self.spec not in SPECS:
+            raise SpecificationError(f"spec must be one of {', '.join(map(repr, SPECS))}, got {self.spec!r}")
         as_semantics(self.semantics)
         if self.choose not in ("least-value", "least-norm", "smooth"):
             raise SpecificationError(
@@ -120,6 +125,8 @@ def _spec(kind: str):
     """
     if kind == "sequence":
         return Mission(sequence("A", "B", "W"), MISSION_LABELS, obstacles=vehicle.OBSTACLES)
+    if kind == "patrol":
+        return Mission(patrol("A", "W"), {k: MISSION_LABELS[k] for k in ("A", "W")}, obstacles=vehicle.OBSTACLES)
     cls = ReachAndStay if kind == "reach-and-stay" else ReachAvoid
     return cls(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
 
@@ -140,7 +147,8 @@ def build_model(config: VehicleDemoConfig, progress: Progress | None = None) -> 
         return SymbolicModel.paper(system, vehicle.delta_fc_bound(), q, vehicle.PAPER_DOMAIN, progress=progress)
     inputs = lattice_points(vehicle.INPUT_SET, config.mu)
     return SymbolicModel.growth_bound(
-        system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, config.eta, inputs, config.tau, progress=progress,
+        system, vehicle.growth_bound(), vehicle.PAPER_DOMAIN, config.eta, inputs, config.tau, progress=progress,
+        periodic=[2],
     )
 
 
@@ -174,13 +182,12 @@ def run_vehicle_demo(
             else "nor has its reach-avoid part (see simulated_message)"
         )
     system = vehicle.system()
-    # A mission's controller carries its automaton state; the others pick among the admissible inputs.
-    controller = (simulated.concrete_controller() if isinstance(simulated, MissionResult)
-                  else simulated.concrete_controller(choose=config.choose))
+    # Every controller picks among its admissible inputs; a mission's also carries its automaton state.
+    controller = simulated.concrete_controller(choose=config.choose)
     after = config.steps_after_arrival if simulated.spec.kind == "reach-and-stay" else None
     trajectory = simulate(
-        system, controller, x0, max_steps=config.max_steps,
-        target=vehicle.TARGET, steps_after_arrival=after,
+        system, controller, x0, max_steps=min(config.max_steps, PATROL_STEPS) if config.spec == "patrol"
+        else config.max_steps, target=vehicle.TARGET, steps_after_arrival=after,
     )
     contacts = trajectory.contacts(vehicle.OBSTACLES)
     summary = {
@@ -206,12 +213,11 @@ def run_vehicle_demo(
             if simulated.realizable else "none: x0 is not related to a winning abstract state"
         ),
         "units": UNITS,
-        "input_choice": ("least-value (a mission's controller)" if isinstance(simulated, MissionResult)
-                         else config.choose),
+        "input_choice": config.choose,
     }
     if isinstance(result, MissionResult):
         summary.update(_mission_summary(result, trajectory, config.tau))
-    elif config.audit_pairs or config.audit_runs:
+    if config.audit_pairs or config.audit_runs:
         with watch("audit"):
             report = audit(simulated, system, n_pairs=config.audit_pairs, n_runs=config.audit_runs)
         summary["audit"] = {
@@ -230,25 +236,35 @@ def run_vehicle_demo(
 
 
 def _mission_summary(result: MissionResult, trajectory: Trajectory, tau: float) -> dict:
-    """Automaton states, winning product states per automaton state, and when each label was first visited."""
-    visits = {}
-    for name, region in MISSION_LABELS.items():
-        inside = np.flatnonzero(region.contains(trajectory.states))
-        visits[name] = None if inside.size == 0 else {"step": int(inside[0]),
-                                                      "time_s": time_of_step(int(inside[0]), tau)}
+    """Automaton states, winning product states per automaton state, and when each label was visited
+    (the sampling instants at which the run entered its region)."""
+    first, times = {}, {}
+    for name, region in result.spec.labels.items():
+        inside = np.asarray(region.contains(trajectory.states), dtype=bool)
+        entries = np.flatnonzero(inside & ~np.concatenate([[False], inside[:-1]]))
+        first[name] = None if entries.size == 0 else {"step": int(entries[0]),
+                                                      "time_s": time_of_step(int(entries[0]), tau)}
+        times[name] = [time_of_step(int(k), tau) for k in entries]
+    memory = trajectory.automaton_states
+    accepting = result.automaton.accepting_mask
+    visits = 0 if memory is None else int(np.count_nonzero(
+        accepting[memory[memory >= 0]] & ~np.concatenate([[False], accepting[memory[memory >= 0]][:-1]])))
     return {
         "automaton_states": list(result.automaton.states),
         "n_winning_per_automaton_state": dict(result.statistics["n_winning_per_automaton_state"]),
-        "automaton_state_at_end": (None if trajectory.automaton_states is None or not trajectory.automaton_states.size
-                                   else result.automaton.states[int(trajectory.automaton_states[-1])]),
-        "first_visits": visits,
+        "automaton_state_at_end": (None if memory is None or not memory.size
+                                   else result.automaton.states[int(memory[-1])]),
+        "first_visits": first,
+        "visit_times_s": times,
+        "accepting_visits": visits,
     }
 
 
 #: What ``value_at_x0`` counts, per simulated specification (see :mod:`symcontrol.synthesis`).
 VALUE_MEANING = {
     "mission": "rounds of the product fixed point: the worst-case number of sampling periods from x0 until "
-               "the automaton accepts (every label visited in order)",
+               "the automaton accepts (sequence: every label visited in order) or, for a patrol, until its "
+               "next accepting automaton state",
     "reach-avoid": "worst-case number of sampling periods from x0 to W (an upper bound on the arrival step)",
     "reach-and-stay": ("rank of the reach-and-stay fixed point: it never increases along the closed loop and "
                        "is 0 in the sets kept in W; not a number of steps"),
@@ -372,7 +388,9 @@ def _write_outputs(out: Path, config, model, simulated, trajectory, contacts, su
                          "not covered by the guarantee")
         files += save_figure(
             plot_workspace(trajectory, obstacles=vehicle.OBSTACLES, target=vehicle.TARGET, contacts=contacts,
-                           labels=MISSION_LABELS if config.spec == "sequence" else None,
+                           labels=dict(simulated.spec.labels) if isinstance(simulated, MissionResult) else None,
+                           automaton_states=(list(simulated.automaton.states) if config.spec == "patrol"
+                                             else None),
                            title=f"Evolution of the vehicle from x0 = ({x0})\n{label}",
                            note="\n".join(notes) or None),
             out / "figure1_workspace",

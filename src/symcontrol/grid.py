@@ -57,6 +57,10 @@ CellRelation = Literal["inside", "touching", "centre", "scots-inside", "scots-to
 #: motion lost to rounding (below half an ulp) is below 2^-23 cells (see kernels.posts).
 FLOAT_RESOLUTION = 2.0**-30
 
+#: Distance to a cell face, in cells, beyond which containing_cells decides in floating point
+#: (its rounding stays below 2^-20 cells within 2^30 cells of the grid's origin); nearer, it is exact.
+QUICK_MARGIN = 1e-5
+
 #: Slack SCOTS v0.2 examples add to obstacle bounds beside eta/2.
 SCOTS_OBSTACLE_SLACK = 1e-10
 
@@ -331,6 +335,9 @@ class Grid:
 
     def _containing_axis(self, d: int, x: float) -> np.ndarray:
         """Grid indices along ``d`` whose closed cells contain ``x`` exactly (at most two)."""
+        quick = self._containing_quick(d, x)
+        if quick is not None:
+            return quick
         if d in self._periodic:
             return self._containing_periodic(d, x)
         eta = self._eta[d]
@@ -342,6 +349,28 @@ class Grid:
             if 0 <= i < self._shape[d] and _in_lattice_cell(x, int(self._first_index[d]) + i, eta):
                 found.append(i)
         return np.asarray(found, dtype=np.int64)
+
+    def _containing_quick(self, d: int, x: float) -> np.ndarray | None:
+        """The one cell holding ``x`` along ``d`` when ``x`` is far from every face (more than
+        :data:`QUICK_MARGIN` cells, far beyond the rounding of this float arithmetic); ``None``
+        near a face (and at the seam), where the exact test decides."""
+        eta = self._eta[d]
+        if d in self._periodic:
+            lower_face = (self._first_index[d] - 0.5) * eta
+            period = self._period[d]
+            turns = math.floor((x - lower_face) / period)
+            if not abs(turns) * self._shape[d] < 2.0**30:   # the reduction loses under 2^-22 cells
+                return None
+            x = x - turns * period
+        t = x / eta - self._first_index[d]
+        if not abs(t) < 2.0**30:           # so t is off by under 2^-22 cells (grids are refused finer)
+            return None
+        i = math.floor(t + 0.5)
+        if abs(t - i) > 0.5 - QUICK_MARGIN:
+            return None
+        if d in self._periodic and not 0 <= i < self._shape[d]:
+            return None
+        return np.asarray([i] if 0 <= i < self._shape[d] else [], dtype=np.int64)
 
     def _containing_periodic(self, d: int, x: float) -> np.ndarray:
         """:meth:`_containing_axis` on a turn: the cells holding ``x - m P`` for some integer ``m``,

@@ -52,7 +52,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from .automata import Acceptance, Automaton
-from .controller import Decision
+from .controller import Choice, Decision, determinize
 from .errors import ControllerDomainError, SpecificationError
 from .grid import Grid
 from .regions import Inequality, Intersection, Region, _as_region, cell_truth
@@ -205,8 +205,10 @@ class MissionResult:
     def is_winning(self, x) -> bool:
         return self.value_at(x) is not None
 
-    def concrete_controller(self) -> "MissionController":
-        return MissionController(self)
+    def concrete_controller(self, *, choose="least-value") -> "MissionController":
+        """The refined controller with memory; ``choose`` picks among the admissible inputs
+        (:class:`~symcontrol.controller.Choice`, as for the other specifications)."""
+        return MissionController(self, choose=choose)
 
     def summary(self) -> dict:
         return {"status": self.status.value, "spec": self.spec.kind, "semantics": self.cells.semantics.value,
@@ -220,18 +222,49 @@ class MissionController:
     its labels (:meth:`MissionResult._read`), and picks, among the cells that
     contain the state (exactly), the winning product state of least value.
     :meth:`reset` forgets the memory; the first decision starts from the
-    automaton's initial state.
+    automaton's initial state. ``choose`` picks among the admissible inputs of the product
+    state (:meth:`admissible_inputs`): ``"least-value"`` (the synthesized one),
+    ``"least-norm"``, ``"smooth"`` or a function, as for
+    :class:`~symcontrol.controller.ConcreteController`.
     """
 
-    def __init__(self, result: MissionResult) -> None:
+    def __init__(self, result: MissionResult, *, choose="least-value") -> None:
+        from .controller import _as_choice
+
         self.result = result
         self.model = result.model
         self._accepting = result.automaton.accepting_mask
         self._finite = result.automaton.acceptance == Acceptance.FINITE
+        self.choose = _as_choice(choose)
         self.automaton_state: int | None = None
+        self.previous_input: np.ndarray | None = None
+        self._moves: np.ndarray | None = None
 
     def reset(self) -> None:
         self.automaton_state = None
+        self.previous_input = None
+
+    def admissible_inputs(self, automaton_state: int, cell: int) -> np.ndarray:
+        """Inputs that keep the mission's guarantee at a product state (computed, not stored): every
+        successor cell, under every automaton move its labels allow, is a winning product state of
+        smaller value -- or of any value after an accepting visit (value 0) of a Büchi mission."""
+        if not self.result.winning[automaton_state, cell]:
+            return np.empty(0, dtype=np.int64)
+        return np.asarray([j for j in self.model.enabled_inputs(cell)
+                           if self._admissible(automaton_state, cell, int(j))], dtype=np.int64)
+
+    def _admissible(self, automaton_state: int, cell: int, j: int) -> bool:
+        res = self.result
+        if self._moves is None:  # (Q, N) bit sets of the automaton moves each cell's labels allow
+            self._moves = res.automaton.successor_sets(res.truth)
+        v = int(res.value[automaton_state, cell])
+        succ = self.model.successors(cell, j)
+        moves = self._moves[automaton_state, succ]
+        for t in range(res.automaton.n_states):
+            reached = succ[(moves >> np.uint64(t)) & np.uint64(1) == 1]
+            if reached.size and not (res.winning[t, reached].all() and (v == 0 or (res.value[t, reached] < v).all())):
+                return False
+        return True
 
     def decide(self, x) -> MissionDecision:
         res = self.result
@@ -252,7 +285,12 @@ class MissionController:
         self.automaton_state = state
         done = self._finite and bool(self._accepting[state])
         j = -1 if done else int(res.control[state, cell])
+        if j >= 0 and self.choose != Choice.LEAST_VALUE:
+            j = determinize(self.choose, self.model.inputs, self.model.enabled_inputs(cell),
+                            lambda k: self._admissible(state, cell, k), x, self.previous_input, j)
         u = None if j < 0 else self.model.inputs[j].copy()
+        if u is not None:
+            self.previous_input = u
         return MissionDecision(cell, value, j, u, done, automaton_state=state)
 
     def __call__(self, x) -> np.ndarray | None:

@@ -66,6 +66,29 @@ def _centre_text(ax, text: str) -> None:
             bbox={"boxstyle": "round", "facecolor": "white", "edgecolor": "darkred", "alpha": 0.9})
 
 
+def _draw_by_automaton_state(ax, trajectory, dims, memory, names) -> None:
+    """The closed loop's path, each period in the colour of the automaton state it was driven in."""
+    colours = matplotlib_colours(len(names))
+    tau = trajectory.times[1] - trajectory.times[0]
+    seen = set()
+    for k in range(trajectory.n_steps):
+        q = int(memory[k])
+        if q < 0:
+            continue
+        path = trajectory.states_at(np.linspace(k * tau, (k + 1) * tau, 9))[:, list(dims)]
+        ax.plot(path[:, 0], path[:, 1], color=colours[q], lw=1.3,
+                label=f"automaton state {names[q]}" if q not in seen else None)
+        seen.add(q)
+
+
+def matplotlib_colours(count: int) -> list:
+    """``count`` distinct colours of matplotlib's qualitative map."""
+    import matplotlib
+
+    cmap = matplotlib.colormaps["tab10"]
+    return [cmap(k % 10) for k in range(count)]
+
+
 def plot_workspace(
     trajectory,
     *,
@@ -73,6 +96,7 @@ def plot_workspace(
     target: SetLike | None = None,
     contacts: Sequence | None = None,
     labels: dict | None = None,
+    automaton_states: Sequence[str] | None = None,
     limits: Sequence[Sequence[float]] = ((0.0, 10.0), (0.0, 10.0)),
     dims: tuple[int, int] = (0, 1),
     title: str | None = None,
@@ -85,6 +109,8 @@ def plot_workspace(
     there is no closed loop to draw: only ``x0``, and, when ``x0`` is losing, a text
     saying so. ``note`` is added under the title (e.g. how long the path stayed in the
     target). ``labels`` (name -> box) are a mission's regions, drawn in green with their names.
+    ``automaton_states`` (the names of a mission's automaton states) colours each period of
+    the path by the automaton state it was driven in (:attr:`Trajectory.automaton_states`).
 
     Raises
     ------
@@ -105,7 +131,10 @@ def plot_workspace(
         ax.annotate(name, ((lo[dims[0]] + hi[dims[0]]) / 2, hi[dims[1]]), ha="center", va="bottom",
                     fontsize=10, color="darkgreen", weight="bold")
     pts = trajectory.states[:, list(dims)]
-    if trajectory.n_steps > 0:
+    memory = trajectory.automaton_states
+    if trajectory.n_steps > 0 and automaton_states is not None and memory is not None:
+        _draw_by_automaton_state(ax, trajectory, dims, memory, automaton_states)
+    elif trajectory.n_steps > 0:
         path = trajectory.dense_states[:, list(dims)]
         ax.plot(path[:, 0], path[:, 1], color="black", lw=1.2, label="closed loop")
         ax.plot(pts[:, 0], pts[:, 1], ".", color="black", ms=3)

@@ -169,8 +169,10 @@ class Trajectory:
             return [Contact(boxes[b], 0.0, 0.0, float(depth[b]), 0.0, x0.copy()) for b in np.flatnonzero(depth >= 0)]
         self._need_segments("contacts")
         found: list[tuple[int, float, float, float, float]] = []
+        paths = _sampled_paths(self.segments, self.tau, int(samples))
         for k, segment in enumerate(self.segments):
-            for b, entry, exit_, depth, deepest in _period_contacts(segment, self.tau, lower, upper, int(samples)):
+            for b, entry, exit_, depth, deepest in _period_contacts(segment, self.tau, lower, upper, int(samples),
+                                                                    None if paths is None else paths[k]):
                 t0 = k * self.tau
                 found.append((b, t0 + entry, t0 + exit_, depth, t0 + deepest))
         merged: list[list] = []
@@ -409,10 +411,28 @@ def _signed_distance(states: np.ndarray, lower: np.ndarray, upper: np.ndarray) -
     return np.maximum(below, above).max(axis=2)
 
 
-def _period_contacts(segment: _Segment, tau: float, lower: np.ndarray, upper: np.ndarray, samples: int):
-    """``(box, entry, exit, depth, deepest)`` offsets within one period where the path is in a box."""
+def _sampled_paths(segments: list[_Segment], tau: float, samples: int) -> np.ndarray | None:
+    """``(periods, samples + 1, n)``: closed-form paths at the sample offsets of every period, one flow
+    call per offset over all periods at once (``None`` for paths integrated by ``solve_ivp``)."""
+    if not segments or any(not isinstance(seg, _Segment) or seg._dense is not None for seg in segments):
+        return None
+    first = segments[0]
+    x = np.stack([seg.x for seg in segments])
+    u = np.stack([seg.u for seg in segments])
+    offsets = np.linspace(0.0, tau, samples + 1)
+    out = np.empty((len(segments), offsets.size, x.shape[1]))
+    for i, t in enumerate(offsets):
+        out[:, i] = np.asarray(first.integ.flow(first.system, x, u, float(t)), dtype=float).reshape(len(segments), -1)
+    return out
+
+
+def _period_contacts(segment: _Segment, tau: float, lower: np.ndarray, upper: np.ndarray, samples: int,
+                     path: np.ndarray | None = None):
+    """``(box, entry, exit, depth, deepest)`` offsets within one period where the path is in a box
+    (``path``: the samples, when already computed)."""
     s = np.linspace(0.0, tau, samples + 1)
-    path = segment(s)
+    if path is None:
+        path = segment(s)
     distances = _signed_distance(path, lower, upper)
     step = float(np.abs(np.diff(path, axis=0)).max())
     # Between two outside samples the path can reach the box only if it can cover both distances
