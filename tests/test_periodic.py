@@ -329,3 +329,21 @@ def test_kernels_agree_on_the_periodic_vehicle(periodic_vehicle):
     assert np.array_equal(results[0].winning, results[1].winning)
     assert np.array_equal(results[0].value, results[1].value)
     assert results[0].n_winning > 50_000
+
+
+@pytest.mark.parametrize("periodic", [(), (1,), (0, 1)])
+def test_locate_is_containing_cells_vectorized(periodic):
+    """One cell where containing_cells finds one, -1 where it finds none, -2 (left to it) near faces."""
+    grid = sc.Grid(sc.BoxUnion([sc.Box([0.0, -PI], [1.0, PI]), sc.Box([1.0, -PI], [2.2, PI])]) if periodic != (0, 1)
+                   else sc.Box([0.0, -PI], [2.2, PI]), [0.21, 0.2], periodic=periodic)
+    rng = np.random.default_rng(3)
+    points = rng.uniform([-0.5, -8.0], [2.7, 8.0], size=(4000, 2))
+    faces = (np.round(points[:500] / grid.eta) + 0.5) * grid.eta
+    points[:500] = faces
+    located = grid.locate(points)
+    for x, cell in zip(points, located):
+        exact = grid.containing_cells(x).tolist()
+        if cell == -2:
+            continue
+        assert exact == ([] if cell == -1 else [cell]), (x, cell, exact)
+    assert (located == -2).sum() >= 400 and (located >= 0).sum() > 800

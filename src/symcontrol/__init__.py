@@ -37,6 +37,10 @@ _EXPORTS = {
     "ControlSystem": "system",
     "ControllerDomainError": "errors",
     "DynamicsError": "errors",
+    "FileFormatError": "errors",
+    "MissionController": "missions",
+    "load": "storage",
+    "save": "storage",
     "Cover": "construction",
     "DeltaFCBound": "bounds",
     "FalsificationReport": "bounds",
@@ -95,7 +99,8 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from .automata import Acceptance, Automaton, patrol, recurrence, sequence
     from .auditing import AuditReport, audit
     from .ltl import ltl_buchi_automaton, ltlf_automaton
-    from .missions import Mission, MissionResult
+    from .missions import Mission, MissionController, MissionResult
+    from .storage import load, save
     from .regions import Inequality, Intersection
     from .resources import memory_budget, set_memory_budget
     from .construction import SCOTS, Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile

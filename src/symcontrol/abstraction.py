@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import logging
 from typing import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -220,6 +221,23 @@ class SymbolicModel:
             f"SymbolicModel(n_states={self.n_states}, n_inputs={self.n_inputs}, "
             f"n_enabled_pairs={self.n_enabled_pairs}, n_transitions={self.n_transitions})"
         )
+
+
+    # -- files -------------------------------------------------------------------------------------
+    def save(self, path) -> Path:
+        """Write to ``path`` (a zip of ``.npy`` arrays and a JSON manifest, atomically; see
+        :mod:`symcontrol.storage`)."""
+        from .storage import save
+
+        return save(self, path)
+
+    @classmethod
+    def load(cls, path, *, mmap: bool = False) -> "SymbolicModel":
+        """Read what :meth:`save` wrote; a :class:`~symcontrol.errors.FileFormatError` for a damaged
+        file, another format version or another kind of content (``mmap``: map the arrays)."""
+        from .storage import load
+
+        return load(path, expect='model', mmap=mmap)
 
     # -- factories -------------------------------------------------------------------------------
     @classmethod

@@ -47,6 +47,7 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 from typing import Callable
+from pathlib import Path
 
 import numpy as np
 
@@ -188,10 +189,54 @@ class ConcreteController:
             self.previous_input = u
         return Decision(int(best), int(self.result.value[best]), j, u, bool(self._target[best]))
 
+    def decide_many(self, states) -> tuple[np.ndarray, np.ndarray]:
+        """The abstract states and input indices the controller picks at each row of ``states``
+        (``(N, n)``), as :meth:`decide` would from a fresh start, vectorized (for checks on many
+        states and for exports): -1 / -1 where a state is not winning, input -1 at a target.
+        Only for choices without memory (``least-value``, ``least-norm``)."""
+        if self.choose not in (Choice.LEAST_VALUE, Choice.LEAST_NORM):
+            raise ArgumentTypeError(f"decide_many needs a choice without memory (least-value or least-norm), "
+                                    f"this controller's is {self.choose.value!r}: call decide in a loop")
+        pts = np.asarray(states, dtype=float)
+        cells = self.grid.locate(pts)
+        abstract = np.full(pts.shape[0], -1, dtype=np.int64)
+        inputs = np.full(pts.shape[0], -1, dtype=np.int64)
+        quick = cells >= 0
+        winning = np.zeros(pts.shape[0], dtype=bool)
+        winning[quick] = self.result.winning[cells[quick]]
+        abstract[winning] = cells[winning]
+        inputs[winning] = self.result.control[cells[winning]]
+        for k in np.flatnonzero(cells == -2):
+            try:
+                decision = self.decide(pts[k])
+            except ControllerDomainError:
+                continue
+            abstract[k], inputs[k] = decision.abstract_state, decision.input_index
+        if self.choose == Choice.LEAST_NORM:
+            for k in np.flatnonzero(winning & (inputs >= 0)):
+                inputs[k] = self._determinize(pts[k], int(abstract[k]), int(inputs[k]))
+        return abstract, inputs
+
     def _determinize(self, x: np.ndarray, abstract_state: int, stored: int) -> int:
         """Among the admissible inputs of ``abstract_state`` (each keeps the guarantee), the chosen one."""
         return determinize(self.choose, self.model.inputs, self.model.enabled_inputs(abstract_state),
                            lambda j: self._admissible(abstract_state, j), x, self.previous_input, stored)
+
+    # -- files -------------------------------------------------------------------------------------
+    def save(self, path) -> Path:
+        """Write to ``path`` (a zip of ``.npy`` arrays and a JSON manifest, atomically; see
+        :mod:`symcontrol.storage`): its result and its input choice."""
+        from .storage import save
+
+        return save(self, path)
+
+    @classmethod
+    def load(cls, path, *, mmap: bool = False) -> "ConcreteController":
+        """Read what :meth:`save` wrote; a :class:`~symcontrol.errors.FileFormatError` for a damaged
+        file, another format version or another kind of content (``mmap``: map the arrays)."""
+        from .storage import load
+
+        return load(path, expect='controller', mmap=mmap)
 
     def __call__(self, x) -> np.ndarray | None:
         """The input to apply at ``x`` for the next ``tau``; ``None`` once the target is reached.

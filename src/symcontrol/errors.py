@@ -18,6 +18,7 @@ __all__ = [
     "ControllerDomainError",
     "ArgumentTypeError",
     "DynamicsError",
+    "FileFormatError",
 ]
 
 
@@ -57,3 +58,8 @@ class DynamicsError(SymcontrolError, ValueError):
     """A system's dynamics cannot be used as given: ``f`` or its flow is not finite where successors
     are computed, a closed-form flow does not solve ``x' = f(x, u)``, or a system is not the one a
     model was built from."""
+
+
+class FileFormatError(SymcontrolError, ValueError):
+    """A file is not one symcontrol can read as it says: damaged, truncated, of another format
+    version, or holding something other than what was asked for."""

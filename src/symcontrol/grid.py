@@ -333,6 +333,38 @@ class Grid:
         flat = self.flat_index(multi)
         return flat[self.in_domain(flat)]
 
+    def locate(self, points: np.ndarray) -> np.ndarray:
+        """Vectorized :meth:`containing_cells` for the common case: per row of ``points`` (shape
+        ``(N, n)``), the flat index of the one cell that holds it, -1 when it lies outside the grid
+        or D, and -2 when it lies within :data:`QUICK_MARGIN` cells of a face (or at a seam): there
+        :meth:`containing_cells` decides exactly (it may find two cells)."""
+        pts = np.asarray(points, dtype=float)
+        if pts.ndim != 2 or pts.shape[1] != self.ndim:
+            raise InvalidSetError(f"expected states of shape (N, {self.ndim}), got shape {pts.shape}")
+        flat = np.zeros(pts.shape[0], dtype=np.int64)
+        outside = ~np.all(np.isfinite(pts), axis=1)
+        near = np.zeros(pts.shape[0], dtype=bool)
+        for d in range(self.ndim):
+            x = np.where(outside, 0.0, pts[:, d])
+            eta = self._eta[d]
+            if d in self._periodic:
+                lower_face = (self._first_index[d] - 0.5) * eta
+                turns = np.floor((x - lower_face) / self._period[d])
+                near |= ~(np.abs(turns) * self._shape[d] < 2.0**30)
+                x = x - turns * self._period[d]
+            t = x / eta - self._first_index[d]
+            far = ~(np.abs(t) < 2.0**30)
+            t = np.where(far, 0.0, t)
+            i = np.floor(t + 0.5)
+            near |= (np.abs(t - i) > 0.5 - QUICK_MARGIN) | far
+            inside = (i >= 0) & (i < self._shape[d])
+            near |= (d in self._periodic) & ~inside
+            outside |= ~inside
+            flat += np.clip(i, 0, self._shape[d] - 1).astype(np.int64) * self._strides[d]
+        if self._domain_mask is not None:
+            outside |= ~self._domain_mask.reshape(-1)[flat]
+        return np.where(near, -2, np.where(outside, -1, flat))
+
     def _containing_axis(self, d: int, x: float) -> np.ndarray:
         """Grid indices along ``d`` whose closed cells contain ``x`` exactly (at most two)."""
         quick = self._containing_quick(d, x)

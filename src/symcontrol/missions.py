@@ -48,6 +48,7 @@ import time
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -210,6 +211,22 @@ class MissionResult:
         (:class:`~symcontrol.controller.Choice`, as for the other specifications)."""
         return MissionController(self, choose=choose)
 
+    # -- files -------------------------------------------------------------------------------------
+    def save(self, path) -> Path:
+        """Write to ``path`` (a zip of ``.npy`` arrays and a JSON manifest, atomically; see
+        :mod:`symcontrol.storage`), with its model."""
+        from .storage import save
+
+        return save(self, path)
+
+    @classmethod
+    def load(cls, path, *, mmap: bool = False) -> "MissionResult":
+        """Read what :meth:`save` wrote; a :class:`~symcontrol.errors.FileFormatError` for a damaged
+        file, another format version or another kind of content (``mmap``: map the arrays)."""
+        from .storage import load
+
+        return load(path, expect='mission-result', mmap=mmap)
+
     def summary(self) -> dict:
         return {"status": self.status.value, "spec": self.spec.kind, "semantics": self.cells.semantics.value,
                 "automaton_states": list(self.automaton.states), **self.statistics, "message": self.message}
@@ -292,6 +309,22 @@ class MissionController:
         if u is not None:
             self.previous_input = u
         return MissionDecision(cell, value, j, u, done, automaton_state=state)
+
+    # -- files -------------------------------------------------------------------------------------
+    def save(self, path) -> Path:
+        """Write to ``path`` (a zip of ``.npy`` arrays and a JSON manifest, atomically; see
+        :mod:`symcontrol.storage`): its result and its input choice."""
+        from .storage import save
+
+        return save(self, path)
+
+    @classmethod
+    def load(cls, path, *, mmap: bool = False) -> "MissionController":
+        """Read what :meth:`save` wrote; a :class:`~symcontrol.errors.FileFormatError` for a damaged
+        file, another format version or another kind of content (``mmap``: map the arrays)."""
+        from .storage import load
+
+        return load(path, expect='controller', mmap=mmap)
 
     def __call__(self, x) -> np.ndarray | None:
         return self.decide(x).input

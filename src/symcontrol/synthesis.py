@@ -57,6 +57,7 @@ import enum
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Callable, Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -160,6 +161,22 @@ class SynthesisResult:
         from .controller import ConcreteController
 
         return ConcreteController(self, choose=choose)
+
+    # -- files -------------------------------------------------------------------------------------
+    def save(self, path) -> Path:
+        """Write to ``path`` (a zip of ``.npy`` arrays and a JSON manifest, atomically; see
+        :mod:`symcontrol.storage`), with its model."""
+        from .storage import save
+
+        return save(self, path)
+
+    @classmethod
+    def load(cls, path, *, mmap: bool = False) -> "SynthesisResult":
+        """Read what :meth:`save` wrote; a :class:`~symcontrol.errors.FileFormatError` for a damaged
+        file, another format version or another kind of content (``mmap``: map the arrays)."""
+        from .storage import load
+
+        return load(path, expect='result', mmap=mmap)
 
     def summary(self) -> dict:
         """Status, specification, semantics, statistics and message, as plain values."""
