@@ -29,6 +29,27 @@ def test_a_halved_growth_bound_is_caught(vehicle_inputs):
     again = vehicle.flow(np.array([bad["state"]]), np.array([bad["input"]]), 0.3)[0]
     assert np.allclose(again, bad["successor"])
     assert np.any(again < np.array(bad["box_low"])) or np.any(again > np.array(bad["box_high"]))
+    scope = {"np": np, "sc": sc, "system": vehicle.system()}
+    exec(bad["snippet"], scope)                      # the reproducer runs as printed
+    assert np.array_equal(scope["successor"], again)
+
+
+def test_missions_are_audited_with_their_memory(vehicle_inputs):
+    """A patrol on the periodic vehicle: runs keep visiting accepting automaton states as promised; the
+    same mission on a model with a halved growth bound shows unsound posts."""
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, 0.2,
+                                          vehicle_inputs, 0.3, periodic=[2])
+    labels = {"A": sc.Box([1.4, 5.0], [2.0, 5.6], dims=(0, 1)), "W": vehicle.TARGET}
+    mission = sc.Mission(sc.patrol("A", "W"), labels, obstacles=vehicle.OBSTACLES)
+    result = sc.synthesize(model, mission, x0=vehicle.X0)
+    report = sc.audit(result, vehicle.system(), n_pairs=2000, n_runs=3)
+    assert report.post_violations == 0 and report.run_violations == 0 and report.n_runs == 3
+    bound = vehicle.growth_bound()
+    half = sc.GrowthBound(lambda r0, u, t: 0.5 * bound(r0, u, t), description="halved")
+    unsound = sc.SymbolicModel.growth_bound(vehicle.system(), half, vehicle.PAPER_DOMAIN, 0.2, vehicle_inputs, 0.3,
+                                            periodic=[2])
+    report = sc.audit(sc.synthesize(unsound, mission), vehicle.system(), n_pairs=2000, n_runs=0)
+    assert report.post_violations > 0
 
 
 def test_audit_checks_its_arguments(exact_model):

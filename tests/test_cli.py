@@ -144,3 +144,31 @@ def test_a_failed_run_leaves_no_new_output_directory(tmp_path):
     result = CliRunner().invoke(app, ["demo", "vehicle", "--eta", "nan", "--out", str(out), "--quiet"])
     assert result.exit_code == 2 and "eta" in result.output
     assert not out.exists()
+
+
+def test_verify_a_saved_controller_clean_and_unsound(tmp_path, vehicle_inputs):
+    """`symcontrol verify`: the demo's controller audits clean (exit 0); one built on a halved growth
+    bound has unsound posts (exit 1) and prints a reproducer."""
+    import symcontrol as sc
+
+    spec = sc.ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
+    result = runner.invoke(app, ["demo", "vehicle", "--out", str(tmp_path / "demo"), "-q", "--spec", "reach-avoid",
+                                 "--audit-pairs", "0", "--audit-runs", "0"])
+    assert result.exit_code == 0, result.output
+    clean = runner.invoke(app, ["verify", str(tmp_path / "demo" / "controller.scz"), "--system",
+                                "symcontrol.systems.vehicle:system", "--pairs", "3000", "--runs", "5",
+                                "--json", str(tmp_path / "clean.json")])
+    assert clean.exit_code == 0, clean.output
+    report = json.loads((tmp_path / "clean.json").read_text())
+    assert report["post_violations"] == 0 and report["run_violations"] == 0 and report["n_pairs"] == 3000
+    bound = vehicle.growth_bound()
+    half = sc.GrowthBound(lambda r0, u, t: 0.5 * bound(r0, u, t), description="halved")
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), half, vehicle.PAPER_DOMAIN, 0.2, vehicle_inputs, 0.3,
+                                          periodic=[2])
+    sc.synthesize(model, spec).save(tmp_path / "halved.scz")
+    unsound = runner.invoke(app, ["verify", str(tmp_path / "halved.scz"), "--system",
+                                  "symcontrol.systems.vehicle:system", "--pairs", "3000", "--runs", "0"])
+    assert unsound.exit_code == 1, unsound.output
+    assert "violation (post)" in unsound.output and "successor = sc.ClosedForm().flow(system" in unsound.output
+    bad = runner.invoke(app, ["verify", str(tmp_path / "halved.scz"), "--system", "symcontrol.systems.vehicle"])
+    assert bad.exit_code == 2 and "must be module:name" in bad.output

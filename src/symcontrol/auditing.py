@@ -21,7 +21,9 @@
     separately (:meth:`~symcontrol.simulation.Trajectory.contacts`; not part of
     the guarantee).
 
-Each violation comes with a reproducer (the state, the input, what was expected).
+Each violation comes with a reproducer: the state, the input, what was expected, and a
+``snippet`` of Python that reproduces it (given ``system``, ``result`` and ``numpy as np``).
+``symcontrol verify FILE --system module:name`` runs this on a saved controller.
 
 Examples
 --------
@@ -124,9 +126,15 @@ def _audit_posts(model, system, integ, n_pairs, rng, reproducers) -> tuple[int, 
     margin = np.where(np.isfinite(margin), np.maximum(margin, 0.0), np.inf)
     bad = np.flatnonzero(margin > 0)
     for p in bad[:5]:
-        reproducers.append({"kind": "post", "state": x[p].tolist(), "input": model.inputs[inputs[p]].tolist(),
+        state, u = x[p].tolist(), model.inputs[inputs[p]].tolist()
+        snippet = (f"# the real successor of x = {state} under u = {u} lies {float(margin[p]):.3g} outside the post "
+                   f"box [{low[p].tolist()}, {high[p].tolist()}] of cell {int(cells[p])}, input {int(inputs[p])}\n"
+                   f"successor = sc.{integ!r}.flow(system, np.array([{state}]), np.array([{u}]), {float(model.tau)!r})[0]")
+        reproducers.append({"kind": "post", "state": state, "input": u,
                             "successor": successors[p].tolist(), "box_low": low[p].tolist(),
-                            "box_high": high[p].tolist(), "margin": float(margin[p])})
+                            "box_high": high[p].tolist(), "margin": float(margin[p]),
+                            "violation": f"a real successor {float(margin[p]):.3g} outside its post box",
+                            "snippet": snippet})
     return int(bad.size), float(margin.max())
 
 
@@ -154,7 +162,7 @@ def _audit_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[in
         if reason is not None:
             bad_runs += 1
             if len(reproducers) < 10:
-                reproducers.append({"kind": "run", "x0": x0.tolist(), "violation": reason})
+                reproducers.append(_run_reproducer(x0, reason, max_steps))
         if traj is not None and obstacles is not None and traj.n_steps:
             contacts = traj.contacts(obstacles)
             if contacts:
@@ -207,13 +215,19 @@ def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers) -> 
         if reason is not None:
             bad_runs += 1
             if len(reproducers) < 10:
-                reproducers.append({"kind": "run", "x0": x0.tolist(), "violation": reason})
+                reproducers.append(_run_reproducer(x0, reason, max_steps))
         if traj is not None and obstacles is not None and traj.n_steps:
             contacts = traj.contacts(obstacles)
             if contacts:
                 with_contacts += 1
                 deepest = max(deepest, max(c.depth for c in contacts))
     return bad_runs, with_contacts, deepest
+
+
+def _run_reproducer(x0: np.ndarray, reason: str, max_steps: int) -> dict:
+    snippet = (f"# {reason}\n"
+               f"trajectory = sc.simulate(system, result.concrete_controller(), {x0.tolist()}, max_steps={max_steps})")
+    return {"kind": "run", "x0": x0.tolist(), "violation": reason, "snippet": snippet}
 
 
 def _violation(result, traj, obstacles, safe, target) -> str | None:

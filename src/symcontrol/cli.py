@@ -232,8 +232,31 @@ def _describe_check(check: dict) -> str:
 
 
 @app.command("info", cls=_Command)
-def info() -> None:
-    """Versions and the number of threads the kernels use."""
+def info(
+    file: Optional[Path] = typer.Argument(None, help="A symcontrol file (.scz): what it holds, its sizes."),
+) -> None:
+    """Versions and the number of threads the kernels use; with a file, what the file holds."""
+    if file is not None:
+        from .storage import read_manifest
+
+        try:
+            manifest = read_manifest(file)
+        except SymcontrolError as exc:
+            console.print(f"[red]error:[/] {escape(str(exc))}")
+            raise typer.Exit(2) from None
+        model = manifest["model"]
+        grid = model["grid"]
+        console.print(json.dumps({
+            "file": str(file), "bytes": file.stat().st_size, "kind": manifest["kind"],
+            "format_version": manifest["format_version"], "written_by": manifest["symcontrol_version"],
+            "construction": model["construction"], "tau": model["tau"], "grid_shape": grid["shape"],
+            "eta": grid["eta"], "periodic": grid["periodic"],
+            "n_inputs": manifest["arrays"]["model/inputs"]["shape"][0], "n_transitions": model["n_transitions"],
+            "spec": manifest.get("spec", {}).get("kind"), "status": manifest.get("status"),
+            "choose": manifest.get("choose"),
+            "arrays": {k: f"{v['dtype']} {v['shape']}" for k, v in manifest["arrays"].items()},
+        }, indent=2))
+        return
     import numba
     import numpy
 
@@ -241,6 +264,77 @@ def info() -> None:
 
     console.print(json.dumps({"symcontrol": __version__, "numpy": numpy.__version__, "numba": numba.__version__,
                               "threads": numba.config.NUMBA_NUM_THREADS}, indent=2))
+
+
+@app.command("verify", cls=_Command)
+def verify(
+    file: Path = typer.Argument(..., help="A saved result, mission result or controller (.scz)."),
+    system: str = typer.Option(..., "--system", metavar="MODULE:NAME",
+                               help="The true dynamics: a ControlSystem, or a function returning one, as "
+                                    "module:name (e.g. symcontrol.systems.vehicle:system)."),
+    pairs: int = typer.Option(10_000, help="(state in a cell, input) pairs whose real successors are checked."),
+    runs: int = typer.Option(100, help="Closed-loop runs from random winning states checked against the spec."),
+    max_steps: int = typer.Option(2000, help="Sampling periods per run, at most."),
+    seed: int = typer.Option(0, help="Seed of the sampling."),
+    json_out: Optional[Path] = typer.Option(None, "--json", metavar="FILE", help="Also write the report as JSON."),
+) -> None:
+    """Audit a saved controller against the true dynamics (sc.audit): unsound posts, violating runs.
+
+    Exits with 0 when nothing was violated, 1 when something was (reproducers are printed),
+    2 on invalid input.
+    """
+    from .auditing import audit
+    from .storage import load
+
+    try:
+        true_system = _import_system(system)
+        saved = load(file, expect=("result", "mission-result", "controller"))
+        result = getattr(saved, "result", saved)
+        with console.status("auditing"):
+            report = audit(result, true_system, n_pairs=pairs, n_runs=runs, max_steps=max_steps, seed=seed)
+    except SymcontrolError as exc:
+        console.print(f"[red]error:[/] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    table = Table(title=f"symcontrol verify {escape(str(file))}", show_header=False)
+    table.add_row("integrator", escape(report.integrator))
+    table.add_row("posts checked", f"{report.n_pairs:,}")
+    table.add_row("unsound posts", str(report.post_violations))
+    table.add_row("worst post margin (state units outside)", f"{report.worst_post_margin:.3g}")
+    table.add_row("closed-loop runs", str(report.n_runs))
+    table.add_row("runs violating the specification (sampling instants)", str(report.run_violations))
+    table.add_row("runs touching an obstacle between instants (a check)", str(report.runs_with_contacts_between_instants))
+    table.add_row("deepest contact between instants", f"{report.worst_contact_depth:.3g}")
+    console.print(table)
+    for item in report.reproducers[:5]:
+        console.print(f"[red]violation ({item['kind']}):[/] {escape(item.get('violation', ''))}")
+        console.print(escape(item["snippet"]))
+    if json_out is not None:
+        json_out.write_text(json.dumps(report.summary(), indent=2) + "\n")
+    violated = report.post_violations or report.run_violations
+    console.print("[red]violations found[/]" if violated else "[green]no violation found[/]")
+    raise typer.Exit(1 if violated else 0)
+
+
+def _import_system(reference: str):
+    """The ControlSystem named ``module:name`` (a ControlSystem, or a function of no arguments returning one)."""
+    import importlib
+
+    from .errors import ArgumentTypeError
+    from .system import ControlSystem
+
+    module_name, _, attribute = reference.partition(":")
+    if not module_name or not attribute:
+        raise ArgumentTypeError(f"--system must be module:name (e.g. symcontrol.systems.vehicle:system), "
+                                f"got {reference!r}")
+    try:
+        obj = getattr(importlib.import_module(module_name), attribute)
+    except (ImportError, AttributeError) as exc:
+        raise ArgumentTypeError(f"--system {reference}: {exc}") from None
+    if not isinstance(obj, ControlSystem) and callable(obj):
+        obj = obj()
+    if not isinstance(obj, ControlSystem):
+        raise ArgumentTypeError(f"--system {reference} is a {type(obj).__name__}, not a ControlSystem")
+    return obj
 
 
 def main() -> None:

@@ -367,8 +367,10 @@ def time_of_step(step: int, tau: float) -> float:
 
 def _write_outputs(out: Path, config, model, simulated, trajectory, contacts, summary, figures) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
-    files = [out / "trajectory.csv", out / "summary.json"]
+    files = [out / "trajectory.csv", out / "summary.json", out / "controller.scz"]
     trajectory.write_csv(files[0], ("x", "y", "theta"), ("v0", "delta"))
+    # the controller as a file: `symcontrol verify`, `symcontrol info` and the exports read it
+    simulated.concrete_controller(choose=config.choose).save(files[2])
     if figures:
         from .plotting import plot_inputs, plot_winning_set, plot_workspace, save_figure
 
