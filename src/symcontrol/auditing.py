@@ -119,9 +119,7 @@ def _audit_posts(model, system, integ, n_pairs, rng, reproducers) -> tuple[int, 
     box = model.post[cells, inputs].astype(np.int64)
     low = (lattice + box[:, 0, :] - 0.5) * grid.eta
     high = (lattice + box[:, 1, :] + 0.5) * grid.eta
-    for d in grid.periodic:  # an angle: the successor a whole number of turns from the box's middle
-        middle = (low[:, d] + high[:, d]) / 2
-        successors[:, d] -= grid.period[d] * np.round((successors[:, d] - middle) / grid.period[d])
+    successors = grid.nearest_turn(successors, (low + high) / 2)   # an angle: whole turns from the box
     margin = np.maximum(low - successors, successors - high).max(axis=1)
     margin = np.where(np.isfinite(margin), np.maximum(margin, 0.0), np.inf)
     bad = np.flatnonzero(margin > 0)

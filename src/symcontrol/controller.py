@@ -53,7 +53,7 @@ import numpy as np
 
 from .errors import ArgumentTypeError, ControllerDomainError
 
-__all__ = ["Choice", "Decision", "ConcreteController", "determinize"]
+__all__ = ["Choice", "Decision", "ConcreteController", "TableController", "determinize"]
 
 
 class Choice(str, enum.Enum):
@@ -270,3 +270,71 @@ class ConcreteController:
             return False
         v, vs = res.value[abstract_state], res.value[succ]
         return bool((vs <= v).all() if res.stay[abstract_state] else (vs < v).all())
+
+
+class TableController:
+    """A static controller given as a table: per winning cell of ``grid``, the admissible input
+    indices (SCOTS's ``StaticController``; see :mod:`symcontrol.scots`). No model comes with it,
+    so it carries the guarantee its maker gave it, for the sampling time ``tau``.
+
+    Parameters
+    ----------
+    grid
+        The abstract states.
+    inputs
+        The abstract inputs, ``(M, m)``.
+    offsets, entries
+        CSR table: the admissible inputs of cell ``c`` are ``entries[offsets[c]:offsets[c + 1]]``
+        (a cell with none is not winning).
+    tau
+        The sampling time the table was computed for (``simulate`` needs it).
+    choose
+        Which admissible input to apply: ``"least-value"`` means the first listed (the table
+        has no values), ``"least-norm"``, ``"smooth"`` or a function, as for
+        :class:`ConcreteController`.
+
+    The cell of a state is decided exactly (:meth:`~symcontrol.grid.Grid.containing_cells`);
+    on a face shared by two winning cells the one of least index is used.
+    """
+
+    def __init__(self, grid, inputs, offsets, entries, *, tau: float | None = None,
+                 choose: "Choice | str | Callable" = "least-value") -> None:
+        from .system import check_sampling_time
+
+        self.grid = grid
+        self.inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
+        self.offsets = np.asarray(offsets, dtype=np.int64)
+        self.entries = np.asarray(entries, dtype=np.int64)
+        if self.offsets.shape != (grid.n_cells + 1,) or self.offsets[0] != 0 or np.any(np.diff(self.offsets) < 0) \
+                or self.offsets[-1] != self.entries.size:
+            raise ArgumentTypeError(f"offsets must be a CSR offset array of {grid.n_cells + 1} non-decreasing "
+                                    f"entries from 0 to len(entries) = {self.entries.size}")
+        if self.entries.size and (self.entries.min() < 0 or self.entries.max() >= self.inputs.shape[0]):
+            raise ArgumentTypeError(f"entries must index the {self.inputs.shape[0]} inputs")
+        self.tau = None if tau is None else check_sampling_time(tau)
+        self.choose = _as_choice(choose)
+        self.model = None
+        self.winning = np.diff(self.offsets) > 0
+        self.previous_input: np.ndarray | None = None
+
+    def reset(self) -> None:
+        self.previous_input = None
+
+    def admissible_inputs(self, cell: int) -> np.ndarray:
+        return self.entries[self.offsets[cell]:self.offsets[cell + 1]]
+
+    def decide(self, x) -> Decision:
+        x = np.asarray(x, dtype=float)
+        cells = self.grid.containing_cells(x)
+        cells = cells[self.winning[cells]]
+        if cells.size == 0:
+            raise ControllerDomainError(f"state {x.tolist()} is not in a cell of the controller's table")
+        cell = int(cells.min())
+        listed = self.admissible_inputs(cell)
+        j = determinize(self.choose, self.inputs, listed, lambda k: True, x, self.previous_input, int(listed[0]))
+        self.previous_input = self.inputs[j].copy()
+        return Decision(cell, 0, j, self.inputs[j].copy(), False)
+
+    def __call__(self, x) -> np.ndarray:
+        return self.decide(x).input
+

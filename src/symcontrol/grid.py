@@ -259,6 +259,14 @@ class Grid:
         cell's upper face and the first cell's lower face lie after one turn (a few ulps)."""
         return self._seam
 
+    def nearest_turn(self, points: np.ndarray, reference: np.ndarray) -> np.ndarray:
+        """``points`` with each periodic coordinate moved by whole turns to lie within half a turn of
+        ``reference`` (same shape): to compare an unwrapped successor with a box around a cell."""
+        out = np.array(points, dtype=float, copy=True)
+        for d in self._periodic:
+            out[..., d] -= self._period[d] * np.round((out[..., d] - reference[..., d]) / self._period[d])
+        return out
+
     def wrap(self, x: np.ndarray) -> np.ndarray:
         """States with their periodic coordinates reduced into ``[a, a + P)`` (the domain's turn),
         in floating point: for reading and drawing. The controller reduces exactly

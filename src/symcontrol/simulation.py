@@ -28,7 +28,7 @@ from typing import Callable, Sequence
 
 import numpy as np
 
-from .controller import ConcreteController
+from .controller import ConcreteController, TableController
 from .errors import ArgumentTypeError, BoundError, ControllerDomainError, DynamicsError, InvalidSetError
 from .sets import Box, SetLike, as_union
 from .system import ClosedForm, ControlSystem, Integrator, SolveIVP
@@ -303,7 +303,7 @@ def simulate(
     target_union = None if target is None else _target(target, system.state_dim)
     integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
     _check_system(system, controller, integ, tau)
-    grid = controller.model.grid
+    grid = controller.grid if isinstance(controller, TableController) else controller.model.grid
     if grid.periodic:
         x = grid.wrap(x)
     if hasattr(controller, "reset"):  # a controller with memory (automaton state, previous input) starts afresh
@@ -505,7 +505,7 @@ def _crossing(g, a: float, b: float, g_inside: float, deepest, xtol: float, *, e
 def _as_controller(controller) -> ConcreteController:
     from .missions import MissionController
 
-    if isinstance(controller, (ConcreteController, MissionController)):
+    if isinstance(controller, (ConcreteController, MissionController, TableController)):
         return controller
     if hasattr(controller, "concrete_controller"):
         return controller.concrete_controller()
@@ -514,7 +514,7 @@ def _as_controller(controller) -> ConcreteController:
 
 def _sampling_time(controller: ConcreteController) -> float:
     """tau lives on the model: the controller's guarantee holds for that sampling time only."""
-    tau = controller.model.tau
+    tau = controller.tau if isinstance(controller, TableController) else controller.model.tau
     if tau is None:
         raise InvalidSetError("this controller's model has no sampling time (it was made from bare boxes): "
                               "build it with a construction, which records tau")
@@ -574,6 +574,12 @@ def _check_system(system: ControlSystem, controller: ConcreteController, integ: 
     cover it: the growth-bound box contains it, and S_qD keeps every grid point within
     beta(theta, tau) + eta >= eta/2 of it).
     """
+    if isinstance(controller, TableController):  # no model to check against: only the dimensions
+        n, m = controller.grid.ndim, controller.inputs.shape[1]
+        if (system.state_dim, system.input_dim) != (n, m):
+            raise DynamicsError(f"simulate was given {system!r}, but the controller's table has {n} states and "
+                                f"{m} inputs")
+        return
     model = controller.model
     built_from = model.provenance.get("system")
     origin = f"built from {built_from!r}" if built_from is not None else "made from boxes"
@@ -607,6 +613,7 @@ def _check_system(system: ControlSystem, controller: ConcreteController, integ: 
     low = (lattice + box[:, 0, :] - 0.5) * eta
     high = (lattice + box[:, 1, :] + 0.5) * eta
     slack = 1e-6 * eta
+    successors = grid.nearest_turn(successors, (low + high) / 2)
     outside = ~np.all((successors >= low - slack) & (successors <= high + slack), axis=1)
     if outside.any():
         p = int(np.flatnonzero(outside)[0])
