@@ -347,3 +347,96 @@ def test_locate_is_containing_cells_vectorized(periodic):
             continue
         assert exact == ([] if cell == -1 else [cell]), (x, cell, exact)
     assert (located == -2).sum() >= 400 and (located >= 0).sum() > 800
+
+
+def test_unions_across_the_seam_are_inside_only_where_they_cover(vehicle_inputs):
+    """A target of two boxes bridging the seam: a cell is inside only if the union covers it modulo
+    the turn (the folded three-turn grid decides, with the boxes' copies)."""
+    grid = sc.Grid(sc.Box([0.0, -PI], [2.0, PI]), 0.25, periodic=[1])
+    wide, _ = folded_reference(grid)
+    eta = grid.eta[1]
+    short = sc.BoxUnion([sc.Box([-1, -PI], [3, -PI + eta]), sc.Box([-1, PI - eta], [3, PI - 0.01])])
+    full = sc.BoxUnion([sc.Box([-1, -PI], [3, -PI + eta]), sc.Box([-1, PI - eta], [3, PI])])
+    first_heading = grid.multi_index(np.arange(grid.n_cells))[:, 1] == 0
+    assert not grid.cell_mask(short, "inside").reshape(-1)[first_heading].any()
+    assert grid.cell_mask(full, "inside").reshape(-1)[first_heading].all()
+    rng = np.random.default_rng(8)
+    for _ in range(40):
+        boxes = []
+        for _ in range(rng.integers(2, 4)):
+            a = PI + rng.uniform(-1.0, 0.3) + rng.integers(-1, 2) * 2 * PI
+            boxes.append(sc.Box([-1.0, a], [3.0, a + rng.uniform(0.1, 0.9)]))
+        union = sc.BoxUnion(boxes)
+        copies = sc.BoxUnion([sc.Box([b.lower[0], b.lower[1] + m * 2 * PI], [b.upper[0], b.upper[1] + m * 2 * PI])
+                              for b in boxes for m in range(-3, 4)])
+        expected = fold(grid, wide, np.flatnonzero(wide.cell_mask(copies, "inside")))
+        assert set(np.flatnonzero(grid.cell_mask(union, "inside")).tolist()) == expected
+
+
+def test_inequalities_across_two_seams_are_read_from_every_corner():
+    """g = 5 - (t1 + t2) on a torus: a cell's truth must agree with g sampled in the cell, read in
+    the turn, whichever seams it crosses."""
+    grid = sc.Grid(sc.Box([-PI, -PI], [PI, PI]), 0.4, periodic=[0, 1])
+    truth = cell_truth(Inequality(lambda x: 5.0 - (x[0] + x[1]), 2), grid)
+    rng = np.random.default_rng(9)
+    lattice = grid.first_index + grid.multi_index(np.arange(grid.n_cells))
+    for _ in range(20):
+        points = (lattice + rng.uniform(-0.5, 0.5, lattice.shape)) * grid.eta
+        inside = 5.0 - grid.wrap(points).sum(axis=1) <= 0
+        assert not np.any((truth == 1) & ~inside) and not np.any((truth == 0) & inside)
+    assert truth[0] == UNKNOWN                   # the corner cell holds (pi, pi)-ish and (-pi, -pi)-ish points
+
+
+def test_labels_and_sets_are_read_modulo_the_turn_at_run_time():
+    """A 1-D angle x' = u: a target written past +pi is reached and recorded, an audit of a safe set
+    written as [0, 2 pi] finds no false violation, and a mission reads its label as the cells do."""
+    from symcontrol.missions import _point_labels
+
+    system = sc.ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t, input_set=sc.Box([-1], [1]))
+    same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
+    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([-PI], [PI]), 0.2, np.array([[-1.0], [0.0], [1.0]]),
+                                          0.25, periodic=[0])
+    target = sc.Box([3.0], [3.6])                        # [3, pi] and [-pi, -2.68]
+    result = sc.synthesize(model, sc.ReachAndStay(target), x0=[-1.0])
+    traj = sc.simulate(system, result, [-1.0], target=target, steps_after_arrival=5)
+    assert traj.status == "stayed-after-arrival" and traj.arrival_index is not None
+    assert traj.inside(target)[traj.arrival_index:].all()
+    assert sc.audit(result, system, n_pairs=500, n_runs=10).run_violations == 0
+    safe = sc.synthesize(model, sc.Safety(safe=sc.Box([0.0], [2 * PI])))
+    assert sc.audit(safe, system, n_pairs=0, n_runs=10, max_steps=50).run_violations == 0
+    assert _point_labels(sc.Box([2.5], [4.0]), np.array([[-2.3]]), model.grid.period).tolist() == [True]
+
+
+def test_the_papers_construction_on_a_periodic_heading(vehicle_inputs):
+    """S_qD with the heading periodic: the heading's spacing is refined below eta, the radius keeps eta,
+    and sampled posts are sound."""
+    q = sc.Quantization(tau=0.3, eta=0.2, mu=0.3, theta=0.2)
+    model = sc.SymbolicModel.paper(vehicle.system(), vehicle.delta_fc_bound(), q, vehicle.PAPER_DOMAIN,
+                                   periodic=[2])
+    assert model.grid.eta[2] < 0.2 and model.parameters["eta"] == 0.2
+    result = sc.synthesize(model, sc.Safety())
+    assert sc.audit(result, vehicle.system(), n_pairs=3000, n_runs=0).post_violations == 0
+
+
+def test_periodicity_checks_accept_nan_in_the_same_places_and_scots_cover_is_refused():
+    system = sc.ControlSystem(sc.Vectorized(lambda x, u: u * np.sqrt(np.cos(x))), 1, 1, input_set=sc.Box([-1], [1]))
+    same = sc.GrowthBound(lambda r0, u, t: np.tile(2 * r0, (len(u), 1)))
+    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([-PI], [PI]), 0.2, np.array([[0.5]]), 0.1,
+                                          periodic=[0], nonfinite="unsafe")
+    assert model.parameters["n_nonfinite_pairs"] > 0
+    from symcontrol.builder import build_symbolic_model
+    from symcontrol.construction import Cover, GrowthBoundConstruction
+
+    grid = sc.Grid(sc.Box([-PI], [PI]), 0.2, periodic=[0])
+    with pytest.raises(InvalidSetError, match="does not wrap"):
+        build_symbolic_model(system.sampled(0.1), grid, np.array([[0.5]]), GrowthBoundConstruction(same, Cover.SCOTS),
+                             nonfinite="unsafe")
+
+
+def test_boxes_given_turns_away_keep_their_cells():
+    grid = sc.Grid(sc.Box([0.0], [5.0]), 1.0, periodic=[0])
+    multi = grid.multi_index(np.arange(5))[:, None, :]
+    lower = multi + 2**32 + 1
+    model = sc.SymbolicModel.from_boxes(grid, np.zeros((1, 1)), lower, lower + 1)
+    for s in range(5):
+        assert sorted(model.successors(s, 0).tolist()) == sorted({(s + 2**32 + 1) % 5, (s + 2**32 + 2) % 5})

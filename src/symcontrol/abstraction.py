@@ -263,6 +263,11 @@ class SymbolicModel:
             whole = upper[..., d] - lower[..., d] + 1 >= turn
             lower[..., d] = np.where(whole, multi[..., d], lower[..., d])
             upper[..., d] = np.where(whole, multi[..., d] + turn - 1, upper[..., d])
+            # a box given whole turns away: brought within a turn of its state (offsets stay small)
+            shift = np.where(np.abs(lower[..., d] - multi[..., d]) > turn,
+                             np.floor_divide(lower[..., d] - multi[..., d], turn) * turn, 0)
+            lower[..., d] -= shift
+            upper[..., d] -= shift
             inside[..., d] = True
         enabled &= np.all(inside, axis=2)
         post = np.zeros((n_cells, M, 2, grid.ndim), dtype=np.int32)

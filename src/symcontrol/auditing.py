@@ -233,10 +233,10 @@ def _violation(result, traj, obstacles, safe, target) -> str | None:
         return "the controller had no winning cell for a sampled winning state"
     if traj.status in ("left-winning-set", "initial-state-losing"):
         return f"the run ended with status {traj.status!r} at step {traj.n_steps}"
-    if obstacles is not None and obstacles.contains(traj.states).any():
-        return f"an obstacle at sampling instant {int(np.flatnonzero(obstacles.contains(traj.states))[0])}"
-    if safe is not None and not safe.contains(traj.states).all():
-        return f"outside the safe set at sampling instant {int(np.flatnonzero(~safe.contains(traj.states))[0])}"
+    if obstacles is not None and traj.inside(obstacles).any():
+        return f"an obstacle at sampling instant {int(np.flatnonzero(traj.inside(obstacles))[0])}"
+    if safe is not None and not traj.inside(safe).all():
+        return f"outside the safe set at sampling instant {int(np.flatnonzero(~traj.inside(safe))[0])}"
     kind = result.spec.kind
     if kind in ("reach", "reach-avoid") and traj.status != "target-reached":
         return f"the target was not reached in {traj.n_steps} steps (status {traj.status!r})"
@@ -244,6 +244,6 @@ def _violation(result, traj, obstacles, safe, target) -> str | None:
         if traj.arrival_index is None:
             return f"the target was not reached in {traj.n_steps} steps"
         stays = np.flatnonzero(result.stay[traj.abstract_states[traj.abstract_states >= 0]])
-        if stays.size and not target.contains(traj.states[stays[0]:]).all():
+        if stays.size and not traj.inside(target)[stays[0]:].all():
             return "left the target after entering a set kept in it"
     return None

@@ -38,6 +38,7 @@ from typing import Callable, Literal
 import numpy as np
 
 from .construction import Construction, Covering
+from .kernels.rules import RULE_SCOTS
 from .errors import ArgumentTypeError, BoundError, DynamicsError, InvalidSetError, ModelSizeError
 from .grid import Grid
 from .growth import AbsoluteMargin, IntegrationMargin, NoMargin, StepDoublingMargin
@@ -203,6 +204,9 @@ class BuildPlan:
             raise InvalidSetError(f"inputs must be finite; row {int(bad_rows[0])} is {inputs[bad_rows[0]].tolist()}")
         _check_periodic(system, grid, inputs)
         covering = construction.covering(grid, inputs, sampled.tau)
+        if grid.periodic and covering.rule == RULE_SCOTS:
+            raise InvalidSetError(f"SCOTS's cover does not wrap around: a grid with periodic dimensions "
+                                  f"{list(grid.periodic)} needs the exact cover (Cover.EXACT)")
         margin = construction.margin_for(sampled)
         return cls(sampled, grid, inputs, covering, margin, _active_states(grid, avoid_mask), nonfinite)
 
@@ -506,7 +510,9 @@ def _check_periodic(system, grid: Grid, inputs: np.ndarray, samples: int = 256) 
             moved[:, d] += turns * grid.period[d]
             other = np.asarray(system.rhs(moved, u), dtype=float)
             scale = 1.0 + np.maximum(np.abs(base), np.abs(other))
-            bad = np.flatnonzero(np.any(~(np.abs(other - base) <= PERIODIC_TOLERANCE * scale), axis=1))
+            same = (np.abs(other - base) <= PERIODIC_TOLERANCE * scale) | (np.isnan(base) & np.isnan(other)) \
+                | (base == other)                        # also NaN or infinite at the same places
+            bad = np.flatnonzero(np.any(~same, axis=1))
             if bad.size:
                 k = int(bad[0])
                 raise DynamicsError(

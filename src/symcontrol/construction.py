@@ -101,7 +101,12 @@ class PaperConstruction:
     def covering(self, grid: Grid, inputs: np.ndarray, tau: float) -> Covering:
         """The lattice rule of S_qD with radius ``beta(theta, tau) + eta`` for every input."""
         q = self.quantization
-        if not np.allclose(grid.eta, q.eta):
+        # A periodic dimension refines eta to tile its turn (never coarser): the radius keeps the
+        # quantization's eta, which is then at least the spacing -- sound (the argument of
+        # docs/guarantees.md needs spacing <= eta), only as conservative as asked.
+        line = np.array([d not in grid.periodic for d in range(grid.ndim)])
+        q_eta = np.broadcast_to(np.asarray(q.eta, dtype=float), (grid.ndim,))
+        if not np.allclose(grid.eta[line], q_eta[line]) or np.any(grid.eta > q_eta * (1 + 1e-12)):
             raise InvalidSetError(f"grid spacing {grid.eta.tolist()} differs from the quantization's eta={q.eta}")
         if abs(q.tau - tau) > 1e-15 * max(1.0, q.tau):
             raise InvalidSetError(f"sampling time {tau} differs from the quantization's tau={q.tau}")

@@ -42,7 +42,7 @@ from .errors import SpecificationError
 from .quantization import Quantization
 from .resources import Stopwatch, peak_memory_mb
 from .sets import Box, lattice_points
-from .missions import Mission, MissionResult
+from .missions import Mission, MissionResult, _point_labels
 from .simulation import CONTACT_SAMPLES, Contact, Trajectory, simulate
 from .spec import ReachAndStay, ReachAvoid, as_semantics
 from .synthesis import SynthesisResult, synthesize
@@ -240,7 +240,7 @@ def _mission_summary(result: MissionResult, trajectory: Trajectory, tau: float) 
     (the sampling instants at which the run entered its region)."""
     first, times = {}, {}
     for name, region in result.spec.labels.items():
-        inside = np.asarray(region.contains(trajectory.states), dtype=bool)
+        inside = _point_labels(region, trajectory.states, trajectory.period)
         entries = np.flatnonzero(inside & ~np.concatenate([[False], inside[:-1]]))
         first[name] = None if entries.size == 0 else {"step": int(entries[0]),
                                                       "time_s": time_of_step(int(entries[0]), tau)}

@@ -57,12 +57,15 @@ import math
 import operator
 import threading
 import unicodedata
+import warnings
 from dataclasses import dataclass, field
-from functools import lru_cache
+from functools import cached_property, lru_cache
 from types import MappingProxyType
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
+# the compiled interpreter names these directly: hashing it (for numba's disk cache) then never walks numpy
+from numpy import ceil as _np_ceil, empty as _np_empty, floor as _np_floor
 
 from .errors import SpecificationError
 from .tracing import Symbol, TraceError
@@ -225,8 +228,12 @@ class Expression:
         missing = [name for name in self.variables if name not in values]
         if missing:
             raise SpecificationError(f"{self.what}: no value for {', '.join(missing)}")
-        program = _compile([self._tree], {name: (LOAD_X, i) for i, name in enumerate(self.variables)})
+        program = self._program
         return _INTERPRETER(program.ops, program.consts, [values[name] for name in self.variables], ())[0]
+
+    @cached_property
+    def _program(self) -> _Program:
+        return _compile([self._tree], {name: (LOAD_X, i) for i, name in enumerate(self.variables)})
 
     def refuse_kinds(self, kinds: Sequence[str], why: str) -> None:
         """Raise :class:`SpecificationError` at the first use of a name of one of ``kinds``."""
@@ -266,10 +273,10 @@ def parse_expression(text: str, *, names: Mapping[str, str] | Sequence[str], wha
     --------
     >>> parse_expression("x ** 2 - 1", names=["x"], what="g").evaluate({"x": 3.0})
     8.0
-    >>> parse_expression("open('f')", names=["x"], what="g")
+    >>> parse_expression("x[0] + 1", names=["x"], what="g")
     Traceback (most recent call last):
     ...
-    symcontrol.errors.SpecificationError: g: open is not a function of the language (the functions are sin(a), cos(a), tan(a), asin(a), acos(a), atan(a), atan2(a, b), sinh(a), cosh(a), tanh(a), exp(a), log(a), log10(a), sqrt(a), abs(a), min(a, b, ...), max(a, b, ...), hypot(a, b), floor(a), ceil(a)), at column 1 of "open('f')"
+    symcontrol.errors.SpecificationError: g: indexing (a[...]) is not allowed: refer to a state or input by its name, at column 1 of 'x[0] + 1'
     """
     what = str(what)
     declared = _declared(names, what)
@@ -282,14 +289,20 @@ def parse_expression(text: str, *, names: Mapping[str, str] | Sequence[str], wha
     if not source.parsed:
         raise source.error("the expression is empty", None)
     try:
-        tree = ast.parse(source.parsed, mode="eval").body
+        with warnings.catch_warnings():   # `1(2)` and the like: refused below, no warning on the way
+            warnings.simplefilter("ignore")
+            tree = ast.parse(source.parsed, mode="eval").body
     except SyntaxError as error:
         line = error.lineno or 1
         column = max(error.offset or 1, 1) + (source.column_shift if line == 1 else 0)
-        raise source.error(f"invalid syntax ({error.msg})", (line + source.line_shift, column)) from None
-    except (ValueError, MemoryError, RecursionError, OverflowError) as error:
-        # null characters, text that is not UTF-8, or nesting beyond the parser's own limits
-        raise source.error(f"the text cannot be parsed ({type(error).__name__}: {error})", None) from None
+        message = "invalid syntax" if error.msg == "invalid syntax" else f"invalid syntax ({error.msg})"
+        raise source.error(message, (line + source.line_shift, column)) from None
+    except (MemoryError, RecursionError):
+        # the parser's own limits (no position comes with them); far beyond MAX_DEPTH in any case
+        raise source.error(f"the expression is nested too deeply to be parsed (at most {MAX_DEPTH} levels are "
+                           "accepted)", None) from None
+    except (ValueError, OverflowError) as error:   # e.g. characters that are not valid UTF-8
+        raise source.error(f"the text cannot be parsed ({error})", None) from None
     _check_depth(tree, source)
     checker = _Checker(source, declared)
     checker.number(tree)
@@ -327,8 +340,8 @@ def dynamics_function(
     Raises
     ------
     SpecificationError
-        For an expression outside the language, undefined or repeated names, or as
-        many expressions as there are no states.
+        For an expression outside the language, undefined or repeated names, or a
+        number of expressions other than the number of states.
 
     Examples
     --------
@@ -649,9 +662,9 @@ class _Checker:
         try:
             number = float(value)
         except OverflowError:
-            raise self.error(f"the number {value:.3g} is too large", node) from None
+            number = math.inf
         if not math.isfinite(number):
-            raise self.error("the number is too large (not a finite float)", node)
+            raise self.error("the number is too large (beyond the largest float)", node)
 
     def name(self, node: ast.Name) -> None:
         name = node.id
@@ -696,6 +709,7 @@ class _Checker:
         """A constant exponent must be at most MAX_EXPONENT in size (its own exponents are already checked,
         so evaluating it is cheap)."""
         exponent = _integer_exponent(node)
+        shown = ast.unparse(node)
         if exponent is None:
             try:
                 program = _compile([node], {})
@@ -703,7 +717,9 @@ class _Checker:
             except (ArithmeticError, ValueError) as error:
                 raise self.error(f"the exponent cannot be evaluated ({type(error).__name__}: {error})", node) from None
         if not abs(exponent) <= MAX_EXPONENT:
-            raise self.error(f"the exponent {ast.unparse(node)} = {exponent:.6g} is too large (a constant exponent "
+            if shown != repr(exponent):
+                shown += f" = {exponent:.6g}"
+            raise self.error(f"the exponent {shown} is too large (a constant exponent "
                              f"must be at most {MAX_EXPONENT} in absolute value)", node)
 
     def call(self, node: ast.Call) -> None:
@@ -714,6 +730,8 @@ class _Checker:
             raise self.error("only the functions of the language can be called, by their name", node)
         name = func.id
         if name not in _CALLS:
+            if name.startswith("__"):
+                self.name(func)   # refused there
             if name in self.declared:
                 raise self.error(f"{name} is a {self.declared[name]}, not a function", node)
             if name in CONSTANTS:
@@ -954,12 +972,13 @@ def _run_python(ops, consts, x, u) -> tuple:
 def _run_compiled(ops, consts, x, u):
     """The interpreter as numba compiles it: floats only, conditions as 1.0 / 0.0, results in an array.
 
-    Plain Python too (a test runs it so); numba's ``math`` functions here are those numba
-    uses for a hand-written ``f``, so a compiled text ``f`` computes what that ``f`` computes.
+    The operations are those numba compiles for a hand-written ``f`` (its ``math`` functions, its
+    integer powers), so a compiled text ``f`` computes what that ``f`` computes. The opcode tests
+    are one per line, a table.
     """
-    stack = np.empty(max(ops[0, 0], 1))
-    out = np.empty(ops[0, 1])
-    registers = np.empty(max(ops[1, 0], 1))
+    stack = _np_empty(max(ops[0, 0], 1))
+    out = _np_empty(ops[0, 1])
+    registers = _np_empty(max(ops[1, 0], 1))
     sp = 0
     pc = 2
     end = ops.shape[0]
@@ -971,73 +990,41 @@ def _run_compiled(ops, consts, x, u):
             sp -= 1
             a = stack[sp - 1]
             b = stack[sp]
-            if code == ADD:
-                r = a + b
-            elif code == SUB:
-                r = a - b
-            elif code == MUL:
-                r = a * b
-            elif code == DIV:
-                r = a / b
-            elif code == POW:
-                r = a ** b
-            elif code == ATAN2:
-                r = math.atan2(a, b)
-            elif code == HYPOT:
-                r = math.sqrt(a * a + b * b)
-            elif code == MIN:
-                r = min(a, b)
-            elif code == MAX:
-                r = max(a, b)
-            elif code == LT:
-                r = 1.0 if a < b else 0.0
-            elif code == LE:
-                r = 1.0 if a <= b else 0.0
-            elif code == GT:
-                r = 1.0 if a > b else 0.0
-            elif code == GE:
-                r = 1.0 if a >= b else 0.0
-            elif code == EQ:
-                r = 1.0 if a == b else 0.0
-            else:
-                r = 1.0 if a != b else 0.0
+            if code == ADD: r = a + b
+            elif code == SUB: r = a - b
+            elif code == MUL: r = a * b
+            elif code == DIV: r = a / b
+            elif code == POW: r = a ** b
+            elif code == ATAN2: r = math.atan2(a, b)
+            elif code == HYPOT: r = math.sqrt(a * a + b * b)
+            elif code == MIN: r = min(a, b)
+            elif code == MAX: r = max(a, b)
+            elif code == LT: r = 1.0 if a < b else 0.0
+            elif code == LE: r = 1.0 if a <= b else 0.0
+            elif code == GT: r = 1.0 if a > b else 0.0
+            elif code == GE: r = 1.0 if a >= b else 0.0
+            elif code == EQ: r = 1.0 if a == b else 0.0
+            else: r = 1.0 if a != b else 0.0
             stack[sp - 1] = r
         elif code >= NEG:
             a = stack[sp - 1]
-            if code == NEG:
-                r = -a
-            elif code == ABS:
-                r = abs(a)
-            elif code == SIN:
-                r = math.sin(a)
-            elif code == COS:
-                r = math.cos(a)
-            elif code == TAN:
-                r = math.tan(a)
-            elif code == ASIN:
-                r = math.asin(a)
-            elif code == ACOS:
-                r = math.acos(a)
-            elif code == ATAN:
-                r = math.atan(a)
-            elif code == SINH:
-                r = math.sinh(a)
-            elif code == COSH:
-                r = math.cosh(a)
-            elif code == TANH:
-                r = math.tanh(a)
-            elif code == EXP:
-                r = math.exp(a)
-            elif code == LOG:
-                r = math.log(a)
-            elif code == LOG10:
-                r = math.log10(a)
-            elif code == SQRT:
-                r = math.sqrt(a)
-            elif code == FLOOR:
-                r = np.floor(a)
-            else:
-                r = np.ceil(a)
+            if code == NEG: r = -a
+            elif code == ABS: r = abs(a)
+            elif code == SIN: r = math.sin(a)
+            elif code == COS: r = math.cos(a)
+            elif code == TAN: r = math.tan(a)
+            elif code == ASIN: r = math.asin(a)
+            elif code == ACOS: r = math.acos(a)
+            elif code == ATAN: r = math.atan(a)
+            elif code == SINH: r = math.sinh(a)
+            elif code == COSH: r = math.cosh(a)
+            elif code == TANH: r = math.tanh(a)
+            elif code == EXP: r = math.exp(a)
+            elif code == LOG: r = math.log(a)
+            elif code == LOG10: r = math.log10(a)
+            elif code == SQRT: r = math.sqrt(a)
+            elif code == FLOOR: r = _np_floor(a)
+            else: r = _np_ceil(a)
             stack[sp - 1] = r
         elif code == LOAD_X:
             stack[sp] = x[arg]
@@ -1049,9 +1036,8 @@ def _run_compiled(ops, consts, x, u):
             stack[sp] = consts[arg]
             sp += 1
         elif code == POW_INT:
-            # as the traced kernel: a square is a product, other integer powers pow() as in Python
-            a = stack[sp - 1]
-            stack[sp - 1] = a * a if arg == 2 else a ** float(arg)
+            # numba's power by an integer (squaring and multiplying), as for `x ** 3` in a hand-written f
+            stack[sp - 1] = stack[sp - 1] ** arg
         elif code == OUT:
             sp -= 1
             out[arg] = stack[sp]

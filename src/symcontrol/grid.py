@@ -37,7 +37,6 @@ Examples
 
 from __future__ import annotations
 
-import itertools
 import math
 import operator
 from fractions import Fraction
@@ -482,7 +481,7 @@ class Grid:
         """:meth:`_line_axis_mask` on a turn: the set ``[lo, hi]`` read modulo ``P`` (its copies
         shifted by whole turns); a set at least a turn wide holds every cell."""
         period = self._period[d]
-        if hi - lo >= period * (1 - LATTICE_TOL):
+        if hi - lo >= period - LATTICE_TOL * self._eta[d]:
             return np.ones(self._shape[d], dtype=bool)
         axis = self.axis(d)
         reach = half * self._eta[d]
@@ -530,8 +529,11 @@ class Grid:
             for d in range(self.ndim):
                 a, c = k[d] - half[d], k[d] + half[d]
                 cuts = {a, c}
+                turn = self._period[d] / self._eta[d]
                 for lo, hi in bounds:
                     for v in (lo[d] / self._eta[d], hi[d] / self._eta[d]):
+                        if turn > 0 and np.isfinite(v):   # a bound's copies whole turns away
+                            v = a + (v - a) % turn
                         if a < v < c:
                             cuts.add(v)
                 edges = np.array(sorted(cuts))
@@ -540,15 +542,8 @@ class Grid:
             flat_mask[flat] = bool(self._contains_modulo(union, mids * self._eta).all())
 
     def _contains_modulo(self, union: BoxUnion, points: np.ndarray) -> np.ndarray:
-        """``union.contains`` with periodic coordinates read modulo their period (shifts by one
-        turn either way: the points lie within a cell of the turn)."""
-        inside = np.zeros(points.shape[0], dtype=bool)
-        for shift in itertools.product((0.0, -1.0, 1.0), repeat=len(self._periodic)):
-            moved = points.copy()
-            for d, turns in zip(self._periodic, shift):
-                moved[:, d] += turns * self._period[d]
-            inside |= union.contains(moved)
-        return inside
+        """``union.contains`` with periodic coordinates read modulo their period."""
+        return union.contains(points, self._period)
 
     def __repr__(self) -> str:
         periodic = f", periodic={self._periodic}" if self._periodic else ""

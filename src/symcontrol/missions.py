@@ -120,15 +120,17 @@ def _centre_truth(region: Region, grid: Grid) -> np.ndarray:
     return _point_labels(region, points).astype(np.int8)
 
 
-def _point_labels(region: Region, points: np.ndarray) -> np.ndarray:
+def _point_labels(region: Region, points: np.ndarray, period: np.ndarray | None = None) -> np.ndarray:
+    """Whether each point is in ``region``; boxes read periodic coordinates modulo ``period`` (as
+    the abstraction's cells do), an inequality reads the points as given (in their turn)."""
     if isinstance(region, Inequality):
         return region.contains(points)
     if isinstance(region, Intersection):
         inside = np.ones(len(points), dtype=bool)
         for part in region.parts:
-            inside &= _point_labels(part, points)
+            inside &= _point_labels(part, points, period)
         return inside
-    return np.asarray(region.contains(points), dtype=bool)
+    return np.asarray(region.contains(points, period), dtype=bool)
 
 
 @dataclass(frozen=True)
@@ -194,7 +196,8 @@ class MissionResult:
         present = []
         for name, truth in self.truth.items():
             t = int(truth[cell])
-            if t == 1 or (t == 2 and bool(_point_labels(self.spec.labels[name], x[None, :])[0])):
+            if t == 1 or (t == 2 and bool(_point_labels(self.spec.labels[name], x[None, :],
+                                                         self.model.grid.period)[0])):
                 present.append(name)
         return self.automaton.step(state, present)
 

@@ -29,6 +29,9 @@ Examples
 
 from __future__ import annotations
 
+import itertools
+import types
+
 from dataclasses import dataclass
 from typing import Callable, Sequence, Union
 
@@ -62,19 +65,42 @@ class Inequality:
 
     def __init__(self, g: Callable, state_dim: int, *, description: str = "") -> None:
         from .checks import integer
-        from .tracing import trace
+        from .tracing import _rebind, trace
 
         if not callable(g):
             raise ArgumentTypeError(f"Inequality needs a function g(x) returning one number, got {g!r}")
         self.state_dim = integer(state_dim, "state_dim", minimum=1)
         self.description = description or getattr(g, "__name__", "g")
         self.g = g
+        self.expression: dict | None = None     # the text it was parsed from (from_expression), if any
         try:
             # the tracer records maps R^n -> R^n: g is the first component, zeros pad the rest
             padding = (0.0,) * (self.state_dim - 1)
-            self._trace = trace(lambda x, u: (g(x),) + padding, self.state_dim, [0.0])
+            # g's own math functions must be the tracer's: the wrapper alone would leave them plain
+            traced_g = _rebind(g) if isinstance(g, types.FunctionType) else g
+            self._trace = trace(lambda x, u: (traced_g(x),) + padding, self.state_dim, [0.0])
         except Exception as error:  # noqa: BLE001 -- any failure of the user's g, named
             raise SpecificationError(f"Inequality {self.description!r}: g cannot be recorded: {error}") from None
+
+    @classmethod
+    def from_expression(cls, text: str, state_names, parameters=None, *, what: str = "region") -> "Inequality":
+        """``{x : g(x) <= 0}`` with ``g`` given as text over the state names and parameters, parsed by
+        :mod:`symcontrol.expressions` (a whitelist, never ``eval``). Such a region can be saved in
+        files (:mod:`symcontrol.storage`).
+
+        Examples
+        --------
+        >>> region = Inequality.from_expression("-0.91 - V * sin(gamma)", ["V", "gamma", "h"])
+        >>> region.contains([[70.0, -0.01, 1.0], [70.0, -0.02, 1.0]]).tolist()
+        [True, False]
+        """
+        from .expressions import scalar_function
+
+        names = [str(n) for n in state_names]
+        values = {str(k): float(v) for k, v in (parameters or {}).items()}
+        region = cls(scalar_function(text, names, values, what), len(names), description=text)
+        region.expression = {"text": text, "state_names": names, "parameters": values, "what": what}
+        return region
 
     def __repr__(self) -> str:
         return f"Inequality({self.description}, n={self.state_dim})"
@@ -99,16 +125,29 @@ class Inequality:
             centres = grid.point(flat)
             truth = self._box_truth(evaluate, centres - half, centres + half)
             # A periodic coordinate is read in its turn [a, a + P): a cell across the seam holds
-            # points of both ends, so it is also read a turn away, and decided only where both agree.
+            # points of both ends, so it is also read a turn away -- along every combination of
+            # the periodic axes it crosses -- and decided only where all readings agree.
+            shifts = []
             for d in grid.periodic:
-                for shift, crosses in ((grid.period[d], centres[:, d] - half[d] < turn_lo[d]),
-                                       (-grid.period[d], centres[:, d] + half[d] > turn_lo[d] + grid.period[d])):
-                    rows = np.flatnonzero(crosses)
-                    if rows.size:
-                        moved = centres[rows].copy()
+                below = centres[:, d] - half[d] < turn_lo[d]
+                above = centres[:, d] + half[d] > turn_lo[d] + grid.period[d]
+                shifts.append((d, np.where(below, grid.period[d], np.where(above, -grid.period[d], 0.0))))
+            crossing = np.zeros(flat.size, dtype=bool)
+            for _, shift in shifts:
+                crossing |= shift != 0
+            for combination in itertools.product((False, True), repeat=len(shifts)):
+                if not any(combination):
+                    continue
+                moved = centres.copy()
+                rows = crossing.copy()
+                for (d, shift), use in zip(shifts, combination):
+                    if use:
                         moved[:, d] += shift
-                        other = self._box_truth(evaluate, moved - half, moved + half)
-                        truth[rows] = np.where(other == truth[rows], truth[rows], UNKNOWN)
+                        rows &= shift != 0
+                rows = np.flatnonzero(rows)
+                if rows.size:
+                    other = self._box_truth(evaluate, moved[rows] - half, moved[rows] + half)
+                    truth[rows] = np.where(other == truth[rows], truth[rows], UNKNOWN)
             out[flat] = truth
         return out
 

@@ -149,12 +149,25 @@ class Box:
         hi[list(dims)] = self.upper
         return lo, hi
 
-    def contains(self, points: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Membership of points (shape ``(..., n)``) in the closed box."""
+    def contains(self, points: Sequence[float] | np.ndarray, period: np.ndarray | None = None) -> np.ndarray:
+        """Membership of points (shape ``(..., n)``) in the closed box. ``period`` (per dimension,
+        0 where a dimension is not periodic) reads periodic coordinates modulo their period: a
+        point is inside when a copy of it a whole number of turns away is (floating point: for
+        checks and labels; the abstraction decides cells exactly)."""
         pts = np.asarray(points, dtype=float)
         ndim = pts.shape[-1]
         lo, hi = self.bounds_in(ndim)
-        return np.all((pts >= lo) & (pts <= hi), axis=-1)
+        if period is None or not np.any(period):
+            return np.all((pts >= lo) & (pts <= hi), axis=-1)
+        inside = np.ones(pts.shape[:-1], dtype=bool)
+        for d in range(ndim):
+            x = pts[..., d]
+            if period[d] > 0 and np.isfinite(lo[d]) and np.isfinite(hi[d]):
+                width = hi[d] - lo[d]
+                inside &= (width >= period[d]) | (np.mod(x - lo[d], period[d]) <= width)
+            else:
+                inside &= (x >= lo[d]) & (x <= hi[d])
+        return inside
 
     def __or__(self, other: "SetLike") -> "BoxUnion":
         return BoxUnion([self]) | other
@@ -195,12 +208,12 @@ class BoxUnion:
     def n_boxes(self) -> int:
         return len(self._boxes)
 
-    def contains(self, points: Sequence[float] | np.ndarray) -> np.ndarray:
-        """Membership of points (shape ``(..., n)``) in the union."""
+    def contains(self, points: Sequence[float] | np.ndarray, period: np.ndarray | None = None) -> np.ndarray:
+        """Membership of points (shape ``(..., n)``) in the union (``period``: see :meth:`Box.contains`)."""
         pts = np.asarray(points, dtype=float)
         result = np.zeros(pts.shape[:-1], dtype=bool)
         for b in self._boxes:
-            result |= b.contains(pts)
+            result |= b.contains(pts, period)
         return result
 
     def bounding_box(self, ndim: int) -> tuple[np.ndarray, np.ndarray]:

@@ -105,14 +105,16 @@ class Trajectory:
     tau: float | None = None
     segments: Sequence[Callable[[np.ndarray], np.ndarray]] = ()
     automaton_states: np.ndarray | None = None
+    period: np.ndarray | None = None
 
     @property
     def n_steps(self) -> int:
         return len(self.inputs)
 
     def inside(self, region: SetLike) -> np.ndarray:
-        """Which sampling instants lie in ``region``."""
-        return as_union(region).contains(self.states)
+        """Which sampling instants lie in ``region`` (periodic coordinates, per :attr:`period`, read
+        modulo their period, as the controller's grid reads them)."""
+        return as_union(region).contains(self.states, self.period)
 
     def steps_in(self, region: SetLike, after: int) -> int:
         """Number of sampling instants after index ``after`` that lie in ``region``."""
@@ -123,7 +125,7 @@ class Trajectory:
         does at any time (:meth:`contacts`: a check of this run, not a guarantee)."""
         if dense:
             return bool(self.contacts(obstacles))
-        return bool(as_union(obstacles).contains(self.states).any())
+        return bool(self.inside(obstacles).any())
 
     def states_at(self, times: Sequence[float] | np.ndarray) -> np.ndarray:
         """The real states at ``times`` (seconds from ``x0``, within the run), shape ``(len(times), n)``."""
@@ -304,6 +306,7 @@ def simulate(
     integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
     _check_system(system, controller, integ, tau)
     grid = controller.grid if isinstance(controller, TableController) else controller.model.grid
+    period = grid.period if grid.periodic else None
     if grid.periodic:
         x = grid.wrap(x)
     if hasattr(controller, "reset"):  # a controller with memory (automaton state, previous input) starts afresh
@@ -315,7 +318,7 @@ def simulate(
     fractions = np.linspace(0.0, 1.0, dense_points + 1)[1:]
     k = 0
     while True:
-        if target_union is not None and arrival is None and bool(target_union.contains(x)):
+        if target_union is not None and arrival is None and bool(target_union.contains(x, period)):
             arrival = k
         try:
             decision = controller.decide(x)
@@ -362,6 +365,7 @@ def simulate(
         tau=tau,
         segments=tuple(segments),
         automaton_states=np.asarray(memory, dtype=np.int64) if hasattr(controller, "automaton_state") else None,
+        period=None if period is None else period.copy(),
     )
 
 
