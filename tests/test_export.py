@@ -91,13 +91,18 @@ def test_the_periodic_vehicle_controller_in_c_decides_as_python(tmp_path, vehicl
 
 
 @needs_cc
-def test_least_norm_reach_avoid_with_targets_in_c(tmp_path, exact_model):
-    result = sc.synthesize(exact_model, sc.ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES))
-    states = sample_states(exact_model.grid, np.random.default_rng(2), 30_000)
-    states[:500, :2] = np.random.default_rng(3).uniform([9.0, 0.0], [9.5, 0.5], size=(500, 2))   # in W
-    _, status = check_against_python(result.concrete_controller(choose="least-norm"), exact_model.inputs, states,
+def test_least_norm_reach_avoid_with_targets_in_c(tmp_path, vehicle_inputs):
+    """SCOTS's box domain (not periodic), reach without obstacles, the least-norm choice, states in W
+    (no input needed)."""
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.25,
+                                          vehicle_inputs, 0.3)
+    target = sc.Box([6.0, 0.0], [10.0, 4.0], dims=(0, 1))
+    result = sc.synthesize(model, sc.Reach(target))
+    states = sample_states(model.grid, np.random.default_rng(2), 30_000)
+    states[:500, :2] = np.random.default_rng(3).uniform([6.5, 0.5], [9.5, 3.5], size=(500, 2))   # in the target
+    _, status = check_against_python(result.concrete_controller(choose="least-norm"), model.inputs, states,
                                      tmp_path)
-    assert (status == 2).sum() > 100
+    assert (status == 2).sum() > 100 and (status == 0).sum() > 5000
 
 
 @needs_cc

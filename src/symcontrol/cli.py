@@ -315,6 +315,33 @@ def verify(
     raise typer.Exit(1 if violated else 0)
 
 
+@app.command("export", cls=_Command)
+def export(
+    file: Path = typer.Argument(..., help="A saved controller or result (.scz)."),
+    c: Optional[Path] = typer.Option(None, "--c", metavar="DIR",
+                                     help="Write a self-contained C99 controller (header and source) into DIR."),
+    prefix: str = typer.Option("symcontrol", help="Prefix of the C file and function names."),
+    choose: Optional[ChoiceKind] = typer.Option(None, help="Input choice per cell (least-value or least-norm); "
+                                                "default: the saved controller's."),
+) -> None:
+    """Export a saved controller: C99 (--c DIR). Prints the table's size, raw against compressed."""
+    from .export import export_c
+    from .storage import load
+
+    if c is None:
+        console.print("[red]error:[/] say what to export: --c DIR (C99 source)")
+        raise typer.Exit(2)
+    try:
+        saved = load(file, expect=("result", "controller"))
+        result = getattr(saved, "result", saved)
+        choice = choose.value if choose is not None else getattr(saved, "choose", None) or "least-value"
+        report = export_c(result.concrete_controller(choose=choice), c, prefix=prefix)
+    except SymcontrolError as exc:
+        console.print(f"[red]error:[/] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    console.print(json.dumps(report.summary(), indent=2))
+
+
 def _import_system(reference: str):
     """The ControlSystem named ``module:name`` (a ControlSystem, or a function of no arguments returning one)."""
     import importlib

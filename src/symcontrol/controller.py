@@ -212,9 +212,13 @@ class ConcreteController:
             except ControllerDomainError:
                 continue
             abstract[k], inputs[k] = decision.abstract_state, decision.input_index
-        if self.choose == Choice.LEAST_NORM:
+        if self.choose == Choice.LEAST_NORM:   # a choice per cell, whatever the state in it
+            chosen: dict[int, int] = {}
             for k in np.flatnonzero(winning & (inputs >= 0)):
-                inputs[k] = self._determinize(pts[k], int(abstract[k]), int(inputs[k]))
+                cell = int(abstract[k])
+                if cell not in chosen:
+                    chosen[cell] = self._determinize(pts[k], cell, int(inputs[k]))
+                inputs[k] = chosen[cell]
         return abstract, inputs
 
     def _determinize(self, x: np.ndarray, abstract_state: int, stored: int) -> int:
@@ -322,6 +326,28 @@ class TableController:
 
     def admissible_inputs(self, cell: int) -> np.ndarray:
         return self.entries[self.offsets[cell]:self.offsets[cell + 1]]
+
+    def decide_many(self, states) -> tuple[np.ndarray, np.ndarray]:
+        """As :meth:`ConcreteController.decide_many`: the cell and input index :meth:`decide` picks from a
+        fresh start at each row of ``states`` (-1 where no winning cell holds it); choices without
+        memory only."""
+        if self.choose not in (Choice.LEAST_VALUE, Choice.LEAST_NORM):
+            raise ArgumentTypeError(f"decide_many needs a choice without memory (least-value or least-norm), "
+                                    f"this controller's is {self.choose.value!r}: call decide in a loop")
+        pts = np.asarray(states, dtype=float)
+        cells = self.grid.locate(pts)
+        abstract = np.full(pts.shape[0], -1, dtype=np.int64)
+        inputs = np.full(pts.shape[0], -1, dtype=np.int64)
+        for k in range(pts.shape[0]):
+            if cells[k] == -1 or (cells[k] >= 0 and not self.winning[cells[k]]):
+                continue
+            self.reset()
+            try:
+                decision = self.decide(pts[k])
+            except ControllerDomainError:
+                continue
+            abstract[k], inputs[k] = decision.abstract_state, decision.input_index
+        return abstract, inputs
 
     def decide(self, x) -> Decision:
         x = np.asarray(x, dtype=float)

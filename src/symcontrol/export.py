@@ -90,7 +90,7 @@ def controller_table(controller) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if controller.choose not in (Choice.LEAST_VALUE, Choice.LEAST_NORM):
         raise SpecificationError(f"the input choice {controller.choose.value!r} depends on the run (it remembers the "
                                  "previous input, or calls a function): export a controller with choose='least-value' "
-                                 "or 'least-norm'")
+                                 "or 'least-norm' (on the command line: symcontrol export --choose least-value)")
     if isinstance(controller, TableController):
         winning = controller.winning.copy()
         value = np.zeros(winning.size, dtype=np.int64)

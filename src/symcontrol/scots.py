@@ -43,8 +43,12 @@ all the points of a lattice box (or whose grid is periodic) cannot be written.
 
 What is written for each winning state is every admissible input
 (:func:`permissive_table`), in the matrix form SCOTS writes for its invariance
-games (``#BEGIN:N M``). SCOTS's reachability solver stores one input per state
-and writes ``#BEGIN:N 1`` and ``i j`` lines; :func:`read_scs` reads both forms.
+games (``#BEGIN:N M``); the target cells of reach specifications are left out, as
+SCOTS's reachability solver leaves its target states out of its winning domain.
+That solver stores one input per state and writes ``#BEGIN:N 1`` and ``i j``
+lines; :func:`read_scs` reads both forms. Numbers are printed as SCOTS's stream
+prints them (``%.17g``), and the upper-right corners as SCOTS computes them on
+x86-64, or with ``fma=True`` as on arm64 (see :func:`write_scs`).
 
 Examples
 --------
@@ -217,7 +221,9 @@ def _state_grid(grid: Grid) -> _UniformGrid:
 
 def _input_grid(inputs: np.ndarray) -> tuple[_UniformGrid, np.ndarray]:
     """The SCOTS input grid whose points are exactly ``inputs`` (``(M, m)``, any order), and each
-    input's SCOTS index; a :class:`SpecificationError` when the inputs are not such a lattice."""
+    input's SCOTS index; a :class:`SpecificationError` when the inputs are not such a lattice. (The
+    input set's bounds are not known here: a first point 0 is written ``0``, where SCOTS prints ``-0``
+    for a negative lower bound.)"""
     inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
     n_inputs, m = inputs.shape
     if not np.all(np.isfinite(inputs)):
@@ -266,18 +272,21 @@ def _lattice_spacing(values: np.ndarray) -> tuple[float, float] | None:
 
 def _rebuilt_grid(source: "_Lines", eta: np.ndarray, lower: np.ndarray, upper: np.ndarray, where: int) -> Grid:
     """The grid SCOTS's ``read_from_file`` rebuilds (``UniformGrid(lb - eta/4, ub + eta/4, eta)``), as a
-    symcontrol :class:`Grid` with SCOTS's rounding; its corners must be the file's, within rounding."""
-    for d in range(eta.size):
-        if not (math.isfinite(eta[d]) and eta[d] > 0):
-            raise source.error(f"ETA must be positive and finite, got {eta[d]!r} in dimension {d}", where)
-        if not lower[d] <= upper[d]:
-            raise source.error(f"LOWER_LEFT {lower[d]!r} lies above UPPER_RIGHT {upper[d]!r} in dimension {d}", where)
-        steps = (upper[d] - lower[d]) / eta[d]
+    symcontrol :class:`Grid` with SCOTS's rounding; its corners must be the file's, within rounding.
+    A first point written ``0`` keeps 0 as the domain's lower bound (SCOTS's ``lb - eta/4`` would make
+    it ``-0.0``, written back as ``-0``), so that a file read and written again is the same file."""
+    for d, (step, low, high) in enumerate(zip(eta.tolist(), lower.tolist(), upper.tolist())):
+        if not (math.isfinite(step) and step > 0):
+            raise source.error(f"ETA must be positive and finite, got {step!r} in dimension {d}", where)
+        if not low <= high:
+            raise source.error(f"LOWER_LEFT {low!r} lies above UPPER_RIGHT {high!r} in dimension {d}", where)
+        steps = (high - low) / step
         if abs(steps - round(steps)) > 1e-6:
-            raise source.error(f"UPPER_RIGHT - LOWER_LEFT = {upper[d] - lower[d]!r} is not a multiple of "
-                               f"ETA = {eta[d]!r} in dimension {d}", where)
+            raise source.error(f"UPPER_RIGHT - LOWER_LEFT = {high - low!r} is not a multiple of "
+                               f"ETA = {step!r} in dimension {d}", where)
     try:
-        grid = Grid(Box(lower - eta / 4, upper + eta / 4), eta, scots_rounding=True)
+        positive_zero = (lower == 0) & ~np.signbit(lower)
+        grid = Grid(Box(np.where(positive_zero, 0.0, lower - eta / 4), upper + eta / 4), eta, scots_rounding=True)
     except InvalidSetError as exc:
         raise source.error(f"the grid cannot be built: {exc}", where) from None
     for name, got, written in (("LOWER_LEFT", grid.first, lower), ("UPPER_RIGHT", grid.last, upper)):
@@ -285,8 +294,8 @@ def _rebuilt_grid(source: "_Lines", eta: np.ndarray, lower: np.ndarray, upper: n
         if off.size:
             d = int(off[0])
             raise source.error(
-                f"{name} {written[d]!r} (dimension {d}) is not a point k eta of SCOTS's grid of spacing "
-                f"{eta[d]!r} (SCOTS's grids contain the origin; the nearest is {got[d]!r})", where)
+                f"{name} {float(written[d])!r} (dimension {d}) is not a point k eta of SCOTS's grid of spacing "
+                f"{float(eta[d])!r} (SCOTS's grids contain the origin; the nearest is {float(got[d])!r})", where)
     return grid
 
 
@@ -337,8 +346,8 @@ def write_scs(controller, path: str | os.PathLike, *,
     --------
     >>> import numpy as np, tempfile, pathlib
     >>> import symcontrol as sc
-    >>> grid = sc.Grid(sc.Box([0, 0], [1, 0.5]), 0.5)                 # 3 x 2 cells
     >>> from symcontrol.controller import TableController
+    >>> grid = sc.Grid(sc.Box([0, 0], [1, 0.5]), 0.5)                 # 3 x 2 cells
     >>> table = TableController(grid, np.array([[0.0], [1.0]]), [0, 1, 2, 4, 4, 4, 4], [0, 1, 0, 1])
     >>> path = write_scs(table, pathlib.Path(tempfile.mkdtemp()) / "table.scs", kind="winning-domain")
     >>> print(path.read_text(), end="")     # cells 0, 1, 2 (C order) are SCOTS's states 0, 3, 1
