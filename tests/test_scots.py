@@ -8,7 +8,7 @@ Ground truth, independent of the writer:
   each number) and ``write_to_file`` (InputOutput.hh) for a 3 x 2 grid and 2 x 2 inputs;
 * the header of a controller file SCOTS wrote for its vehicle example, and its first rows
   (``helodincao/SCOTSV0.2_control_implementation``, ``examples/vehicle/controller.scs``);
-* ``ConcreteController.admissible_inputs``, successor by successor, for the permissive table.
+* admissible inputs by their definition, successor by successor, for the permissive table.
 """
 
 from __future__ import annotations
@@ -21,7 +21,8 @@ import pytest
 import symcontrol as sc
 from symcontrol.controller import ConcreteController, TableController
 from symcontrol.errors import ArgumentTypeError, ControllerDomainError, FileFormatError, SpecificationError
-from symcontrol.scots import permissive_table, read_grid, read_scs, write_grid, write_scs
+from symcontrol.controller import permissive_table
+from symcontrol.scots import read_grid, read_scs, write_grid, write_scs
 from symcontrol.systems import vehicle
 
 DATA = pathlib.Path(__file__).parent / "data"
@@ -224,7 +225,8 @@ def test_vehicle_rows_agree_with_scots(vehicle_result, vehicle_file):
     cells = np.ravel_multi_index(np.unravel_index(scots_states, shape, order="F"), shape)
     listed = {int(s) for s, c in zip(scots_states, cells) if controller.winning[c]}
     assert listed == set(SCOTS_VEHICLE_ROWS)
-    targets = {int(s) for s, c in zip(scots_states, cells) if vehicle_result.winning[c] and vehicle_result.control[c] < 0}
+    target = vehicle_result.winning & (vehicle_result.control < 0)
+    targets = {int(s) for s, c in zip(scots_states, cells) if target[c]}
     assert targets == {97, 98, 148, 149}                       # x in {9.2, 9.4}, y in {0.2, 0.4}: none listed
     for s, j in SCOTS_VEHICLE_ROWS.items():
         k = int(np.ravel_multi_index(np.unravel_index(j, (7, 7), order="F"), (7, 7)))
@@ -247,11 +249,26 @@ def test_reading_a_scots_file(tmp_path):
     assert controller(x).round(12).tolist() == [-0.9, -0.6]         # SCOTS's input 7: (i_1, i_2) = (0, 1)
 
 
-# -- the permissive table against ConcreteController.admissible_inputs ------------------------------
+# -- the permissive table against the definition of admissible inputs --------------------------------
 
 def expected_rows(result, cells) -> dict[int, list[int]]:
-    concrete = ConcreteController(result)
-    return {int(c): concrete.admissible_inputs(int(c)).tolist() for c in cells}
+    """Admissible inputs by their definition, successor by successor (independent of the kernel): every
+    successor wins, with a value no larger (stay sets) or smaller (elsewhere); none at a target cell
+    whose control is -1."""
+    model = result.model
+    rows = {}
+    for c in cells:
+        c = int(c)
+        keep = []
+        if result.winning[c] and result.control[c] >= 0:
+            v = result.value[c]
+            for j in model.enabled_inputs(c):
+                succ = model.successors(c, int(j))
+                if result.winning[succ].all() and ((result.value[succ] <= v).all() if result.stay[c]
+                                                   else (result.value[succ] < v).all()):
+                    keep.append(int(j))
+        rows[c] = keep
+    return rows
 
 
 def table_rows(table, cells) -> dict[int, list[int]]:

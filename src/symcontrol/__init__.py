@@ -78,6 +78,8 @@ _EXPORTS = {
     "Contact": "simulation",
     "simulate": "simulation",
     "plotting": None,
+    "scots": None,
+    "export": None,
     "SynthesisKernel": "solvers",
     "SymcontrolError": "errors",
     "ToleranceMargin": "growth",

@@ -53,7 +53,7 @@ import numpy as np
 
 from .errors import ArgumentTypeError, ControllerDomainError
 
-__all__ = ["Choice", "Decision", "ConcreteController", "TableController", "determinize"]
+__all__ = ["Choice", "Decision", "ConcreteController", "TableController", "determinize", "permissive_table"]
 
 
 class Choice(str, enum.Enum):
@@ -135,6 +135,65 @@ def determinize(choose: Choice, all_inputs: np.ndarray, enabled: np.ndarray, adm
     return int(keep[picked])
 
 
+def permissive_table(result) -> tuple[np.ndarray, np.ndarray]:
+    """Every admissible input of every cell of a synthesis result, as a CSR table.
+
+    An input ``j`` is admissible at a winning state ``x`` when it is enabled and every
+    successor in ``Post_j(x)`` wins with a value no larger than ``x``'s (in a stay
+    set: safety, the sets ``Z_r`` of reach-and-stay) or strictly smaller (elsewhere):
+    exactly the inputs :meth:`~symcontrol.controller.ConcreteController.admissible_inputs`
+    accepts, each of which keeps the guarantee. Target cells of reach and reach-avoid
+    specifications need no input (their ``control`` is -1) and list none, as in SCOTS
+    v0.2, whose ``solve_reachability_game`` marks its target states losing
+    (``win_domain[i]=loosing``): they are not in the winning domain it writes, and a
+    closed loop stops there.
+
+    Parameters
+    ----------
+    result
+        A :class:`~symcontrol.synthesis.SynthesisResult`.
+
+    Returns
+    -------
+    offsets, entries
+        int64 arrays: the admissible inputs of cell ``c`` (flat, C order) are
+        ``entries[offsets[c]:offsets[c + 1]]``, ascending; ``offsets`` has
+        ``n_cells + 1`` entries, and a cell with none is losing or a target.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import symcontrol as sc
+    >>> grid = sc.Grid(sc.Box([0], [4]), 1.0)
+    >>> idx = np.arange(5)[:, None, None]                 # input 0 moves left, input 1 right
+    >>> model = sc.SymbolicModel.from_boxes(grid, np.array([[-1.0], [1.0]]), idx + [[-1], [1]], idx + [[-1], [1]])
+    >>> result = sc.synthesize(model, sc.Reach(sc.Box([2], [2])), semantics="epsilon-close")
+    >>> offsets, entries = permissive_table(result)
+    >>> [entries[offsets[c]:offsets[c + 1]].tolist() for c in range(5)]   # cell 2 is the target
+    [[1], [1], [], [0], [0]]
+    """
+    from .kernels.tables import admissible_pairs
+    from .kernels.threads import run_split
+    from .synthesis import SynthesisResult
+
+    if not isinstance(result, SynthesisResult):
+        raise ArgumentTypeError(f"permissive_table needs a SynthesisResult, got {type(result).__name__}")
+    model = result.model
+    grid = model.grid
+    winning = np.ascontiguousarray(result.winning, dtype=np.bool_)
+    value = np.ascontiguousarray(result.value, dtype=np.int64)
+    # successors may keep the value in a stay set, must lower it elsewhere
+    bound = np.where(result.stay, value, value - 1)
+    states = np.flatnonzero(winning & (np.asarray(result.control) >= 0))
+    admissible = np.zeros((grid.n_cells, model.n_inputs), dtype=np.bool_)
+    run_split(admissible_pairs, states.size, states, model.post, np.asarray(grid.shape, dtype=np.int64),
+              np.ascontiguousarray(grid.strides), np.ascontiguousarray(grid.period_cells), winning, value, bound,
+              admissible, balance=4)
+    offsets = np.zeros(grid.n_cells + 1, dtype=np.int64)
+    np.cumsum(admissible.sum(axis=1), out=offsets[1:])
+    return offsets, np.nonzero(admissible)[1].astype(np.int64)
+
+
 class ConcreteController:
     """The refined controller of a :class:`~symcontrol.synthesis.SynthesisResult`.
 
@@ -160,6 +219,7 @@ class ConcreteController:
         self._target = np.zeros(self.grid.n_cells, dtype=bool) if target is None else target
         self.choose = _as_choice(choose)
         self.previous_input: np.ndarray | None = None
+        self._table: tuple[np.ndarray, np.ndarray] | None = None
 
     def reset(self) -> None:
         """Forget the previous input (the memory of ``choose="smooth"``); a run starts afresh."""
@@ -262,18 +322,19 @@ class ConcreteController:
         value; for safety and reach-and-stay, those whose successors all win with a
         value no larger than the state's (strictly smaller outside the stay sets).
         """
-        if not self.result.winning[abstract_state]:
-            return np.empty(0, dtype=np.int64)
-        return np.asarray([j for j in self.model.enabled_inputs(abstract_state)
-                           if self._admissible(abstract_state, int(j))], dtype=np.int64)
+        offsets, entries = self.permissive_table()
+        return entries[offsets[abstract_state]:offsets[abstract_state + 1]].copy()
+
+    def permissive_table(self) -> tuple[np.ndarray, np.ndarray]:
+        """Every admissible input of every cell (:func:`permissive_table`), computed once."""
+        if self._table is None:
+            self._table = permissive_table(self.result)
+        return self._table
 
     def _admissible(self, abstract_state: int, j: int) -> bool:
-        res = self.result
-        succ = self.model.successors(abstract_state, j)
-        if not res.winning[succ].all():
-            return False
-        v, vs = res.value[abstract_state], res.value[succ]
-        return bool((vs <= v).all() if res.stay[abstract_state] else (vs < v).all())
+        offsets, entries = self.permissive_table()
+        row = entries[offsets[abstract_state]:offsets[abstract_state + 1]]
+        return bool(np.any(row == j))
 
 
 class TableController:

@@ -105,8 +105,12 @@ def controller_table(controller) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     value = np.where(winning, result.value, 0).astype(np.int64)
     inputs = np.where(winning, result.control, -1).astype(np.int64)
     if controller.choose == Choice.LEAST_NORM:
+        offsets, entries = controller.permissive_table()
+        norms = np.abs(controller.model.inputs).max(axis=1)
         for c in np.flatnonzero(winning & (inputs >= 0)):
-            inputs[c] = controller._determinize(None, int(c), int(inputs[c]))
+            row = entries[offsets[c]:offsets[c + 1]]
+            if row.size:                      # the first of least norm, as determinize picks it
+                inputs[c] = row[np.argmin(norms[row])]
     return winning, inputs, value
 
 

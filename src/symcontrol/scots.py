@@ -42,7 +42,7 @@ periodic dimensions, and its input space is a grid: a model whose inputs are not
 all the points of a lattice box (or whose grid is periodic) cannot be written.
 
 What is written for each winning state is every admissible input
-(:func:`permissive_table`), in the matrix form SCOTS writes for its invariance
+(:func:`~symcontrol.controller.permissive_table`), in the matrix form SCOTS writes for its invariance
 games (``#BEGIN:N M``); the target cells of reach specifications are left out, as
 SCOTS's reachability solver leaves its target states out of its winning domain.
 That solver stores one input per state and writes ``#BEGIN:N 1`` and ``i j``
@@ -89,7 +89,7 @@ from .errors import ArgumentTypeError, FileFormatError, InvalidSetError, Specifi
 from .grid import Grid
 from .sets import Box
 
-__all__ = ["SCOTS_VERSION", "permissive_table", "write_scs", "write_grid", "read_scs", "read_grid"]
+__all__ = ["SCOTS_VERSION", "write_scs", "write_grid", "read_scs", "read_grid"]
 
 #: The SCOTS file version this module writes and reads (``#SCOTS:v0.2``).
 SCOTS_VERSION = "v0.2"
@@ -108,65 +108,6 @@ _LONG_NUMBER = re.compile(r"[0-9]{19}", re.ASCII)
 
 
 # -- the permissive table -------------------------------------------------------------------------
-
-def permissive_table(result) -> tuple[np.ndarray, np.ndarray]:
-    """Every admissible input of every cell of a synthesis result, as a CSR table.
-
-    An input ``j`` is admissible at a winning state ``x`` when it is enabled and every
-    successor in ``Post_j(x)`` wins with a value no larger than ``x``'s (in a stay
-    set: safety, the sets ``Z_r`` of reach-and-stay) or strictly smaller (elsewhere):
-    exactly the inputs :meth:`~symcontrol.controller.ConcreteController.admissible_inputs`
-    accepts, each of which keeps the guarantee. Target cells of reach and reach-avoid
-    specifications need no input (their ``control`` is -1) and list none, as in SCOTS
-    v0.2, whose ``solve_reachability_game`` marks its target states losing
-    (``win_domain[i]=loosing``): they are not in the winning domain it writes, and a
-    closed loop stops there.
-
-    Parameters
-    ----------
-    result
-        A :class:`~symcontrol.synthesis.SynthesisResult`.
-
-    Returns
-    -------
-    offsets, entries
-        int64 arrays: the admissible inputs of cell ``c`` (flat, C order) are
-        ``entries[offsets[c]:offsets[c + 1]]``, ascending; ``offsets`` has
-        ``n_cells + 1`` entries, and a cell with none is losing or a target.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> import symcontrol as sc
-    >>> grid = sc.Grid(sc.Box([0], [4]), 1.0)
-    >>> idx = np.arange(5)[:, None, None]                 # input 0 moves left, input 1 right
-    >>> model = sc.SymbolicModel.from_boxes(grid, np.array([[-1.0], [1.0]]), idx + [[-1], [1]], idx + [[-1], [1]])
-    >>> result = sc.synthesize(model, sc.Reach(sc.Box([2], [2])), semantics="epsilon-close")
-    >>> offsets, entries = permissive_table(result)
-    >>> [entries[offsets[c]:offsets[c + 1]].tolist() for c in range(5)]   # cell 2 is the target
-    [[1], [1], [], [0], [0]]
-    """
-    from .kernels.tables import admissible_pairs
-    from .kernels.threads import run_split
-    from .synthesis import SynthesisResult
-
-    if not isinstance(result, SynthesisResult):
-        raise ArgumentTypeError(f"permissive_table needs a SynthesisResult, got {type(result).__name__}")
-    model = result.model
-    grid = model.grid
-    winning = np.ascontiguousarray(result.winning, dtype=np.bool_)
-    value = np.ascontiguousarray(result.value, dtype=np.int64)
-    # successors may keep the value in a stay set, must lower it elsewhere
-    bound = np.where(result.stay, value, value - 1)
-    states = np.flatnonzero(winning & (np.asarray(result.control) >= 0))
-    admissible = np.zeros((grid.n_cells, model.n_inputs), dtype=np.bool_)
-    run_split(admissible_pairs, states.size, states, model.post, np.asarray(grid.shape, dtype=np.int64),
-              np.ascontiguousarray(grid.strides), np.ascontiguousarray(grid.period_cells), winning, value, bound,
-              admissible, balance=4)
-    offsets = np.zeros(grid.n_cells + 1, dtype=np.int64)
-    np.cumsum(admissible.sum(axis=1), out=offsets[1:])
-    return offsets, np.nonzero(admissible)[1].astype(np.int64)
-
 
 # -- SCOTS's uniform grids ------------------------------------------------------------------------
 
@@ -310,7 +251,7 @@ def write_scs(controller, path: str | os.PathLike, *,
     controller
         A :class:`~symcontrol.synthesis.SynthesisResult` (or its
         :class:`~symcontrol.controller.ConcreteController`): every admissible input of
-        every winning cell is written (:func:`permissive_table`); or a
+        every winning cell is written (:func:`~symcontrol.controller.permissive_table`); or a
         :class:`~symcontrol.controller.TableController`: its table.
     path
         The file, used as given (SCOTS appends ``.scs`` to the name it is given).
@@ -424,7 +365,7 @@ def _grids_of(controller) -> tuple[Grid, np.ndarray]:
 def _table_of(controller) -> tuple[np.ndarray, np.ndarray]:
     """The CSR table (symcontrol's orders) written for ``controller``: a table controller's own, or
     the permissive table of a result."""
-    from .controller import ConcreteController, TableController
+    from .controller import ConcreteController, TableController, permissive_table
 
     if isinstance(controller, TableController):
         return controller.offsets, controller.entries

@@ -326,7 +326,9 @@ def simulate(
             abstract.append(-1)
             values.append(-1)
             memory.append(-1)
-            status = "initial-state-losing" if k == 0 else "left-winning-set"
+            # a table controller (SCOTS's) lists no input at target states: arriving there is the end
+            status = "target-reached" if arrival == k and isinstance(controller, TableController) else (
+                "initial-state-losing" if k == 0 else "left-winning-set")
             break
         abstract.append(decision.abstract_state)
         values.append(decision.value)
