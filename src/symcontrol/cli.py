@@ -1,4 +1,4 @@
-"""Command-line interface: ``symcontrol demo vehicle`` and friends."""
+"""Command-line interface: ``symcontrol demo vehicle``, ``solve``, ``verify``, ``export``, ``info``."""
 
 from __future__ import annotations
 
@@ -270,8 +270,8 @@ def info(
 def verify(
     file: Path = typer.Argument(..., help="A saved result, mission result or controller (.scz)."),
     system: str = typer.Option(..., "--system", metavar="MODULE:NAME",
-                               help="The true dynamics: a ControlSystem, or a function returning one, as "
-                                    "module:name (e.g. symcontrol.systems.vehicle:system)."),
+                               help="The true dynamics: a problem file (problem.toml), or a ControlSystem or "
+                                    "a function returning one as module:name (e.g. symcontrol.systems.vehicle:system)."),
     pairs: int = typer.Option(10_000, help="(state in a cell, input) pairs whose real successors are checked."),
     runs: int = typer.Option(100, help="Closed-loop runs from random winning states checked against the spec."),
     max_steps: int = typer.Option(2000, help="Sampling periods per run, at most."),
@@ -287,7 +287,7 @@ def verify(
     from .storage import load
 
     try:
-        true_system = _import_system(system)
+        true_system = _import_system(system) if not system.endswith(".toml") else _problem_system(system)
         saved = load(file, expect=("result", "mission-result", "controller"))
         result = getattr(saved, "result", saved)
         with console.status("auditing"):
@@ -315,6 +315,47 @@ def verify(
     raise typer.Exit(1 if violated else 0)
 
 
+@app.command("solve", cls=_Command)
+def solve_command(
+    problem_file: Path = typer.Argument(..., metavar="PROBLEM.toml", help="A problem file (see symcontrol.problems)."),
+    out: str = typer.Option("symcontrol-out", "--out", metavar="DIR",
+                            help="Directory for summary.json, controller.scz, trajectory.csv and figures."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
+) -> None:
+    """Solve a problem file: model, synthesis, closed loop from x0, audit, files.
+
+    Exits with 0 when it ran (summary.json says whether x0 wins), 2 on an invalid file.
+    """
+    from .problems import load_problem, solve
+
+    try:
+        problem = load_problem(problem_file)
+        out_dir = _output_directory(out)
+        console.print(f"[bold]symcontrol solve[/] {escape(str(problem_file))}: {escape(problem.name)}, "
+                      f"{problem.spec.kind}")
+        with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                      TimeElapsedColumn(), console=console, disable=quiet, transient=False) as bars:
+            solution = solve(problem, out_dir, progress=_Bars(bars))
+    except (SymcontrolError, _OutputError) as exc:
+        console.print(f"[red]error:[/] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    summary = solution.summary
+    table = Table(title=f"{escape(problem.name)}", show_header=False)
+    for key in ("n_states", "n_inputs", "n_transitions", "abstraction_seconds", "synthesis_seconds",
+                "peak_memory_mb", "status", "n_winning", "x0_winning", "closed_loop_status", "arrival_step",
+                "collision_free"):
+        if key in summary:
+            value = summary[key]
+            table.add_row(key.replace("_", " "), escape(f"{value:.4g}" if isinstance(value, float) else str(value)))
+    if "audit" in summary:
+        a = summary["audit"]
+        table.add_row("audit", f"{a['post_violations']} of {a['n_pairs']} sampled posts unsound; "
+                               f"{a['run_violations']} of {a['n_runs']} runs violate the spec")
+    console.print(table)
+    console.print(escape(summary["message"]))
+    console.print(f"wrote {', '.join(summary.get('files', []))} to {escape(str(out_dir))}/")
+
+
 @app.command("export", cls=_Command)
 def export(
     file: Path = typer.Argument(..., help="A saved controller or result (.scz)."),
@@ -340,6 +381,13 @@ def export(
         console.print(f"[red]error:[/] {escape(str(exc))}")
         raise typer.Exit(2) from None
     console.print(json.dumps(report.summary(), indent=2))
+
+
+def _problem_system(path: str):
+    """The true dynamics of a problem file (its f, compiled as `symcontrol solve` does)."""
+    from .problems import load_problem
+
+    return load_problem(path).system
 
 
 def _import_system(reference: str):
