@@ -172,3 +172,59 @@ def test_verify_a_saved_controller_clean_and_unsound(tmp_path, vehicle_inputs):
     assert "violation (post)" in unsound.output and "successor = sc.ClosedForm().flow(system" in unsound.output
     bad = runner.invoke(app, ["verify", str(tmp_path / "halved.scz"), "--system", "symcontrol.systems.vehicle"])
     assert bad.exit_code == 2 and "must be module:name" in bad.output
+
+
+LINE_PROBLEM = """
+[problem]
+name = "line"
+[states]
+names = ["x"]
+lower = [0]
+upper = [6]
+eta = 1.0
+[inputs]
+names = ["u"]
+lower = [-1]
+upper = [1]
+mu = 1.0
+[dynamics]
+f = ["u"]
+tau = 1.5
+[growth_bound]
+kind = "metzler"
+L = [["0"]]
+[regions]
+W = { lower = [2.5], upper = [5.5] }
+[specification]
+kind = "reach-and-stay"
+target = "W"
+[simulation]
+x0 = [0.2]
+"""
+
+
+def test_solve_simulate_plot_export_and_info_on_a_problem_file(tmp_path):
+    problem = tmp_path / "line.toml"
+    problem.write_text(LINE_PROBLEM)
+    solved = runner.invoke(app, ["solve", str(problem), "--out", str(tmp_path / "out"), "-q"])
+    assert solved.exit_code == 0, solved.output
+    summary = json.loads((tmp_path / "out" / "summary.json").read_text())
+    assert summary["x0_winning"] and summary["closed_loop_status"] == "stayed-after-arrival"
+    assert summary["audit"]["post_violations"] == 0 and summary["audit"]["run_violations"] == 0
+    controller = tmp_path / "out" / "controller.scz"
+    ran = runner.invoke(app, ["simulate", str(problem), str(controller), "--x0", "5.9", "--out", str(tmp_path / "sim")])
+    assert ran.exit_code == 0, ran.output
+    rows = (tmp_path / "sim" / "trajectory.csv").read_text().splitlines()
+    assert rows[1].split(",")[1] == "5.9" and abs(float(rows[2].split(",")[1]) - 4.4) < 1e-12   # left, into W
+    plotted = runner.invoke(app, ["plot", str(controller), "--dims", "0,0", "--out", str(tmp_path / "plot")])
+    assert plotted.exit_code == 2          # one state dimension cannot be projected on two: a clear error
+    exported = runner.invoke(app, ["export", str(controller), "--c", str(tmp_path / "c")])
+    assert exported.exit_code == 0, exported.output
+    assert (tmp_path / "c" / "symcontrol_controller.c").exists() and "compressed_table_bytes" in exported.output
+    info = runner.invoke(app, ["info", str(controller)])
+    assert info.exit_code == 0 and '"kind": "controller"' in info.output
+    broken = tmp_path / "broken.toml"
+    broken.write_text(LINE_PROBLEM.replace('f = ["u"]', 'f = ["u.__class__"]'))
+    failed = runner.invoke(app, ["solve", str(broken), "--out", str(tmp_path / "never")])
+    assert failed.exit_code == 2 and "broken.toml: [dynamics] f[0]: attribute access" in " ".join(failed.output.split())
+    assert not (tmp_path / "never").exists()

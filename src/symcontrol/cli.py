@@ -356,6 +356,70 @@ def solve_command(
     console.print(f"wrote {', '.join(summary.get('files', []))} to {escape(str(out_dir))}/")
 
 
+@app.command("simulate", cls=_Command)
+def simulate_command(
+    problem_file: Path = typer.Argument(..., metavar="PROBLEM.toml", help="The problem (its f is the true dynamics)."),
+    controller_file: Path = typer.Argument(..., metavar="CONTROLLER.scz", help="A saved controller or result."),
+    x0: Optional[str] = typer.Option(None, help="Initial state, comma-separated (default: the problem's x0)."),
+    max_steps: Optional[int] = typer.Option(None, help="Sampling periods at most (default: the problem's)."),
+    out: str = typer.Option("symcontrol-sim", "--out", metavar="DIR", help="Directory for trajectory.csv, figures."),
+) -> None:
+    """Run a saved controller in closed loop with a problem's true dynamics; write the run and figures."""
+    import numpy as np
+
+    from .problems import _write, load_problem
+    from .simulation import simulate
+    from .storage import load
+
+    try:
+        problem = load_problem(problem_file)
+        saved = load(controller_file, expect=("result", "mission-result", "controller"))
+        result = getattr(saved, "result", saved)
+        start = problem.x0 if x0 is None else np.array([float(v) for v in x0.split(",")])
+        if start is None:
+            raise SymcontrolError("no initial state: give --x0 or [simulation] x0 in the problem file")
+        problem.x0 = start
+        target = getattr(problem.spec, "target_set", None)
+        after = problem.steps_after_arrival if result.spec.kind == "reach-and-stay" else None
+        trajectory = simulate(problem.system, result.concrete_controller(choose=problem.choose), start,
+                              max_steps=max_steps or problem.max_steps, target=target, steps_after_arrival=after)
+        out_dir = _output_directory(out)
+        summary = {"problem": problem.name, "x0": start.tolist(), "closed_loop_status": trajectory.status,
+                   "steps_simulated": trajectory.n_steps, "arrival_step": trajectory.arrival_index}
+        _write(out_dir, problem, result.model, result, trajectory, summary)
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    except (SymcontrolError, _OutputError, ValueError) as exc:
+        console.print(f"[red]error:[/] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    console.print(f"{escape(trajectory.status)} after {trajectory.n_steps} sampling periods; wrote "
+                  f"{', '.join(summary['files'])} to {escape(str(out_dir))}/")
+
+
+@app.command("plot", cls=_Command)
+def plot_command(
+    file: Path = typer.Argument(..., help="A saved result or controller (.scz)."),
+    dims: str = typer.Option("0,1", help="The two state dimensions to project on, comma-separated indices."),
+    out: str = typer.Option("symcontrol-plot", "--out", metavar="DIR", help="Directory for the figure."),
+) -> None:
+    """The winning set of a saved result, projected on two state dimensions (share of winning cells)."""
+    from .plotting import plot_winning_set, save_figure
+    from .storage import load
+
+    try:
+        saved = load(file, expect=("result", "controller"))
+        result = getattr(saved, "result", saved)
+        pair = tuple(int(v) for v in dims.split(","))
+        out_dir = _output_directory(out)
+        figure = plot_winning_set(result, dims=pair, obstacles=result.spec.obstacles,
+                                  target=getattr(result.spec, "target_set", None),
+                                  title=f"winning set of {file.name} ({result.spec.kind})")
+        files = save_figure(figure, out_dir / "winning_set")
+    except (SymcontrolError, _OutputError, ValueError) as exc:
+        console.print(f"[red]error:[/] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    console.print(f"wrote {', '.join(p.name for p in files)} to {escape(str(out_dir))}/")
+
+
 @app.command("export", cls=_Command)
 def export(
     file: Path = typer.Argument(..., help="A saved controller or result (.scz)."),
