@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import logging
 from typing import Callable, Sequence
-from pathlib import Path
 
 import numpy as np
 
@@ -54,6 +53,7 @@ from .growth import IntegrationMargin
 from .quantization import Quantization
 from .sets import SetLike, lattice_points
 from .system import RK4, ControlSystem, Integrator, check_sampling_time
+from .storage import Stored
 
 __all__ = [
     "PaperConstruction",
@@ -67,7 +67,7 @@ log = logging.getLogger(__name__)
 Progress = Callable[[str, float, float], None]
 
 
-class SymbolicModel:
+class SymbolicModel(Stored):
     """A finite symbolic model with box-shaped posts: a value (arrays, numbers and strings).
 
     It holds no user callables, so it can be saved, sent to a worker and compared;
@@ -101,6 +101,8 @@ class SymbolicModel:
         ``(n_enabled_pairs, n_transitions, reach_lower, reach_upper)`` when already
         known; computed from ``post`` otherwise.
     """
+
+    _stored_kinds = ("model",)
 
     def __init__(
         self,
@@ -222,22 +224,6 @@ class SymbolicModel:
             f"n_enabled_pairs={self.n_enabled_pairs}, n_transitions={self.n_transitions})"
         )
 
-
-    # -- files -------------------------------------------------------------------------------------
-    def save(self, path) -> Path:
-        """Write to ``path`` (a zip of ``.npy`` arrays and a JSON manifest, atomically; see
-        :mod:`symcontrol.storage`)."""
-        from .storage import save
-
-        return save(self, path)
-
-    @classmethod
-    def load(cls, path, *, mmap: bool = False) -> "SymbolicModel":
-        """Read what :meth:`save` wrote; a :class:`~symcontrol.errors.FileFormatError` for a damaged
-        file, another format version or another kind of content (``mmap``: map the arrays)."""
-        from .storage import load
-
-        return load(path, expect='model', mmap=mmap)
 
     # -- factories -------------------------------------------------------------------------------
     @classmethod

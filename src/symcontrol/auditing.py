@@ -148,7 +148,7 @@ def _audit_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[in
     obstacles = None if spec.obstacles is None else as_union(spec.obstacles)
     safe = None if spec.safe is None else as_union(spec.safe)
     target = None if spec.target_set is None else as_union(spec.target_set)
-    bad_runs, with_contacts, deepest = 0, 0, 0.0
+    tally = _RunTally(obstacles, max_steps, reproducers)
     for x0 in starts:
         controller = result.concrete_controller()
         steps_after = 20 if spec.kind == "reach-and-stay" else None
@@ -157,16 +157,8 @@ def _audit_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[in
         except ControllerDomainError:
             traj = None
         reason = _violation(result, traj, obstacles, safe, target)
-        if reason is not None:
-            bad_runs += 1
-            if len(reproducers) < 10:
-                reproducers.append(_run_reproducer(x0, reason, max_steps))
-        if traj is not None and obstacles is not None and traj.n_steps:
-            contacts = traj.contacts(obstacles)
-            if contacts:
-                with_contacts += 1
-                deepest = max(deepest, max(c.depth for c in contacts))
-    return bad_runs, with_contacts, deepest
+        tally.add(x0, traj, reason)
+    return tally.counts()
 
 
 def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[int, int, float]:
@@ -190,7 +182,7 @@ def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers) -> 
     safe = None if spec.safe is None else as_union(spec.safe)
     finite = automaton.acceptance == Acceptance.FINITE
     bound = int(result.value[result.winning].max()) + 1
-    bad_runs, with_contacts, deepest = 0, 0, 0.0
+    tally = _RunTally(obstacles, max_steps, reproducers)
     for x0 in starts:
         promised = result.value_at(x0)
         try:
@@ -210,22 +202,32 @@ def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers) -> 
                 gap = int(np.diff(visits).max())
                 if gap > bound:
                     reason = f"{gap} periods without an accepting automaton state (at most {bound} promised)"
+        tally.add(x0, traj, reason)
+    return tally.counts()
+
+
+class _RunTally:
+    """Violating runs (with their reproducers) and contacts between instants, counted run by run."""
+
+    def __init__(self, obstacles, max_steps: int, reproducers: list) -> None:
+        self.obstacles, self.max_steps, self.reproducers = obstacles, max_steps, reproducers
+        self.bad_runs, self.with_contacts, self.deepest = 0, 0, 0.0
+
+    def add(self, x0: np.ndarray, traj, reason: str | None) -> None:
         if reason is not None:
-            bad_runs += 1
-            if len(reproducers) < 10:
-                reproducers.append(_run_reproducer(x0, reason, max_steps))
-        if traj is not None and obstacles is not None and traj.n_steps:
-            contacts = traj.contacts(obstacles)
+            self.bad_runs += 1
+            if len(self.reproducers) < 10:
+                snippet = (f"# {reason}\ntrajectory = sc.simulate(system, result.concrete_controller(), "
+                           f"{x0.tolist()}, max_steps={self.max_steps})")
+                self.reproducers.append({"kind": "run", "x0": x0.tolist(), "violation": reason, "snippet": snippet})
+        if traj is not None and self.obstacles is not None and traj.n_steps:
+            contacts = traj.contacts(self.obstacles)
             if contacts:
-                with_contacts += 1
-                deepest = max(deepest, max(c.depth for c in contacts))
-    return bad_runs, with_contacts, deepest
+                self.with_contacts += 1
+                self.deepest = max(self.deepest, max(c.depth for c in contacts))
 
-
-def _run_reproducer(x0: np.ndarray, reason: str, max_steps: int) -> dict:
-    snippet = (f"# {reason}\n"
-               f"trajectory = sc.simulate(system, result.concrete_controller(), {x0.tolist()}, max_steps={max_steps})")
-    return {"kind": "run", "x0": x0.tolist(), "violation": reason, "snippet": snippet}
+    def counts(self) -> tuple[int, int, float]:
+        return self.bad_runs, self.with_contacts, self.deepest
 
 
 def _violation(result, traj, obstacles, safe, target) -> str | None:

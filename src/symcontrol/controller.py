@@ -47,11 +47,11 @@ from __future__ import annotations
 import enum
 from dataclasses import dataclass
 from typing import Callable
-from pathlib import Path
 
 import numpy as np
 
 from .errors import ArgumentTypeError, ControllerDomainError
+from .storage import Stored
 
 __all__ = ["Choice", "Decision", "ConcreteController", "TableController", "determinize", "permissive_table"]
 
@@ -194,7 +194,13 @@ def permissive_table(result) -> tuple[np.ndarray, np.ndarray]:
     return offsets, np.nonzero(admissible)[1].astype(np.int64)
 
 
-class ConcreteController:
+def _check_memoryless(choose: Choice, what: str) -> None:
+    if choose not in (Choice.LEAST_VALUE, Choice.LEAST_NORM):
+        raise ArgumentTypeError(f"{what} needs a choice without memory (least-value or least-norm), this "
+                                f"controller's is {choose.value!r}: call decide in a loop")
+
+
+class ConcreteController(Stored):
     """The refined controller of a :class:`~symcontrol.synthesis.SynthesisResult`.
 
     Examples
@@ -210,6 +216,8 @@ class ConcreteController:
     >>> ctrl(np.array([1.3])).tolist(), ctrl(np.array([4.1])).tolist(), ctrl(np.array([6.2])).tolist()
     ([1.0], [0.0], [-1.0])
     """
+
+    _stored_kinds = ("controller",)
 
     def __init__(self, result, *, choose: "Choice | str | Callable" = "least-value") -> None:
         self.result = result
@@ -254,9 +262,7 @@ class ConcreteController:
         (``(N, n)``), as :meth:`decide` would from a fresh start, vectorized (for checks on many
         states and for exports): -1 / -1 where a state is not winning, input -1 at a target.
         Only for choices without memory (``least-value``, ``least-norm``)."""
-        if self.choose not in (Choice.LEAST_VALUE, Choice.LEAST_NORM):
-            raise ArgumentTypeError(f"decide_many needs a choice without memory (least-value or least-norm), "
-                                    f"this controller's is {self.choose.value!r}: call decide in a loop")
+        _check_memoryless(self.choose, "decide_many")
         pts = np.asarray(states, dtype=float)
         cells = self.grid.locate(pts)
         abstract = np.full(pts.shape[0], -1, dtype=np.int64)
@@ -285,22 +291,6 @@ class ConcreteController:
         """Among the admissible inputs of ``abstract_state`` (each keeps the guarantee), the chosen one."""
         return determinize(self.choose, self.model.inputs, self.model.enabled_inputs(abstract_state),
                            lambda j: self._admissible(abstract_state, j), x, self.previous_input, stored)
-
-    # -- files -------------------------------------------------------------------------------------
-    def save(self, path) -> Path:
-        """Write to ``path`` (a zip of ``.npy`` arrays and a JSON manifest, atomically; see
-        :mod:`symcontrol.storage`): its result and its input choice."""
-        from .storage import save
-
-        return save(self, path)
-
-    @classmethod
-    def load(cls, path, *, mmap: bool = False) -> "ConcreteController":
-        """Read what :meth:`save` wrote; a :class:`~symcontrol.errors.FileFormatError` for a damaged
-        file, another format version or another kind of content (``mmap``: map the arrays)."""
-        from .storage import load
-
-        return load(path, expect='controller', mmap=mmap)
 
     def __call__(self, x) -> np.ndarray | None:
         """The input to apply at ``x`` for the next ``tau``; ``None`` once the target is reached.
@@ -392,9 +382,7 @@ class TableController:
         """As :meth:`ConcreteController.decide_many`: the cell and input index :meth:`decide` picks from a
         fresh start at each row of ``states`` (-1 where no winning cell holds it); choices without
         memory only."""
-        if self.choose not in (Choice.LEAST_VALUE, Choice.LEAST_NORM):
-            raise ArgumentTypeError(f"decide_many needs a choice without memory (least-value or least-norm), "
-                                    f"this controller's is {self.choose.value!r}: call decide in a loop")
+        _check_memoryless(self.choose, "decide_many")
         pts = np.asarray(states, dtype=float)
         cells = self.grid.locate(pts)
         abstract = np.full(pts.shape[0], -1, dtype=np.int64)

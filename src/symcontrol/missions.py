@@ -48,7 +48,6 @@ import time
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Mapping, Sequence
-from pathlib import Path
 
 import numpy as np
 
@@ -58,6 +57,7 @@ from .errors import ControllerDomainError, SpecificationError
 from .grid import Grid
 from .regions import Inequality, Intersection, Region, _as_region, cell_truth
 from .spec import CellSpec, Semantics, Specification
+from .storage import Stored
 
 __all__ = ["Mission", "MissionResult", "MissionController", "MissionDecision"]
 
@@ -144,13 +144,15 @@ class MissionDecision(Decision):
 
 
 @dataclass(frozen=True, eq=False)
-class MissionResult:
+class MissionResult(Stored):
     """Outcome of synthesis for a :class:`Mission`: per automaton state, arrays over the cells.
 
     ``winning[s, x]``, ``value[s, x]`` and ``control[s, x]`` are about the product state
     ``(x, s)``. ``statistics["n_winning"]`` counts winning product states outside the
     accepting automaton states, ``statistics["n_winning_per_automaton_state"]`` per state.
     """
+
+    _stored_kinds = ("mission-result",)
 
     status: object
     spec: Mission
@@ -214,28 +216,12 @@ class MissionResult:
         (:class:`~symcontrol.controller.Choice`, as for the other specifications)."""
         return MissionController(self, choose=choose)
 
-    # -- files -------------------------------------------------------------------------------------
-    def save(self, path) -> Path:
-        """Write to ``path`` (a zip of ``.npy`` arrays and a JSON manifest, atomically; see
-        :mod:`symcontrol.storage`), with its model."""
-        from .storage import save
-
-        return save(self, path)
-
-    @classmethod
-    def load(cls, path, *, mmap: bool = False) -> "MissionResult":
-        """Read what :meth:`save` wrote; a :class:`~symcontrol.errors.FileFormatError` for a damaged
-        file, another format version or another kind of content (``mmap``: map the arrays)."""
-        from .storage import load
-
-        return load(path, expect='mission-result', mmap=mmap)
-
     def summary(self) -> dict:
         return {"status": self.status.value, "spec": self.spec.kind, "semantics": self.cells.semantics.value,
                 "automaton_states": list(self.automaton.states), **self.statistics, "message": self.message}
 
 
-class MissionController:
+class MissionController(Stored):
     """The refined controller of a mission: it carries the automaton state (its memory).
 
     Each call of :meth:`decide` reads the measured state, moves the automaton on
@@ -247,6 +233,8 @@ class MissionController:
     ``"least-norm"``, ``"smooth"`` or a function, as for
     :class:`~symcontrol.controller.ConcreteController`.
     """
+
+    _stored_kinds = ("controller",)
 
     def __init__(self, result: MissionResult, *, choose="least-value") -> None:
         from .controller import _as_choice
@@ -312,22 +300,6 @@ class MissionController:
         if u is not None:
             self.previous_input = u
         return MissionDecision(cell, value, j, u, done, automaton_state=state)
-
-    # -- files -------------------------------------------------------------------------------------
-    def save(self, path) -> Path:
-        """Write to ``path`` (a zip of ``.npy`` arrays and a JSON manifest, atomically; see
-        :mod:`symcontrol.storage`): its result and its input choice."""
-        from .storage import save
-
-        return save(self, path)
-
-    @classmethod
-    def load(cls, path, *, mmap: bool = False) -> "MissionController":
-        """Read what :meth:`save` wrote; a :class:`~symcontrol.errors.FileFormatError` for a damaged
-        file, another format version or another kind of content (``mmap``: map the arrays)."""
-        from .storage import load
-
-        return load(path, expect='controller', mmap=mmap)
 
     def __call__(self, x) -> np.ndarray | None:
         return self.decide(x).input

@@ -7,9 +7,11 @@ the specification, x0 and output options::
 
     [problem]
     name = "vehicle"
+    source = "Zamani et al., IEEE TAC 2012, Section 5"   # where the model comes from (optional)
 
-    [parameters]                     # constants the expressions may use
-    a = 0.5
+    [parameters]                     # constants the expressions may use: numbers, or expressions
+    a = 0.5                          # of the parameters above them
+    deg = "pi / 180"
 
     [states]
     names = ["x", "y", "theta"]
@@ -23,41 +25,55 @@ the specification, x0 and output options::
     names = ["v", "delta"]
     lower = [-1, -1]
     upper = [1, 1]
-    mu = 0.3                         # the input grid: its lattice points in the box
+    mu = 0.3                         # the input grid: its lattice points k mu in the box
 
     [dynamics]
     f = ["v * cos(atan(a * tan(delta)) + theta) / cos(atan(a * tan(delta)))", "...", "..."]
     tau = 0.3
     translation_invariant = ["x", "y"]   # optional hint (f does not read them)
+    flow = ["x + ...", "...", "..."]     # optional closed-form solution xi(t) of f for constant inputs:
+                                         # expressions of the states at t = 0, the inputs and t; taken as
+                                         # exact (checked against f), else f is integrated by RK4
 
     [growth_bound]
-    kind = "automatic"               # or "metzler" (L = [[...]], w = [...]), or "none" (exact f)
-    profile = "scots"                # optional: SCOTS v0.2's cover, grid and RK4 (substeps = 10)
+    kind = "metzler"                 # or "automatic" (from f by interval arithmetic; local = true per cell)
+    L = [["0", "abs(v)"], ["0", "0"]]    # metzler: L(u), expressions of inputs and parameters
+    w = [0, 0]                       # metzler: disturbance bound (optional)
+    radius_substeps = 1              # metzler: r' = L r + w by RK4 with this many steps (SCOTS's
+                                     # radius_post) instead of the matrix exponential's upper bound
+    profile = "scots"                # optional: SCOTS v0.2's cover, grid and RK4 of f ...
+    substeps = 10                    # ... with this many steps (default 10; also radius_substeps' default)
 
-    [regions]                        # name -> box (dims by state name), union of boxes, or inequality
-    W = { lower = [9, 0], upper = [9.5, 0.5], dims = ["x", "y"] }
+    [regions]                        # name -> a region:
+    W = { lower = [9, 0], upper = [9.5, 0.5], dims = ["x", "y"] }     # a box (dims by state name)
     obstacles = { union = [ { lower = [1, 0], upper = [1.2, 9], dims = ["x", "y"] } ] }
-    slow = { inequality = "v_h - 2" }   # g(x) <= 0
+    slow = { inequality = "v_h - 2" }                                 # the set g(x) <= 0
+    landing = { intersection = ["W", { inequality = "x - 9.2" }] }    # regions, or names of regions
 
     [specification]
     kind = "reach-and-stay"          # safety, reach, reach-avoid, reach-and-stay, sequence, patrol, ltl
-    target = "W"                     # a region name
-    obstacles = "obstacles"          # optional
+    target = "W"                     # a region name (reach, reach-avoid: any region; else boxes)
+    obstacles = "obstacles"          # optional, boxes
+    safe = "..."                     # optional, boxes
     # sequence / patrol: labels = ["A", "B"]; ltl: formula = "F (A & F B)" (co-safe) or "GF A & GF B"
 
     [simulation]
     x0 = [0.4, 0.4, 0]
     max_steps = 5000
-    steps_after_arrival = 100
+    steps_after_arrival = 100        # reach-and-stay
 
     [output]
     choose = "smooth"                # least-value, least-norm, smooth
     audit_pairs = 2000
     audit_runs = 10
     plot = ["x", "y"]                # the two states Figure 1 draws
+    figures = true
 
 Errors name the file, the field and, for expressions, the position. Unknown keys
-are errors too (a misspelt key must not be silently ignored).
+are errors too (a misspelt key must not be silently ignored). A reach or
+reach-avoid target that is not a box or a union of boxes (an inequality or an
+intersection) is solved as the mission "visit the target" (:class:`~symcontrol.missions.Mission`),
+which reads such regions cell by cell.
 
 Examples
 --------
@@ -89,6 +105,10 @@ Examples
 >>> result = problem.synthesize(problem.build())
 >>> result.status.value, result.n_winning
 ('realizable', 4)
+>>> Problem.from_text('[states]\\nnames = ["x"]\\nlower = [0]\\nupper = [1]\\neta = "2 *"\\n', "bad.toml")
+Traceback (most recent call last):
+...
+symcontrol.errors.SpecificationError: bad.toml: [states] eta: invalid syntax, at column 4 of '2 *'
 """
 
 from __future__ import annotations
@@ -96,30 +116,37 @@ from __future__ import annotations
 import json
 import math
 import tomllib
+from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
-from .errors import SpecificationError
+from .errors import SpecificationError, SymcontrolError
 
-__all__ = ["Problem", "load_problem", "solve"]
+__all__ = ["Problem", "Solution", "load_problem", "solve"]
 
 _SECTIONS = {
     "problem": {"name", "description", "source"},
     "parameters": None,
     "states": {"names", "lower", "upper", "eta", "periodic", "measurement_error"},
     "inputs": {"names", "lower", "upper", "mu"},
-    "dynamics": {"f", "tau", "translation_invariant"},
-    "growth_bound": {"kind", "L", "w", "profile", "substeps", "local"},
+    "dynamics": {"f", "tau", "translation_invariant", "flow"},
+    "growth_bound": {"kind", "L", "w", "radius_substeps", "profile", "substeps", "local"},
     "regions": None,
     "specification": {"kind", "target", "obstacles", "safe", "labels", "formula"},
     "simulation": {"x0", "max_steps", "steps_after_arrival"},
     "output": {"choose", "audit_pairs", "audit_runs", "plot", "figures"},
 }
 _REQUIRED = ("states", "inputs", "dynamics", "growth_bound", "specification")
-_SPECS = ("safety", "reach", "reach-avoid", "reach-and-stay", "sequence", "patrol", "ltl")
+_GROWTH_KEYS = {"automatic": {"local"}, "metzler": {"L", "w", "radius_substeps"}}
+_SPEC_KEYS = {"safety": {"safe", "obstacles"}, "reach": {"target", "safe"},
+              "reach-avoid": {"target", "safe", "obstacles"}, "reach-and-stay": {"target", "safe", "obstacles"},
+              "sequence": {"labels", "safe", "obstacles"}, "patrol": {"labels", "safe", "obstacles"},
+              "ltl": {"formula", "safe", "obstacles"}}
+#: The name of time in closed-form flows.
+TIME = "t"
 
 
 class _Reader:
@@ -128,8 +155,18 @@ class _Reader:
     def __init__(self, data: dict, source: str) -> None:
         self.data, self.source = data, source
 
-    def fail(self, field_name: str, message: str):
-        raise SpecificationError(f"{self.source}: {field_name}: {message}")
+    def fail(self, where: str, message: str):
+        raise SpecificationError(f"{self.source}: {where}: {message}")
+
+    @contextmanager
+    def about(self, where: str):
+        """Errors of the library calls made for ``where`` become errors of the file, at ``where``."""
+        try:
+            yield
+        except SymcontrolError as error:
+            if isinstance(error, SpecificationError) and str(error).startswith(f"{self.source}: "):
+                raise
+            raise SpecificationError(f"{self.source}: {where}: {error}") from None
 
     def section(self, name: str, required: bool = False) -> dict:
         value = self.data.get(name)
@@ -148,15 +185,24 @@ class _Reader:
                 self.fail(f"[{section}] {key}", "is required")
             return default
         value = table[key]
-        if not isinstance(value, kind) or (isinstance(value, bool) and kind in (int, float, (int, float))):
+        numeric = kind in (int, float, (int, float))
+        if not isinstance(value, kind) or (isinstance(value, bool) and (numeric or kind is str)):
             names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
-            self.fail(f"[{section}] {key}", f"must be a {names}, got {value!r}")
+            self.fail(f"[{section}] {key}", f"must be a {_TOML_NAMES.get(names, names)}, got {value!r}")
         return value
+
+
+_TOML_NAMES = {"str": "string", "list": "list", "bool": "boolean (true or false)", "int": "integer",
+               "dict": "table"}
 
 
 @dataclass
 class Problem:
-    """A problem read from a file: everything needed to build, solve, simulate and report."""
+    """A problem read from a file: everything needed to build, solve, simulate and report.
+
+    ``kind`` is the specification as the file names it; ``spec`` the object solved
+    (a :class:`~symcontrol.missions.Mission` for a reach target that is not made of boxes).
+    """
 
     source: str
     name: str
@@ -175,6 +221,7 @@ class Problem:
     regions: dict[str, Any]
     spec: Any
     x0: np.ndarray | None
+    kind: str = ""
     max_steps: int = 5000
     steps_after_arrival: int | None = 100
     choose: str = "least-value"
@@ -188,31 +235,42 @@ class Problem:
     # -- reading -----------------------------------------------------------------------------
     @classmethod
     def from_file(cls, path: str | Path) -> "Problem":
+        """Read a problem file; a :class:`~symcontrol.errors.SpecificationError` starting with its name
+        otherwise."""
         path = Path(path)
         try:
-            text = path.read_text()
+            text = path.read_text(encoding="utf-8")
         except OSError as error:
             raise SpecificationError(f"{path}: cannot be read ({error.strerror})") from None
-        return cls.from_text(text, str(path), base=path.parent)
+        except UnicodeDecodeError as error:
+            raise SpecificationError(f"{path}: is not UTF-8 text ({error.reason} at byte {error.start})") from None
+        return cls.from_text(text, str(path))
 
     @classmethod
-    def from_text(cls, text: str, source: str = "problem.toml", *, base: Path | None = None) -> "Problem":
+    def from_text(cls, text: str, source: str = "problem.toml") -> "Problem":
+        """Read a problem from TOML text; ``source`` names it in messages."""
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as error:
             raise SpecificationError(f"{source}: not valid TOML: {error}") from None
-        return _parse(_Reader(data, source))
+        return _parse(_Reader(data, source), Path(source).stem)
 
     # -- solving -------------------------------------------------------------------------------
-    def build(self, progress: Callable | None = None):
-        """The symbolic model (growth-bound construction; SCOTS's profile when the file asks)."""
+    def build(self, progress: Callable | None = None, *, avoid: bool = True):
+        """The symbolic model: growth-bound construction, SCOTS's profile when the file asks.
+
+        ``avoid``: the cells the specification's obstacles make unsafe get no transitions and
+        are never integrated (as SCOTS does); ``False`` builds every cell.
+        """
         from .abstraction import SymbolicModel
 
+        skip = self.spec if avoid and self.spec.obstacles is not None else None
         return SymbolicModel.growth_bound(self.system, self.growth_bound, self.domain, self.eta, self.inputs,
                                           self.tau, profile=self.profile, measurement_error=self.measurement_error,
-                                          periodic=self.periodic, progress=progress)
+                                          periodic=self.periodic, avoid=skip, progress=progress)
 
     def synthesize(self, model, progress: Callable | None = None):
+        """The controller for the specification on ``model`` (with x0, the status says whether x0 wins)."""
         from .synthesis import synthesize
 
         return synthesize(model, self.spec, x0=self.x0, progress=progress)
@@ -224,8 +282,9 @@ def load_problem(path: str | Path) -> Problem:
     return Problem.from_file(path)
 
 
-def _parse(r: _Reader) -> Problem:
-    from .expressions import CONSTANTS, dynamics_function, matrix_function, parse_expression
+def _parse(r: _Reader, default_name: str) -> Problem:
+    from .expressions import CONSTANTS, dynamics_function
+    from .grid import Grid
     from .sets import Box, lattice_points
     from .system import ControlSystem
 
@@ -240,32 +299,34 @@ def _parse(r: _Reader) -> Problem:
     for name in _REQUIRED:
         r.section(name, required=True)
 
-    parameters = {}
-    for key, value in r.section("parameters").items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            r.fail(f"[parameters] {key}", f"must be a number, got {value!r}")
-        parameters[key] = float(value)
+    parameters: dict[str, float] = {}
 
-    def number(section: str, key: str, value, index: int | None = None) -> float:
-        where = f"[{section}] {key}" + ("" if index is None else f"[{index}]")
-        if isinstance(value, bool):
+    def number(where: str, value) -> float:
+        if isinstance(value, bool) or not isinstance(value, (int, float, str)):
             r.fail(where, f"must be a number or an expression, got {value!r}")
-        if isinstance(value, (int, float)):
-            return float(value)
         if isinstance(value, str):
-            expression = parse_expression(value, names=list(parameters), what=f"{r.source}: {where}")
-            return float(expression.evaluate(parameters))
-        r.fail(where, f"must be a number or an expression, got {value!r}")
+            from .expressions import parse_expression
 
-    def numbers(section: str, key: str, length: int | None = None, default: Any = ...) -> list[float] | None:
+            expression = parse_expression(value, names={k: "parameter" for k in parameters},
+                                          what=f"{r.source}: {where}")
+            with r.about(where):
+                value = expression.evaluate(parameters)
+        if not math.isfinite(float(value)):
+            r.fail(where, f"must be finite, got {value!r}")
+        return float(value)
+
+    for key, value in r.section("parameters").items():
+        parameters[key] = number(f"[parameters] {key}", value)
+
+    def numbers(section: str, key: str, length: int, default: Any = ...) -> list[float] | None:
         value = r.get(section, key, default)
-        if value is None or value is default and default is not ...:
-            return value
+        if value is None:
+            return None
         if not isinstance(value, list):
-            value = [value] if length is None else [value] * length
-        if length is not None and len(value) != length:
-            r.fail(f"[{section}] {key}", f"needs {length} values, got {len(value)}")
-        return [number(section, key, v, i) for i, v in enumerate(value)]
+            value = [value] * length
+        if len(value) != length:
+            r.fail(f"[{section}] {key}", f"needs {length} values (one per name), got {len(value)}")
+        return [number(f"[{section}] {key}[{i}]", v) for i, v in enumerate(value)]
 
     def names(section: str) -> list[str]:
         value = r.get(section, "names", kind=list)
@@ -278,46 +339,62 @@ def _parse(r: _Reader) -> Problem:
     state_names, input_names = names("states"), names("inputs")
     n, m = len(state_names), len(input_names)
     for name in state_names + input_names:
-        if name in parameters or name in CONSTANTS:
+        if name in parameters or name in CONSTANTS or name in state_names and name in input_names:
             r.fail("[states] names" if name in state_names else "[inputs] names",
-                   f"{name!r} is also a parameter or a constant")
+                   f"{name!r} is also {'an input' if name in input_names and name in state_names else 'a parameter or a constant'}")
 
-    def state_indices(section: str, key: str, values) -> list[int]:
+    def state_indices(where: str, values) -> list[int]:
         if not isinstance(values, list) or not all(isinstance(v, str) for v in values):
-            r.fail(f"[{section}] {key}", f"must be a list of state names, got {values!r}")
+            r.fail(where, f"must be a list of state names, got {values!r}")
         for v in values:
             if v not in state_names:
-                r.fail(f"[{section}] {key}", f"{v!r} is not a state (states: {state_names})")
+                r.fail(where, f"{v!r} is not a state (states: {', '.join(state_names)})")
+        if len(set(values)) != len(values):
+            r.fail(where, f"names a state twice: {values!r}")
         return [state_names.index(v) for v in values]
 
     lower, upper = numbers("states", "lower", n), numbers("states", "upper", n)
     eta = numbers("states", "eta", n)
-    periodic = state_indices("states", "periodic", r.get("states", "periodic", []))
+    periodic = state_indices("[states] periodic", r.get("states", "periodic", []))
     error = numbers("states", "measurement_error", n, None)
-    domain = Box(lower, upper)
+    with r.about("[states] lower, upper"):
+        domain = Box(lower, upper)
     input_lower, input_upper = numbers("inputs", "lower", m), numbers("inputs", "upper", m)
     mu = numbers("inputs", "mu", m)
-    input_box = Box(input_lower, input_upper)
-    inputs = lattice_points(input_box, mu)
+    with r.about("[inputs] lower, upper"):
+        input_box = Box(input_lower, input_upper)
+    with r.about("[inputs] mu"):
+        inputs = lattice_points(input_box, mu)
 
-    f_text = r.get("dynamics", "f", kind=list)
-    if len(f_text) != n or not all(isinstance(v, str) for v in f_text):
-        r.fail("[dynamics] f", f"must be a list of {n} expressions (one per state), got {f_text!r}")
-    f = dynamics_function(f_text, state_names, input_names, parameters, f"{r.source}: [dynamics] f")
-    tau = number("dynamics", "tau", r.get("dynamics", "tau"))
-    invariant = state_indices("dynamics", "translation_invariant", r.get("dynamics", "translation_invariant", []))
-    name = r.get("problem", "name", "problem", kind=str)
-    system = ControlSystem(f, n, m, input_set=input_box, translation_invariant=invariant, name=name)
+    def expressions(key: str, what: str) -> list[str]:
+        texts = r.get("dynamics", key, kind=list)
+        if len(texts) != n or not all(isinstance(v, str) for v in texts):
+            r.fail(f"[dynamics] {key}", f"must be a list of {n} expressions ({what}, one per state: "
+                                        f"{', '.join(state_names)}), got {texts!r}")
+        return texts
 
-    growth, profile = _growth(r, system, domain, state_names, input_names, parameters, matrix_function, number)
+    f = dynamics_function(expressions("f", "x' = f(x, u)"), state_names, input_names, parameters,
+                          f"{r.source}: [dynamics] f")
+    tau = number("[dynamics] tau", r.get("dynamics", "tau"))
+    invariant = state_indices("[dynamics] translation_invariant", r.get("dynamics", "translation_invariant", []))
+    flow = None
+    if "flow" in r.section("dynamics"):
+        flow = _flow(r, expressions("flow", "the state at time t"), state_names, input_names, parameters)
+    name = r.get("problem", "name", default_name, kind=str)
+    with r.about("[dynamics]"):
+        system = ControlSystem(f, n, m, input_set=input_box, translation_invariant=invariant, name=name, flow=flow)
+
+    growth, profile = _growth(r, system, domain, state_names, input_names, parameters, number, inputs, tau)
+    with r.about("[states]"):   # the grid the model will use: eta, the domain and the periodic extents
+        Grid(domain, eta, scots_rounding=profile is not None, periodic=periodic)
     regions = _regions(r, state_names, parameters, number)
-    spec = _specification(r, regions)
+    kind, spec = _specification(r, regions)
     x0 = numbers("simulation", "x0", n, None)
     dims = r.get("output", "plot", None)
     plot_dims = None
     if dims is not None:
-        indices = state_indices("output", "plot", dims)
-        if len(indices) != 2 or indices[0] == indices[1]:
+        indices = state_indices("[output] plot", dims)
+        if len(indices) != 2:
             r.fail("[output] plot", f"must name two distinct states, got {dims!r}")
         plot_dims = (indices[0], indices[1])
     elif n >= 2:
@@ -326,141 +403,240 @@ def _parse(r: _Reader) -> Problem:
     if choose not in ("least-value", "least-norm", "smooth"):
         r.fail("[output] choose", f"must be least-value, least-norm or smooth, got {choose!r}")
 
-    def integer(section: str, key: str, default: int | None) -> int | None:
+    def integer(section: str, key: str, default: int, least: int = 0) -> int:
         value = r.get(section, key, default)
-        if value is None:
-            return None
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            r.fail(f"[{section}] {key}", f"must be an integer >= 0, got {value!r}")
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            r.fail(f"[{section}] {key}", f"must be an integer >= {least}, got {value!r}")
         return value
 
     return Problem(
         source=r.source, name=name, state_names=state_names, input_names=input_names, parameters=parameters,
         system=system, domain=domain, eta=eta, periodic=periodic, inputs=inputs, tau=tau, growth_bound=growth,
-        profile=profile, measurement_error=error, regions=regions, spec=spec,
-        x0=None if x0 is None else np.asarray(x0), max_steps=integer("simulation", "max_steps", 5000),
+        profile=profile, measurement_error=error, regions=regions, spec=spec, kind=kind,
+        x0=None if x0 is None else np.asarray(x0), max_steps=integer("simulation", "max_steps", 5000, 1),
         steps_after_arrival=integer("simulation", "steps_after_arrival", 100), choose=choose,
         audit_pairs=integer("output", "audit_pairs", 2000), audit_runs=integer("output", "audit_runs", 10),
-        plot_dims=plot_dims, figures=bool(r.get("output", "figures", True, kind=bool)),
+        plot_dims=plot_dims, figures=r.get("output", "figures", True, kind=bool),
         description=r.get("problem", "description", "", kind=str), citation=r.get("problem", "source", "", kind=str),
     )
 
 
-def _growth(r: _Reader, system, domain, state_names, input_names, parameters, matrix_function, number):
+def _flow(r: _Reader, texts: list[str], state_names, input_names, parameters) -> Callable:
+    """The closed-form flow ``phi(x, u, t)`` over arrays, from expressions in the states, inputs and ``t``
+    (compiled once, like ``f``)."""
+    from .expressions import dynamics_function
+    from .system import _CompiledBatch
+
+    if TIME in state_names or TIME in input_names or TIME in parameters:
+        r.fail("[dynamics] flow", f"the flow's time is named {TIME!r}, which is also a state, input or parameter "
+                                  "name: rename that one")
+    post = dynamics_function(texts, state_names, [*input_names, TIME], parameters, f"{r.source}: [dynamics] flow")
+    batch = _CompiledBatch(post, len(state_names), len(input_names) + 1)
+
+    def flow(x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        return batch(x, np.column_stack([u, np.full(u.shape[0], float(t))]))
+
+    return flow
+
+
+def _growth(r: _Reader, system, domain, state_names, input_names, parameters, number, inputs, tau):
     from .construction import ScotsProfile
+    from .expressions import matrix_function
     from .growth import GrowthBound
 
     kind = r.get("growth_bound", "kind", kind=str)
+    if kind not in _GROWTH_KEYS:
+        r.fail("[growth_bound] kind", f"must be \"automatic\" or \"metzler\", got {kind!r}")
+    table = r.section("growth_bound")
+    for key in set(table) & (set().union(*_GROWTH_KEYS.values()) - _GROWTH_KEYS[kind]):
+        r.fail(f"[growth_bound] {key}", f"is not a key of kind = {kind!r} (its keys: "
+                                        f"{', '.join(sorted(_GROWTH_KEYS[kind]))})")
     profile = None
-    if "profile" in r.section("growth_bound"):
+    if "profile" in table:
         if r.get("growth_bound", "profile", kind=str) != "scots":
             r.fail("[growth_bound] profile", "must be \"scots\" (SCOTS v0.2's cover, grid and RK4) when given")
         substeps = r.get("growth_bound", "substeps", 10, kind=int)
+        if substeps < 1:
+            r.fail("[growth_bound] substeps", f"must be an integer >= 1, got {substeps}")
         profile = ScotsProfile(substeps=substeps)
+    elif "substeps" in table:
+        r.fail("[growth_bound] substeps", "are the RK4 steps of SCOTS's profile: give profile = \"scots\" too "
+                                          "(radius_substeps integrates a Metzler bound by RK4)")
     n = len(state_names)
     if kind == "automatic":
-        return GrowthBound.automatic(system, domain, local=bool(r.get("growth_bound", "local", False, kind=bool))), \
-            profile
-    if kind == "metzler":
-        rows = r.get("growth_bound", "L", kind=list)
-        if len(rows) != n or not all(isinstance(row, list) and len(row) == n for row in rows):
-            r.fail("[growth_bound] L", f"must be {n} rows of {n} entries (numbers or expressions of the inputs)")
-        L = matrix_function(rows, input_names, parameters, f"{r.source}: [growth_bound] L", state_names=state_names)
-        w = r.get("growth_bound", "w", None, kind=list)
-        if w is not None:
-            if len(w) != n:
-                r.fail("[growth_bound] w", f"needs {n} values, got {len(w)}")
-            w = np.array([number("growth_bound", "w", v, i) for i, v in enumerate(w)])
-        return GrowthBound.metzler(L, w), profile
-    r.fail("[growth_bound] kind", f"must be \"automatic\" or \"metzler\", got {kind!r}")
+        with r.about("[growth_bound]"):
+            return GrowthBound.automatic(system, domain, local=r.get("growth_bound", "local", False, kind=bool)), \
+                profile
+    rows = r.get("growth_bound", "L", kind=list)
+    if len(rows) != n or not all(isinstance(row, list) and len(row) == n for row in rows):
+        r.fail("[growth_bound] L", f"must be {n} rows of {n} entries (numbers or expressions of the inputs)")
+    L = matrix_function(rows, input_names, parameters, f"{r.source}: [growth_bound] L", state_names=state_names)
+    w = r.get("growth_bound", "w", None, kind=list)
+    if w is not None:
+        if len(w) != n:
+            r.fail("[growth_bound] w", f"needs {n} values, got {len(w)}")
+        w = np.array([number(f"[growth_bound] w[{i}]", v) for i, v in enumerate(w)])
+        if np.any(w < 0):
+            r.fail("[growth_bound] w", f"must be >= 0 (a bound on |disturbance|), got {w.tolist()}")
+    default = None if profile is None else profile.substeps   # SCOTS's examples integrate r by RK4 too
+    substeps = r.get("growth_bound", "radius_substeps", default)
+    if substeps is not None and (isinstance(substeps, bool) or not isinstance(substeps, int) or substeps < 1):
+        r.fail("[growth_bound] radius_substeps", f"must be an integer >= 1, got {substeps!r}")
+    with r.about("[growth_bound] L"):
+        bound = GrowthBound.metzler(L, w, substeps=substeps)
+        bound(np.zeros(n), inputs, tau)   # L(u) Metzler and finite at every input, before anything is built
+    return bound, profile
+
+
+def _is_boxes(region) -> bool:
+    from .sets import Box, BoxUnion
+
+    return isinstance(region, (Box, BoxUnion))
 
 
 def _regions(r: _Reader, state_names, parameters, number) -> dict[str, Any]:
-    from .regions import Inequality
+    from .regions import Inequality, Intersection
     from .sets import Box, BoxUnion
+
+    forms = ("a region is a box { lower = [...], upper = [...], dims = [state names] }, "
+             "{ union = [box, ...] }, { inequality = \"g(x)\" } (the set g(x) <= 0), "
+             "{ intersection = [region, ...] } or the name of another region")
 
     def box(where: str, table) -> Box:
         if not isinstance(table, dict) or set(table) - {"lower", "upper", "dims"} or not {"lower", "upper"} <= set(table):
-            r.fail(where, f"a box is {{ lower = [...], upper = [...], dims = [state names] }}, got {table!r}")
+            r.fail(where, f"{forms}; got {table!r}")
         dims = table.get("dims")
         if dims is not None:
-            if not isinstance(dims, list) or any(d not in state_names for d in dims):
-                r.fail(f"{where} dims", f"must be a list of state names (states: {state_names}), got {dims!r}")
+            if not isinstance(dims, list) or not dims or any(not isinstance(d, str) or d not in state_names
+                                                             for d in dims):
+                r.fail(f"{where} dims", f"must be a list of state names (states: {', '.join(state_names)}), "
+                                        f"got {dims!r}")
+            if len(set(dims)) != len(dims):
+                r.fail(f"{where} dims", f"names a state twice: {dims!r}")
             dims = [state_names.index(d) for d in dims]
         size = len(state_names) if dims is None else len(dims)
         bounds = []
         for key in ("lower", "upper"):
             values = table[key]
             if not isinstance(values, list) or len(values) != size:
-                r.fail(f"{where} {key}", f"needs {size} values, got {values!r}")
-            bounds.append([number("regions", where.split()[-1], v, i) for i, v in enumerate(values)])
-        return Box(bounds[0], bounds[1], dims=dims)
+                r.fail(f"{where} {key}", f"needs {size} values (one per {'state' if dims is None else 'dim'}), "
+                                         f"got {values!r}")
+            bounds.append([number(f"{where} {key}[{i}]", v) for i, v in enumerate(values)])
+        with r.about(where):
+            return Box(bounds[0], bounds[1], dims=dims)
 
-    regions = {}
-    for name, table in r.section("regions").items():
-        where = f"[regions] {name}"
-        if isinstance(table, dict) and "union" in table:
-            if set(table) != {"union"} or not isinstance(table["union"], list) or not table["union"]:
+    tables = r.section("regions")
+    regions: dict[str, Any] = {}
+    pending: list[str] = []
+
+    def region(where: str, value):
+        if isinstance(value, str):
+            if value not in tables:
+                r.fail(where, f"{value!r} is not a region of [regions] ({', '.join(tables) or 'none'})")
+            return named(value)
+        if isinstance(value, dict) and "union" in value:
+            parts = value["union"]
+            if set(value) != {"union"} or not isinstance(parts, list) or not parts:
                 r.fail(where, "a union is { union = [ box, box, ... ] }")
-            regions[name] = BoxUnion([box(f"{where} union[{i}]", b) for i, b in enumerate(table["union"])])
-        elif isinstance(table, dict) and "inequality" in table:
-            if set(table) != {"inequality"} or not isinstance(table["inequality"], str):
+            boxes = [box(f"{where} union[{i}]", b) for i, b in enumerate(parts)]
+            with r.about(where):
+                return BoxUnion(boxes)
+        if isinstance(value, dict) and "intersection" in value:
+            parts = value["intersection"]
+            if set(value) != {"intersection"} or not isinstance(parts, list) or not parts:
+                r.fail(where, "an intersection is { intersection = [ region, region, ... ] }")
+            with r.about(where):
+                return Intersection(*[region(f"{where} intersection[{i}]", p) for i, p in enumerate(parts)])
+        if isinstance(value, dict) and "inequality" in value:
+            if set(value) != {"inequality"} or not isinstance(value["inequality"], str):
                 r.fail(where, "an inequality region is { inequality = \"g(x)\" } (the set g(x) <= 0)")
-            regions[name] = Inequality.from_expression(table["inequality"], state_names, parameters,
-                                                       what=f"{r.source}: {where}")
-        else:
-            regions[name] = box(where, table)
-    return regions
+            with r.about(where):
+                return Inequality.from_expression(value["inequality"], state_names, parameters,
+                                                  what=f"{r.source}: {where} inequality")
+        return box(where, value)
+
+    def named(name: str):
+        if name not in regions:
+            if name in pending:
+                r.fail(f"[regions] {name}", f"is defined through itself ({' -> '.join(pending + [name])})")
+            pending.append(name)
+            regions[name] = region(f"[regions] {name}", tables[name])
+            pending.pop()
+        return regions[name]
+
+    for name in tables:
+        named(name)
+    return {name: regions[name] for name in tables}
 
 
 def _specification(r: _Reader, regions: dict[str, Any]):
     from .automata import patrol, sequence
-    from .ltl import ltl_buchi_automaton, ltlf_automaton
+    from .ltl import _is_cosafe, _nnf, ltl_buchi_automaton, ltlf_automaton, parse_ltl
     from .missions import Mission
     from .spec import Reach, ReachAndStay, ReachAvoid, Safety
 
     kind = r.get("specification", "kind", kind=str)
-    if kind not in _SPECS:
-        r.fail("[specification] kind", f"must be one of {', '.join(_SPECS)}, got {kind!r}")
+    if kind not in _SPEC_KEYS:
+        r.fail("[specification] kind", f"must be one of {', '.join(_SPEC_KEYS)}, got {kind!r}")
+    for key in set(r.section("specification")) - {"kind"} - _SPEC_KEYS[kind]:
+        r.fail(f"[specification] {key}", f"is not a key of kind = {kind!r} (its keys: "
+                                         f"{', '.join(sorted(_SPEC_KEYS[kind]))})")
 
-    def region(key: str, required: bool):
+    def region(key: str, required: bool, boxes: bool):
         name = r.get("specification", key, ... if required else None)
         if name is None:
-            return None
+            return None, None
         if not isinstance(name, str) or name not in regions:
             r.fail(f"[specification] {key}", f"must name a region of [regions] ({', '.join(regions) or 'none'}), "
                                              f"got {name!r}")
-        return regions[name]
+        if boxes and not _is_boxes(regions[name]):
+            r.fail(f"[specification] {key}", f"region {name!r} must be a box or a union of boxes for {kind} "
+                                             f"(inequalities and intersections can be reach targets and labels)")
+        return name, regions[name]
 
-    obstacles, safe = region("obstacles", False), region("safe", False)
-    if kind == "safety":
-        return Safety(safe=safe, obstacles=obstacles)
-    if kind == "reach":
-        return Reach(region("target", True), safe=safe)
-    if kind in ("reach-avoid", "reach-and-stay"):
-        cls = ReachAvoid if kind == "reach-avoid" else ReachAndStay
-        return cls(region("target", True), safe=safe, obstacles=obstacles)
+    where = "[specification]"
+    _, obstacles = region("obstacles", False, True)
+    _, safe = region("safe", False, True)
+    with r.about(where):
+        if kind == "safety":
+            return kind, Safety(safe=safe, obstacles=obstacles)
+        if kind in ("reach", "reach-avoid", "reach-and-stay"):
+            name, target = region("target", True, kind == "reach-and-stay")
+            if not _is_boxes(target):   # a region decided cell by cell: the mission "visit it"
+                return kind, Mission(sequence(name), {name: target}, obstacles=obstacles, safe=safe)
+            if kind == "reach":
+                return kind, Reach(target, safe=safe)
+            return kind, (ReachAvoid if kind == "reach-avoid" else ReachAndStay)(target, safe=safe,
+                                                                              obstacles=obstacles)
     if kind in ("sequence", "patrol"):
         labels = r.get("specification", "labels", kind=list)
         if not labels or not all(isinstance(v, str) and v in regions for v in labels):
-            r.fail("[specification] labels", f"must be a list of region names of [regions], got {labels!r}")
-        automaton = (sequence if kind == "sequence" else patrol)(*labels)
-        return Mission(automaton, {k: regions[k] for k in labels}, obstacles=obstacles, safe=safe)
+            r.fail("[specification] labels", f"must be a list of region names of [regions] "
+                                             f"({', '.join(regions) or 'none'}), got {labels!r}")
+        with r.about(where):
+            automaton = (sequence if kind == "sequence" else patrol)(*labels)
+            return kind, Mission(automaton, {k: regions[k] for k in labels}, obstacles=obstacles, safe=safe)
     formula = r.get("specification", "formula", kind=str)
-    try:
-        automaton = ltlf_automaton(formula)
-    except SpecificationError:
-        automaton = ltl_buchi_automaton(formula)
-    missing = [k for k in automaton.labels if k not in regions]
+    with r.about("[specification] formula"):
+        # co-safe formulas are met by a finite prefix (LTLf); others are read on infinite words (Büchi):
+        # "GF A" read as LTLf would only ask the run to end in A
+        cosafe = _is_cosafe(_nnf(parse_ltl(formula)))
+        automaton = ltlf_automaton(formula) if cosafe else ltl_buchi_automaton(formula)
+    missing = sorted(k for k in automaton.labels if k not in regions)
     if missing:
         r.fail("[specification] formula", f"reads labels {missing} that [regions] does not define")
-    return Mission(automaton, {k: regions[k] for k in automaton.labels}, obstacles=obstacles, safe=safe)
+    with r.about(where):
+        return kind, Mission(automaton, {k: regions[k] for k in automaton.labels}, obstacles=obstacles, safe=safe)
 
 
 # -- solving a problem, with files ------------------------------------------------------------------
 
 @dataclass
 class Solution:
+    """What :func:`solve` made: the model, the synthesis result, the closed loop from x0 (``None``
+    when x0 is not given or loses), the summary written to ``summary.json`` and the files."""
+
     problem: Problem
     model: Any
     result: Any
@@ -471,9 +647,14 @@ class Solution:
 
 def solve(problem: Problem, out_dir: str | Path | None = None, *, progress: Callable | None = None) -> Solution:
     """Build, synthesize, simulate from x0 (when given and winning), audit, and write
-    ``summary.json``, ``trajectory.csv``, ``controller.scz`` and the figures into ``out_dir``."""
+    ``summary.json``, ``trajectory.csv``, ``controller.scz`` and the figures into ``out_dir``.
+
+    The summary says whether the closed loop met the specification at its sampling instants
+    (``closed_loop_meets_spec``: reached the target, stayed there, stayed safe, visited the
+    labels), beside the abstraction's sizes, the times, the audit and the peak memory.
+    """
     from .auditing import audit
-    from .missions import MissionResult, _point_labels
+    from .missions import MissionResult
     from .resources import Stopwatch, peak_memory_mb
     from .simulation import simulate
 
@@ -482,31 +663,29 @@ def solve(problem: Problem, out_dir: str | Path | None = None, *, progress: Call
         model = problem.build(progress)
     with watch("synthesis"):
         result = problem.synthesize(model, progress)
+    mission = isinstance(result, MissionResult)
+    has_winning = bool(np.any(result.winning))
+    controller = result.concrete_controller(choose=problem.choose) if has_winning else None
     trajectory = None
     target = getattr(problem.spec, "target_set", None)
     if problem.x0 is not None and result.realizable:
         after = problem.steps_after_arrival if problem.spec.kind == "reach-and-stay" else None
-        trajectory = simulate(problem.system, result.concrete_controller(choose=problem.choose), problem.x0,
-                              max_steps=problem.max_steps, target=target, steps_after_arrival=after)
+        with watch("simulation"):
+            trajectory = simulate(problem.system, controller, problem.x0, max_steps=problem.max_steps,
+                                  target=target, steps_after_arrival=after)
     summary: dict[str, Any] = {
-        "problem": problem.name, "source": problem.source, "spec": problem.spec.kind,
-        **model.summary(), "abstraction_seconds": watch.seconds["abstraction"],
+        "problem": problem.name, "file": problem.source, "source": problem.citation, "spec": problem.kind,
+        "solved_as": problem.spec.kind, **model.summary(), "abstraction_seconds": watch.seconds["abstraction"],
         "synthesis_seconds": watch.seconds["synthesis"], "status": result.status.value, "message": result.message,
         "n_winning": result.n_winning, "x0": None if problem.x0 is None else problem.x0.tolist(),
         "x0_winning": bool(problem.x0 is not None and result.realizable), "input_choice": problem.choose,
     }
-    if isinstance(result, MissionResult):
+    if mission:
         summary["automaton_states"] = list(result.automaton.states)
         summary["n_winning_per_automaton_state"] = dict(result.statistics["n_winning_per_automaton_state"])
     if trajectory is not None:
-        summary.update({"closed_loop_status": trajectory.status, "steps_simulated": trajectory.n_steps,
-                        "arrival_step": trajectory.arrival_index})
-        obstacles = problem.spec.obstacles
-        summary["collision_free"] = None if obstacles is None else not trajectory.collides(obstacles)
-        if isinstance(result, MissionResult):
-            summary["visit_steps"] = {name: np.flatnonzero(_point_labels(region, trajectory.states,
-                                                                         trajectory.period)).tolist()[:50]
-                                      for name, region in problem.spec.labels.items()}
+        summary["simulation_seconds"] = watch.seconds["simulation"]
+        summary.update(_closed_loop(problem, result, trajectory))
     if problem.audit_pairs or problem.audit_runs:
         with watch("audit"):
             report = audit(result, problem.system, n_pairs=problem.audit_pairs, n_runs=problem.audit_runs,
@@ -514,11 +693,45 @@ def solve(problem: Problem, out_dir: str | Path | None = None, *, progress: Call
         summary["audit"] = {**report.summary(), "seconds": round(watch.seconds["audit"], 3)}
     files: list[Path] = []
     if out_dir is not None:
-        files = _write(Path(out_dir), problem, model, result, trajectory, summary)
+        files = _write(Path(out_dir), problem, result, controller, trajectory, summary)
     summary["peak_memory_mb"] = peak_memory_mb()
     if out_dir is not None:
         (Path(out_dir) / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
     return Solution(problem, model, result, trajectory, summary, files)
+
+
+def _closed_loop(problem: Problem, result, trajectory) -> dict[str, Any]:
+    """What the simulated run shows at its sampling instants, per kind of specification."""
+    from .missions import MissionResult, _point_labels
+
+    spec = problem.spec
+    states, period = trajectory.states, trajectory.period
+    out: dict[str, Any] = {"closed_loop_status": trajectory.status, "steps_simulated": trajectory.n_steps,
+                           "arrival_step": trajectory.arrival_index}
+    safe = np.ones(len(states), dtype=bool)
+    if spec.obstacles is not None:
+        safe &= ~trajectory.inside(spec.obstacles)
+        out["collision_free"] = not trajectory.collides(spec.obstacles)
+    if spec.safe is not None:
+        safe &= trajectory.inside(spec.safe)
+    out["closed_loop_safe"] = bool(safe.all())
+    if isinstance(result, MissionResult):
+        visits = {name: np.flatnonzero(_point_labels(region, states, period)) for name, region in spec.labels.items()}
+        out["visit_steps"] = {name: steps.tolist()[:50] for name, steps in visits.items()}
+        accepting = np.asarray(result.automaton.accepting_mask())[np.maximum(trajectory.automaton_states, 0)]
+        entered = int(np.sum(accepting[1:] & ~accepting[:-1]) + accepting[0])
+        out["accepting_visits"] = entered
+        met = trajectory.status == "target-reached" if result.automaton.acceptance.value == "finite" else (
+            trajectory.status == "max-steps" and entered >= 2)
+    elif spec.kind == "safety":
+        met = trajectory.status == "max-steps"
+    elif spec.kind == "reach-and-stay":
+        met = trajectory.status == "stayed-after-arrival" and bool(trajectory.inside(spec.target_set)[
+            trajectory.arrival_index:].all())
+    else:
+        met = trajectory.status == "target-reached"
+    out["closed_loop_meets_spec"] = bool(met and safe.all())
+    return out
 
 
 def _json_default(value):
@@ -529,35 +742,61 @@ def _json_default(value):
     raise TypeError(f"{type(value).__name__} is not JSON")
 
 
-def _write(out: Path, problem: Problem, model, result, trajectory, summary) -> list[Path]:
+def _drawable(region):
+    """The boxes of ``region`` a figure can draw (an intersection: its box parts), or ``None``."""
+    from .regions import Intersection
+    from .sets import BoxUnion
+
+    if _is_boxes(region):
+        return region
+    if isinstance(region, Intersection):
+        boxes = [box for part in map(_drawable, region.parts) if part is not None for box in BoxUnion([part] if
+                 not isinstance(part, BoxUnion) else list(part))]
+        return BoxUnion(boxes) if boxes else None
+    return None
+
+
+def _write(out: Path, problem: Problem, result, controller, trajectory, summary) -> list[Path]:
     from .missions import MissionResult
 
     out.mkdir(parents=True, exist_ok=True)
     files = [out / "summary.json"]
-    controller = result.concrete_controller(choose=problem.choose)
-    files.append(controller.save(out / "controller.scz"))
+    if controller is not None:
+        files.append(controller.save(out / "controller.scz"))
     if trajectory is not None:
         files.append(out / "trajectory.csv")
         trajectory.write_csv(files[-1], problem.state_names, problem.input_names)
-    if problem.figures and problem.plot_dims is not None and trajectory is not None:
-        from .plotting import plot_inputs, plot_workspace, save_figure
+    if problem.figures and problem.plot_dims is not None:
+        from .plotting import plot_inputs, plot_winning_set, plot_workspace, save_figure
 
         dims = problem.plot_dims
+        names = [problem.state_names[d] for d in dims]
         lo, hi = problem.domain.bounds_in(len(problem.state_names))
         limits = ((lo[dims[0]], hi[dims[0]]), (lo[dims[1]], hi[dims[1]]))
-        labels = dict(problem.spec.labels) if isinstance(result, MissionResult) else None
+        mission = isinstance(result, MissionResult)
+        labels = {k: v for k, v in ((k, _drawable(v)) for k, v in problem.spec.labels.items()) if v is not None} \
+            if mission else None
         target = getattr(problem.spec, "target_set", None)
-        fig = plot_workspace(trajectory, obstacles=problem.spec.obstacles, target=target, labels=labels,
-                             automaton_states=list(result.automaton.states) if isinstance(result, MissionResult)
-                             else None, limits=limits, dims=dims,
-                             title=f"{problem.name}: closed loop from x0 ({problem.spec.kind})")
-        ax = fig.axes[0]
-        ax.set_xlabel(problem.state_names[dims[0]])
-        ax.set_ylabel(problem.state_names[dims[1]])
-        if not math.isclose(limits[0][1] - limits[0][0], limits[1][1] - limits[1][0], rel_tol=0.5):
-            ax.set_aspect("auto")
-        files += save_figure(fig, out / "figure1_states")
-        files += save_figure(plot_inputs(trajectory, problem.input_names, title=f"{problem.name}: inputs"),
-                             out / "figure2_inputs")
+        square = math.isclose(limits[0][1] - limits[0][0], limits[1][1] - limits[1][0], rel_tol=0.5)
+        if trajectory is not None:
+            fig = plot_workspace(trajectory, obstacles=problem.spec.obstacles, target=target, labels=labels,
+                                 automaton_states=list(result.automaton.states) if mission else None,
+                                 limits=limits, dims=dims,
+                                 title=f"{problem.name}: closed loop from x0 ({problem.kind})")
+            _label_axes(fig, names, square)
+            files += save_figure(fig, out / "figure1_states")
+            files += save_figure(plot_inputs(trajectory, problem.input_names, title=f"{problem.name}: inputs"),
+                                 out / "figure2_inputs")
+        fig = plot_winning_set(result, dims=dims, obstacles=problem.spec.obstacles, target=target)
+        _label_axes(fig, names, square)
+        files += save_figure(fig, out / "winning_set")
     summary["files"] = [p.name for p in files]
     return files
+
+
+def _label_axes(fig, names: list[str], square: bool) -> None:
+    ax = fig.axes[0]
+    ax.set_xlabel(names[0])
+    ax.set_ylabel(names[1])
+    if not square:
+        ax.set_aspect("auto")

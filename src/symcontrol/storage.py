@@ -53,7 +53,7 @@ import numpy as np
 
 from .errors import FileFormatError, SpecificationError
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "save", "load", "read_manifest"]
+__all__ = ["FORMAT", "FORMAT_VERSION", "Stored", "save", "load", "read_manifest"]
 
 #: The format's name, in every manifest.
 FORMAT = "symcontrol"
@@ -66,6 +66,24 @@ _MANIFEST_SUM = "manifest.sha256"
 _HASH_CHUNK = 1 << 24
 #: Alignment of array data in the file (so that it can be memory-mapped).
 _ALIGN = 64
+
+
+class Stored:
+    """``save(path)`` and ``cls.load(path)`` for the classes a file holds (models, results,
+    controllers); ``_stored_kinds`` are the manifest kinds ``load`` accepts for the class."""
+
+    _stored_kinds: tuple[str, ...] = ()
+
+    def save(self, path: str | Path) -> Path:
+        """Write to ``path`` (a zip of ``.npy`` arrays and a JSON manifest, atomically; a result
+        holds its model, a controller its result and its input choice)."""
+        return save(self, path)
+
+    @classmethod
+    def load(cls, path: str | Path, *, mmap: bool = False):
+        """Read what :meth:`save` wrote; a :class:`~symcontrol.errors.FileFormatError` for a damaged
+        file, another format version or another kind of content (``mmap``: map the arrays)."""
+        return load(path, expect=cls._stored_kinds, mmap=mmap)
 
 
 # -- values to JSON -----------------------------------------------------------------------------

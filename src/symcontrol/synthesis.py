@@ -57,7 +57,6 @@ import enum
 from dataclasses import dataclass, field
 from types import MappingProxyType
 from typing import Callable, Mapping, Sequence
-from pathlib import Path
 
 import numpy as np
 
@@ -65,6 +64,7 @@ from .abstraction import SymbolicModel
 from .errors import ArgumentTypeError, SpecificationError
 from .solvers import SynthesisKernel, make_solver
 from .spec import CellSpec, Semantics, Specification
+from .storage import Stored
 
 __all__ = ["Status", "SynthesisKernel", "SynthesisResult", "synthesize"]
 
@@ -84,7 +84,7 @@ class Status(str, enum.Enum):
 
 
 @dataclass(frozen=True, eq=False)
-class SynthesisResult:
+class SynthesisResult(Stored):
     """Outcome of :func:`synthesize`: an immutable value (its arrays are read-only).
 
     Attributes
@@ -116,6 +116,8 @@ class SynthesisResult:
     x0
         The initial state the status is about, or ``None``.
     """
+
+    _stored_kinds = ("result",)
 
     status: Status
     spec: Specification
@@ -161,22 +163,6 @@ class SynthesisResult:
         from .controller import ConcreteController
 
         return ConcreteController(self, choose=choose)
-
-    # -- files -------------------------------------------------------------------------------------
-    def save(self, path) -> Path:
-        """Write to ``path`` (a zip of ``.npy`` arrays and a JSON manifest, atomically; see
-        :mod:`symcontrol.storage`), with its model."""
-        from .storage import save
-
-        return save(self, path)
-
-    @classmethod
-    def load(cls, path, *, mmap: bool = False) -> "SynthesisResult":
-        """Read what :meth:`save` wrote; a :class:`~symcontrol.errors.FileFormatError` for a damaged
-        file, another format version or another kind of content (``mmap``: map the arrays)."""
-        from .storage import load
-
-        return load(path, expect='result', mmap=mmap)
 
     def summary(self) -> dict:
         """Status, specification, semantics, statistics and message, as plain values."""
