@@ -193,6 +193,28 @@ def plot_inputs(trajectory, input_names: Sequence[str] = ("v0", "delta"), *, tit
     return fig
 
 
+def plot_states(trajectory, state_names: Sequence[str], dims: Sequence[int] | None = None, *,
+                title: str | None = None):
+    """Chosen state coordinates against time: the real path (between instants too) and the sampling
+    instants, one panel each (the aircraft's landing: ``dims=(2, 0)`` for h and V)."""
+    n = trajectory.states.shape[1]
+    dims = list(range(n)) if dims is None else [int(d) for d in dims]
+    for d in dims:
+        if not 0 <= d < n:
+            raise InvalidSetError(f"plot_states: dimension {d} is not a state dimension (0 .. {n - 1})")
+    fig = _figure((7.0, 2.2 * len(dims) + 0.6))
+    axes = fig.subplots(len(dims), 1, sharex=True, squeeze=False)[:, 0]
+    for ax, d in zip(axes, dims):
+        if trajectory.n_steps:
+            ax.plot(trajectory.dense_times, trajectory.dense_states[:, d], color="black", lw=1.0)
+        ax.plot(trajectory.times, trajectory.states[:, d], ".", color="tab:blue", ms=3)
+        ax.set_ylabel(state_names[d] if d < len(state_names) else f"x{d}")
+        ax.grid(alpha=0.3)
+    axes[-1].set_xlabel("t (s)")
+    axes[0].set_title(title or "Evolution of the state", fontsize=10)
+    return fig
+
+
 def plot_winning_set(
     result,
     *,

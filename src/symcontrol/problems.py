@@ -105,10 +105,10 @@ Examples
 >>> result = problem.synthesize(problem.build())
 >>> result.status.value, result.n_winning
 ('realizable', 4)
->>> Problem.from_text('[states]\\nnames = ["x"]\\nlower = [0]\\nupper = [1]\\neta = "2 *"\\n', "bad.toml")
+>>> Problem.from_text('[states]\\nnames = ["x"]\\n[dynamic]\\n', "bad.toml")
 Traceback (most recent call last):
 ...
-symcontrol.errors.SpecificationError: bad.toml: [states] eta: invalid syntax, at column 4 of '2 *'
+symcontrol.errors.SpecificationError: bad.toml: unknown section [dynamic] (known: problem, parameters, states, inputs, dynamics, growth_bound, regions, specification, simulation, output)
 """
 
 from __future__ import annotations
@@ -244,11 +244,12 @@ class Problem:
             raise SpecificationError(f"{path}: cannot be read ({error.strerror})") from None
         except UnicodeDecodeError as error:
             raise SpecificationError(f"{path}: is not UTF-8 text ({error.reason} at byte {error.start})") from None
-        return cls.from_text(text, str(path))
+        return cls.from_text(text, str(path), base=path.parent)
 
     @classmethod
-    def from_text(cls, text: str, source: str = "problem.toml") -> "Problem":
-        """Read a problem from TOML text; ``source`` names it in messages."""
+    def from_text(cls, text: str, source: str = "problem.toml", *, base: Path | None = None) -> "Problem":
+        """Read a problem from TOML text; ``source`` names it in messages (``base``, the folder of the
+        file, is not read: a problem file refers to no other file)."""
         try:
             data = tomllib.loads(text)
         except tomllib.TOMLDecodeError as error:
@@ -693,7 +694,7 @@ def solve(problem: Problem, out_dir: str | Path | None = None, *, progress: Call
         summary["audit"] = {**report.summary(), "seconds": round(watch.seconds["audit"], 3)}
     files: list[Path] = []
     if out_dir is not None:
-        files = _write(Path(out_dir), problem, result, controller, trajectory, summary)
+        files = _write(Path(out_dir), problem, model, result, trajectory, summary, controller)
     summary["peak_memory_mb"] = peak_memory_mb()
     if out_dir is not None:
         (Path(out_dir) / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
@@ -756,10 +757,14 @@ def _drawable(region):
     return None
 
 
-def _write(out: Path, problem: Problem, result, controller, trajectory, summary) -> list[Path]:
+def _write(out: Path, problem: Problem, model, result, trajectory, summary, controller=None) -> list[Path]:
+    """Write the controller, the run and the figures into ``out``; lists them in ``summary["files"]``
+    (``summary.json`` itself is the caller's). ``model`` is ``result.model``."""
     from .missions import MissionResult
 
     out.mkdir(parents=True, exist_ok=True)
+    if controller is None and np.any(result.winning):
+        controller = result.concrete_controller(choose=problem.choose)
     files = [out / "summary.json"]
     if controller is not None:
         files.append(controller.save(out / "controller.scz"))
