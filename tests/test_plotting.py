@@ -110,3 +110,16 @@ def test_plots_of_fewer_than_two_dimensions_say_what_they_support():
         plot_workspace(toy_trajectory(), dims=(1, 1))
     with pytest.raises(sc.InvalidSetError, match=r"two distinct state dimensions in 0..2, got \(0, 3\)"):
         plot_workspace(toy_trajectory(), dims=(0, 3))
+
+
+def test_states_against_time_draw_the_chosen_coordinates():
+    from symcontrol.plotting import plot_states
+
+    traj = crossing_trajectory()
+    fig = plot_states(traj, ("x", "y", "theta"), dims=(1, 0))
+    axes = fig.axes
+    assert [ax.get_ylabel() for ax in axes] == ["y", "x"]
+    line = axes[0].get_lines()[1]                  # the sampling instants of y
+    assert np.array_equal(line.get_ydata(), traj.states[:, 1])
+    with pytest.raises(sc.InvalidSetError, match="dimension 5"):
+        plot_states(traj, ("x",), dims=(5,))
