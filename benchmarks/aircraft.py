@@ -22,6 +22,8 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scots-rk4", action="store_true", help="SCOTS's RK4 growth bound (5 substeps)")
     parser.add_argument("--coarsen", type=float, default=1.0, help="multiply eta by this factor")
+    parser.add_argument("--substeps", type=int, default=5,
+                        help="RK4 substeps of the nominal successors (SCOTS: 5), with a step-doubling margin")
     parser.add_argument("--simulate", action="store_true", help="simulate, audit and plot a landing from X0")
     args = parser.parse_args()
 
@@ -35,21 +37,21 @@ def main() -> None:
     start = time.perf_counter()
     model = sc.SymbolicModel.growth_bound(aircraft.system(), aircraft.growth_bound(scots_rk4=args.scots_rk4),
                                           aircraft.DOMAIN, eta, aircraft.INPUTS, aircraft.TAU,
-                                          measurement_error=aircraft.MEASUREMENT_ERROR)
+                                          measurement_error=aircraft.MEASUREMENT_ERROR,
+                                          integrator=sc.RK4(args.substeps))
     abstraction = time.perf_counter() - start
-    mission = sc.Mission(sc.sequence("T"), {"T": aircraft.TARGET})
     start = time.perf_counter()
-    result = sc.synthesize(model, mission)
+    result = sc.synthesize(model, sc.Reach(aircraft.TARGET))
     synthesis = time.perf_counter() - start
-    sound_target = int((result.truth["T"] == 1).sum())
+    sound_target = int(result.cells.target.sum())
     record = {
         "n_states": model.n_states, "n_inputs": model.n_inputs, "n_enabled_pairs": model.n_enabled_pairs,
-        "n_transitions": model.n_transitions, "n_winning": int(result.winning[0].sum()),
+        "n_transitions": model.n_transitions, "n_winning": result.n_winning,
         "abstraction_seconds": round(abstraction, 2), "synthesis_seconds": round(synthesis, 2),
         "peak_memory_mb": round(peak_memory_mb(), 1), "growth_bound": model.parameters["growth_bound"],
         "build_path": model.provenance.get("build_path"), "target_cells_sound": sound_target,
         "target_cells_scots_reading": int(aircraft.scots_target_mask(model.grid).sum()),
-        "x0_winning": bool(result.is_winning(aircraft.X0)), "eta": eta,
+        "x0_winning": bool(result.is_winning(aircraft.X0)), "eta": eta, "substeps": args.substeps,
     }
     if args.simulate and record["x0_winning"]:
         traj = sc.simulate(aircraft.system(), result, aircraft.X0, max_steps=2000)

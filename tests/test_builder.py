@@ -16,7 +16,7 @@ SMALL_D = sc.Box([0.0, 0.0, -1.5], [3.0, 2.0, 1.5])
 
 def vehicle_models(inputs, **options):
     """The same model from the pointwise f (compiled path) and from the vectorized rhs (numpy path)."""
-    compiled = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
+    compiled = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET, detect_invariance=False)
     numpy_path = sc.ControlSystem(sc.Vectorized(vehicle.rhs), 3, 2, input_set=vehicle.INPUT_SET)
     return [sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, 0.2, inputs, 0.3, **options)
             for system in (compiled, numpy_path)]
@@ -270,3 +270,19 @@ def test_local_automatic_growth_bound_through_both_paths():
     for (s, j), x_next in zip(pairs, truth):
         lo, hi = model.post_box(int(s), int(j))
         assert np.all(grid.first + (lo - 0.5) * grid.eta <= x_next) and np.all(x_next <= grid.first + (hi + 0.5) * grid.eta)
+
+
+def test_detected_invariance_gives_the_declared_hints_model(vehicle_inputs):
+    """The vehicle's f reads no x, y: the builder finds it and builds exactly the model the declared
+    hint gives (integrating once per heading), and says so in the provenance."""
+    detected = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
+    declared = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET, translation_invariant=(0, 1))
+    everywhere = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET, detect_invariance=False)
+    models = [sc.SymbolicModel.growth_bound(s, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2, vehicle_inputs, 0.3)
+              for s in (detected, declared, everywhere)]
+    assert models[0].provenance["build_path"] == "numpy (translation invariant in [0, 1] detected)"
+    assert models[2].provenance["build_path"] == "compiled (traced)"
+    assert np.array_equal(models[0].post, models[1].post)
+    # integrating every cell differs at most by rounding: the same cells almost everywhere
+    same = np.all(models[0].post == models[2].post, axis=(2, 3)).mean()
+    assert same > 0.999

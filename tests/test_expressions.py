@@ -137,7 +137,7 @@ def test_vehicle_model_from_text_is_the_model_of_vehicle_f():
     inputs = sc.lattice_points(vehicle.INPUT_SET, 0.5)
     models = []
     for f in (vehicle.f, vehicle_f()):
-        system = sc.ControlSystem(f, 3, 2, input_set=vehicle.INPUT_SET)
+        system = sc.ControlSystem(f, 3, 2, input_set=vehicle.INPUT_SET, detect_invariance=False)
         models.append(sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.5,
                                                     inputs, 0.3))
     written, from_text = models

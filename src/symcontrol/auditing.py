@@ -45,7 +45,6 @@ import numpy as np
 
 from .checks import integer
 from .errors import ArgumentTypeError, ControllerDomainError
-from .sets import as_union
 from .system import ClosedForm, ControlSystem, SolveIVP
 
 __all__ = ["AuditReport", "audit"]
@@ -145,9 +144,7 @@ def _audit_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[in
     grid = result.model.grid
     starts = _sample_in_cells(grid, winning[rng.integers(0, winning.size, size=n_runs)], rng)
     spec = result.spec
-    obstacles = None if spec.obstacles is None else as_union(spec.obstacles)
-    safe = None if spec.safe is None else as_union(spec.safe)
-    target = None if spec.target_set is None else as_union(spec.target_set)
+    obstacles, safe, target = spec.obstacles, spec.safe, spec.target_set
     tally = _RunTally(obstacles, max_steps, reproducers)
     for x0 in starts:
         controller = result.concrete_controller()
@@ -178,8 +175,7 @@ def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers) -> 
         if len(starts) == n_runs:
             break
     spec = result.spec
-    obstacles = None if spec.obstacles is None else as_union(spec.obstacles)
-    safe = None if spec.safe is None else as_union(spec.safe)
+    obstacles, safe = spec.obstacles, spec.safe
     finite = automaton.acceptance == Acceptance.FINITE
     bound = int(result.value[result.winning].max()) + 1
     tally = _RunTally(obstacles, max_steps, reproducers)

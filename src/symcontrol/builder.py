@@ -30,7 +30,9 @@ disable pairs whose enclosure it cannot find.
 
 from __future__ import annotations
 
+import copy
 import logging
+import math
 import time
 from dataclasses import dataclass
 from typing import Callable, Literal
@@ -208,13 +210,17 @@ class BuildPlan:
             raise InvalidSetError(f"SCOTS's cover does not wrap around: a grid with periodic dimensions "
                                   f"{list(grid.periodic)} needs the exact cover (Cover.EXACT)")
         margin = construction.margin_for(sampled)
+        sampled = _with_detected_invariance(sampled, grid, inputs, covering)
         return cls(sampled, grid, inputs, covering, margin, _active_states(grid, avoid_mask), nonfinite)
 
     @property
     def path(self) -> str:
         if self.compiled is not None:
             return f"compiled ({self.compiled.kind})"
-        return "numpy (translation invariant)" if self.reduced is not None else "numpy"
+        if self.reduced is None:
+            return "numpy"
+        detected = " detected" if self.sampled.system.invariance_detected else ""
+        return f"numpy (translation invariant in {list(self.sampled.system.translation_invariant)}{detected})"
 
     def run(self, *, progress: Progress | None = None, chunk_pairs: int = 1 << 20) -> BuildResult:
         start = time.perf_counter()
@@ -343,6 +349,39 @@ def _fitting_dtype(stats: np.ndarray, current: np.dtype, n: int) -> np.dtype:
         if info.min <= lo and hi <= info.max and np.dtype(dtype).itemsize >= np.dtype(current).itemsize:
             return np.dtype(dtype)
     raise ModelSizeError(f"post-box offsets {lo}..{hi} do not fit 32-bit integers")
+
+
+#: Least factor by which detected translation invariance must cut the integrations (cells of the
+#: grid over rows of its other coordinates) before the build uses it.
+INVARIANCE_GAIN = 64
+
+
+def _with_detected_invariance(sampled: SampledSystem, grid: Grid, inputs: np.ndarray, covering: Covering):
+    """``sampled`` with the state coordinates its ``f`` never reads declared translation invariant,
+    when the user gave no hint and that cuts the integrations by :data:`INVARIANCE_GAIN` or more.
+
+    A coordinate ``f`` does not read (found on the traces of every input) moves by an increment
+    that depends on the others only, which is what the hint means: the flows are integrated once
+    per value of the other coordinates (:class:`_ReducedFlows`). Only for a pointwise ``f`` that
+    traces, integrated by RK4, with the exact or lattice cover and a radius per input; SCOTS's
+    profile keeps its own arithmetic (bit-exact parity).
+    """
+    system = sampled.system
+    if (not system.detect_invariance or system.translation_invariant or system.pointwise is None
+            or not isinstance(sampled.integrator, RK4) or covering.rule == RULE_SCOTS or covering.radius is None):
+        return sampled
+    traces = _trace_inputs(system, inputs)
+    if traces is None:
+        return sampled
+    read = {node.arg for t in traces[0] for node in t.nodes if node.op == "x"}
+    unread = tuple(d for d in range(system.state_dim) if d not in read)
+    if not unread or math.prod(grid.shape[d] for d in unread) < INVARIANCE_GAIN:
+        return sampled
+    detected = copy.copy(system)
+    detected.translation_invariant = unread
+    detected.invariance_detected = True
+    log.info("f of %r reads no coordinate %s: integrated once per value of the others", system.name, list(unread))
+    return SampledSystem(detected, sampled.tau, sampled.integrator)
 
 
 def _invariant_positions(sampled: SampledSystem, n: int) -> np.ndarray:

@@ -121,16 +121,10 @@ def _centre_truth(region: Region, grid: Grid) -> np.ndarray:
 
 
 def _point_labels(region: Region, points: np.ndarray, period: np.ndarray | None = None) -> np.ndarray:
-    """Whether each point is in ``region``; boxes read periodic coordinates modulo ``period`` (as
-    the abstraction's cells do), an inequality reads the points as given (in their turn)."""
-    if isinstance(region, Inequality):
-        return region.contains(points)
-    if isinstance(region, Intersection):
-        inside = np.ones(len(points), dtype=bool)
-        for part in region.parts:
-            inside &= _point_labels(part, points, period)
-        return inside
-    return np.asarray(region.contains(points, period), dtype=bool)
+    """Whether each point is in ``region`` (:func:`symcontrol.regions.contains`)."""
+    from .regions import contains
+
+    return contains(region, points, period)
 
 
 @dataclass(frozen=True)

@@ -195,6 +195,21 @@ def _kleene_and(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out.astype(np.int8)
 
 
+def contains(region: Region | SetLike, points, period: np.ndarray | None = None) -> np.ndarray:
+    """Whether each point (rows of ``points``) is in ``region``: boxes read periodic coordinates
+    modulo ``period`` (as the cells do), an inequality reads the points as given (in their turn)."""
+    pts = np.atleast_2d(np.asarray(points, dtype=float))
+    region = _as_region(region)
+    if isinstance(region, Inequality):
+        return region.contains(pts)
+    if isinstance(region, Intersection):
+        inside = np.ones(len(pts), dtype=bool)
+        for part in region.parts:
+            inside &= contains(part, pts, period)
+        return inside
+    return np.asarray(region.contains(pts, period), dtype=bool)
+
+
 def cell_truth(region: Region | SetLike, grid: Grid, grow: Sequence[float] | None = None) -> np.ndarray:
     """Per cell of ``grid`` (flat): 1 inside ``region``, 0 outside, 2 across its boundary (closed cells)."""
     region = _as_region(region)

@@ -29,6 +29,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from .controller import ConcreteController, TableController
+from .regions import contains
 from .errors import ArgumentTypeError, BoundError, ControllerDomainError, DynamicsError, InvalidSetError
 from .sets import Box, SetLike, as_union
 from .system import ClosedForm, ControlSystem, Integrator, SolveIVP
@@ -114,7 +115,7 @@ class Trajectory:
     def inside(self, region: SetLike) -> np.ndarray:
         """Which sampling instants lie in ``region`` (periodic coordinates, per :attr:`period`, read
         modulo their period, as the controller's grid reads them)."""
-        return as_union(region).contains(self.states, self.period)
+        return contains(region, self.states, self.period)
 
     def steps_in(self, region: SetLike, after: int) -> int:
         """Number of sampling instants after index ``after`` that lie in ``region``."""
@@ -318,7 +319,7 @@ def simulate(
     fractions = np.linspace(0.0, 1.0, dense_points + 1)[1:]
     k = 0
     while True:
-        if target_union is not None and arrival is None and bool(target_union.contains(x, period)):
+        if target_union is not None and arrival is None and bool(contains(target_union, x, period)[0]):
             arrival = k
         try:
             decision = controller.decide(x)
@@ -539,7 +540,12 @@ def _initial_state(system: ControlSystem, x0: Sequence[float]) -> np.ndarray:
 
 
 def _target(target: SetLike, ndim: int):
-    """``target`` as a union of boxes in the state space, or an error that names it."""
+    """``target`` as a region of the state space (a union of boxes, or an inequality region), or an
+    error that names it."""
+    from .regions import Inequality, Intersection
+
+    if isinstance(target, (Inequality, Intersection)):
+        return target
     try:
         union = as_union(target)
         union.contains(np.zeros(ndim))                        # its dimensions fit the state space

@@ -118,8 +118,12 @@ class Specification:
             )
         if hasattr(self, "target") and self.target is None:
             raise SpecificationError(f"{type(self).__name__} needs a target set, got None")
+        from .regions import Inequality, Intersection
+
         for name in ("safe", "obstacles", "target"):
             value = getattr(self, name, None)
+            if isinstance(value, (Inequality, Intersection)):
+                continue                   # a region decided per cell by interval arithmetic
             if value is not None:
                 try:
                     union = as_union(value)
@@ -157,16 +161,34 @@ class Specification:
         safe = np.ones(grid.shape, dtype=bool) if grid.domain_mask is None else grid.domain_mask.copy()
         safe_set = self.safe if self.safe is not None else self._default_safe(grid)
         if safe_set is not None:
-            safe &= grid.cell_mask(as_union(safe_set), inner, grow=grow)
+            safe &= _cells(safe_set, grid, inner, grow)
         if self.obstacles is not None:
-            safe &= ~grid.cell_mask(as_union(self.obstacles), outer, grow=grow)
+            safe &= ~_cells(self.obstacles, grid, outer, grow)
         target = None
         if self.target_set is not None:
-            target = grid.cell_mask(as_union(self.target_set), inner, grow=grow)
+            target = _cells(self.target_set, grid, inner, grow)
             if grid.domain_mask is not None:
                 target &= grid.domain_mask
             target = target.reshape(-1)
         return CellSpec(self.kind, safe.reshape(-1), target, semantics)
+
+
+def _cells(region, grid: Grid, relation: str, grow) -> np.ndarray:
+    """Cells of ``grid`` in ``relation`` to ``region``: a set by :meth:`Grid.cell_mask`; an inequality
+    region (or an intersection with one) by interval arithmetic over each cell -- inside where
+    ``g <= 0`` on the whole cell, touching unless ``g > 0`` on the whole cell, centre at the point."""
+    from .regions import Inequality, Intersection, cell_truth, contains
+
+    if not isinstance(region, (Inequality, Intersection)):
+        return grid.cell_mask(as_union(region), relation, grow=grow)
+    if relation == "inside":
+        return (cell_truth(region, grid, grow) == 1).reshape(grid.shape)
+    if relation == "touching":
+        return (cell_truth(region, grid, grow) != 0).reshape(grid.shape)
+    if relation == "centre":
+        return contains(region, grid.all_points(), grid.period).reshape(grid.shape)
+    raise SpecificationError(f"an inequality region is decided soundly, not by SCOTS's rule ({relation!r}): "
+                             "use the exact cover (no SCOTS profile)")
 
 
 @dataclass(frozen=True)

@@ -176,6 +176,12 @@ class ControlSystem:
         then trusted as it is.
     translation_invariant
         Coordinates ``f`` does not depend on (checked on random samples).
+    detect_invariance
+        ``True`` (default): when no coordinates are declared, the builder finds those a
+        pointwise ``f`` never reads (on its traces) and integrates once per value of the
+        others when that saves at least 64 times the work (the aircraft's altitude: 335
+        times fewer integrations). ``False`` integrates every cell (the compiled kernel's
+        own arithmetic, bit for bit).
     name
         Used in messages and figures.
     """
@@ -191,6 +197,7 @@ class ControlSystem:
         translation_invariant: Sequence[int] = (),
         name: str = "system",
         check_flow: bool = True,
+        detect_invariance: bool = True,
     ) -> None:
         for label, value in (("state_dim", state_dim), ("input_dim", input_dim)):
             if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
@@ -217,6 +224,9 @@ class ControlSystem:
         self.name = name
         inv = _invariant_dimensions(translation_invariant, self.state_dim)
         self.translation_invariant = inv
+        self.detect_invariance = bool(detect_invariance)
+        #: True on the copy the builder makes when it detected the invariance itself.
+        self.invariance_detected = False
         rng = np.random.default_rng(0)
         x, u = self._probe_pairs(3, rng)
         self._check_output_shape(x, u)

@@ -50,7 +50,7 @@ W = (0.108, 0.002, 0.0)
 MEASUREMENT_ERROR = (0.0125, 0.0025 * DEG, 0.05)
 TARGET_BOX = Box([63.0, -3 * DEG, 0.0], [75.0, 0.0, 2.5])
 #: ``{x : V sin(gamma) >= -0.91}``, as g(x) = -0.91 - V sin(gamma) <= 0.
-SINK_RATE = Inequality(lambda x: -0.91 - x[0] * math.sin(x[1]), 3, description="V sin(gamma) >= -0.91")
+SINK_RATE = Inequality.from_expression("-0.91 - V * sin(gamma)", ["V", "gamma", "h"], what="aircraft sink rate")
 TARGET = Intersection(TARGET_BOX, SINK_RATE)
 #: An initial state of SCOTS's example: 81 m/s, -0.55 deg, 55 m.
 X0 = (81.0, -0.55 * DEG, 55.0)
