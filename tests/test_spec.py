@@ -84,3 +84,21 @@ def test_safety_without_a_safe_set_keeps_the_state_inside_the_domain():
     assert bare.safe.tolist() == [False, True, True, True, False]
     assert np.array_equal(bare.safe, Safety(safe=grid.domain).cells(grid).safe)
     assert Safety().cells(grid, "epsilon-close").safe.all()
+
+
+def test_inequality_targets_take_inner_cells_and_obstacles_outer_ones():
+    """A target {x : x^2 + y^2 <= 1} holds the cells inside the disc only (interval arithmetic over
+    each cell, checked by sampling); as an obstacle it removes every cell that touches the disc."""
+    import symcontrol as sc
+
+    grid = sc.Grid(sc.Box([-2, -2], [2, 2]), 0.25)
+    disc = sc.Inequality.from_expression("x * x + y * y - 1", ["x", "y"])
+    target = sc.Reach(disc).cells(grid).target
+    safe = sc.Safety(obstacles=disc).cells(grid).safe
+    rng = np.random.default_rng(0)
+    lattice = grid.first_index + grid.multi_index(np.arange(grid.n_cells))
+    for _ in range(30):
+        points = (lattice + rng.uniform(-0.5, 0.5, lattice.shape)) * grid.eta
+        inside = (points ** 2).sum(axis=1) <= 1
+        assert np.all(inside[target]) and not np.any(inside[safe])
+    assert 20 < target.sum() < 64 and safe.sum() > 120     # D's own boundary cells are not safe either
