@@ -369,7 +369,22 @@ def dynamics_function(
         return _INTERPRETER(ops, consts, x, u)
 
     f.__doc__ = f"f(x, u) of {what}: " + "; ".join(f"{s}' = {e}" for s, e in zip(states, expressions))
-    return f
+    return distinct_name(f, "f", ops.tobytes(), consts.tobytes())
+
+
+def distinct_name(function: Callable, kind: str, *identity) -> Callable:
+    """``function`` renamed after what it computes (a hash of ``identity``).
+
+    numba names compiled functions by module, qualified name and a counter that restarts in every
+    process, and its disk cache keeps those names: two functions made here (same qualified name),
+    compiled and cached by two processes, share a name, and a process loading both links the
+    second to the first one's code. A name derived from the program keeps them apart.
+    """
+    import hashlib
+
+    digest = hashlib.sha256(repr((kind, *identity)).encode()).hexdigest()[:20]
+    function.__name__ = function.__qualname__ = f"{kind}_{digest}"
+    return function
 
 
 def scalar_function(

@@ -37,8 +37,8 @@ the specification, x0 and output options::
 
     [growth_bound]
     kind = "metzler"                 # or "automatic" (from f by interval arithmetic; local = true per cell)
-    L = [["0", "abs(v)"], ["0", "0"]]    # metzler: L(u), expressions of inputs and parameters
-    w = [0, 0]                       # metzler: disturbance bound (optional)
+    L = [[0, 0, "abs(v)"], [0, 0, "abs(v)"], [0, 0, 0]]  # metzler: L(u), in the inputs and parameters
+    w = [0, 0, 0]                    # metzler: disturbance bound (optional)
     radius_substeps = 1              # metzler: r' = L r + w by RK4 with this many steps (SCOTS's
                                      # radius_post) instead of the matrix exponential's upper bound
     profile = "scots"                # optional: SCOTS v0.2's cover, grid and RK4 of f ...
@@ -69,11 +69,21 @@ the specification, x0 and output options::
     plot = ["x", "y"]                # the two states Figure 1 draws
     figures = true
 
-Errors name the file, the field and, for expressions, the position. Unknown keys
-are errors too (a misspelt key must not be silently ignored). A reach or
-reach-avoid target that is not a box or a union of boxes (an inequality or an
-intersection) is solved as the mission "visit the target" (:class:`~symcontrol.missions.Mission`),
-which reads such regions cell by cell.
+A region may also be a table of its own (``[regions.touchdown]`` with
+``intersection = [...]`` on the lines below). Errors name the file, the field and,
+for expressions, the position; the errors of the library calls made for a field
+(an empty box, a matrix that is not Metzler, a flow that does not solve ``f``) are
+reported at that field. Unknown keys are errors too (a misspelt key must not be
+silently ignored), and so are keys of another kind of growth bound or
+specification. A reach or reach-avoid target that is not a box or a union of boxes
+(an inequality or an intersection) is solved as the mission "visit the target"
+(:class:`~symcontrol.missions.Mission`), which reads such regions cell by cell. An
+``ltl`` formula is read on finite words when it is syntactically co-safe
+(``F (A & F B)``: met once a prefix is), else as a recurrence formula on infinite
+words (``G F A & G F B``, a Büchi automaton). The matrix exponential is a rigorous
+upper bound, an ulp above ``r0`` even where ``L(u) = 0``: a stationary input then
+no longer keeps a cell to itself. For a nilpotent ``L`` (the vehicle's, the double
+integrator's) one RK4 step, ``radius_substeps = 1``, is exact in exact arithmetic.
 
 Examples
 --------
@@ -113,6 +123,7 @@ symcontrol.errors.SpecificationError: bad.toml: unknown section [dynamic] (known
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import tomllib
@@ -185,8 +196,7 @@ class _Reader:
                 self.fail(f"[{section}] {key}", "is required")
             return default
         value = table[key]
-        numeric = kind in (int, float, (int, float))
-        if not isinstance(value, kind) or (isinstance(value, bool) and (numeric or kind is str)):
+        if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool and kind is not object):
             names = kind.__name__ if isinstance(kind, type) else " or ".join(k.__name__ for k in kind)
             self.fail(f"[{section}] {key}", f"must be a {_TOML_NAMES.get(names, names)}, got {value!r}")
         return value
@@ -284,7 +294,7 @@ def load_problem(path: str | Path) -> Problem:
 
 
 def _parse(r: _Reader, default_name: str) -> Problem:
-    from .expressions import CONSTANTS, dynamics_function
+    from .expressions import CONSTANTS, dynamics_function, parse_expression
     from .grid import Grid
     from .sets import Box, lattice_points
     from .system import ControlSystem
@@ -306,8 +316,6 @@ def _parse(r: _Reader, default_name: str) -> Problem:
         if isinstance(value, bool) or not isinstance(value, (int, float, str)):
             r.fail(where, f"must be a number or an expression, got {value!r}")
         if isinstance(value, str):
-            from .expressions import parse_expression
-
             expression = parse_expression(value, names={k: "parameter" for k in parameters},
                                           what=f"{r.source}: {where}")
             with r.about(where):
@@ -340,9 +348,11 @@ def _parse(r: _Reader, default_name: str) -> Problem:
     state_names, input_names = names("states"), names("inputs")
     n, m = len(state_names), len(input_names)
     for name in state_names + input_names:
-        if name in parameters or name in CONSTANTS or name in state_names and name in input_names:
-            r.fail("[states] names" if name in state_names else "[inputs] names",
-                   f"{name!r} is also {'an input' if name in input_names and name in state_names else 'a parameter or a constant'}")
+        where = "[states] names" if name in state_names else "[inputs] names"
+        if name in state_names and name in input_names:
+            r.fail(where, f"{name!r} names a state and an input")
+        if name in parameters or name in CONSTANTS:
+            r.fail(where, f"{name!r} is also the name of a parameter or a constant")
 
     def state_indices(where: str, values) -> list[int]:
         if not isinstance(values, list) or not all(isinstance(v, str) for v in values):
@@ -374,8 +384,9 @@ def _parse(r: _Reader, default_name: str) -> Problem:
                                         f"{', '.join(state_names)}), got {texts!r}")
         return texts
 
-    f = dynamics_function(expressions("f", "x' = f(x, u)"), state_names, input_names, parameters,
-                          f"{r.source}: [dynamics] f")
+    f_text = expressions("f", "x' = f(x, u)")
+    f = _distinct(dynamics_function(f_text, state_names, input_names, parameters, f"{r.source}: [dynamics] f"),
+                  "f", f_text, state_names, input_names, parameters)
     tau = number("[dynamics] tau", r.get("dynamics", "tau"))
     invariant = state_indices("[dynamics] translation_invariant", r.get("dynamics", "translation_invariant", []))
     flow = None
@@ -388,7 +399,7 @@ def _parse(r: _Reader, default_name: str) -> Problem:
     growth, profile = _growth(r, system, domain, state_names, input_names, parameters, number, inputs, tau)
     with r.about("[states]"):   # the grid the model will use: eta, the domain and the periodic extents
         Grid(domain, eta, scots_rounding=profile is not None, periodic=periodic)
-    regions = _regions(r, state_names, parameters, number)
+    regions = _regions(r, state_names, input_names, parameters, number)
     kind, spec = _specification(r, regions)
     x0 = numbers("simulation", "x0", n, None)
     dims = r.get("output", "plot", None)
@@ -422,6 +433,20 @@ def _parse(r: _Reader, default_name: str) -> Problem:
     )
 
 
+def _distinct(function: Callable, kind: str, *identity) -> Callable:
+    """``function`` (made by :func:`~symcontrol.expressions.dynamics_function`) named after what it computes.
+
+    numba names compiled functions by module, qualified name and a counter that restarts in every
+    process, and its disk cache keeps those names: two text functions compiled (and cached) by two
+    processes share a name, and a process loading both links the second to the first one's code.
+    A name derived from the expressions keeps different functions apart.
+    """
+    digest = hashlib.sha256(repr((kind, *identity)).encode()).hexdigest()[:20]
+    function.__name__ = function.__qualname__ = f"{kind}_{digest}"
+    function.__module__ = __name__
+    return function
+
+
 def _flow(r: _Reader, texts: list[str], state_names, input_names, parameters) -> Callable:
     """The closed-form flow ``phi(x, u, t)`` over arrays, from expressions in the states, inputs and ``t``
     (compiled once, like ``f``)."""
@@ -431,7 +456,9 @@ def _flow(r: _Reader, texts: list[str], state_names, input_names, parameters) ->
     if TIME in state_names or TIME in input_names or TIME in parameters:
         r.fail("[dynamics] flow", f"the flow's time is named {TIME!r}, which is also a state, input or parameter "
                                   "name: rename that one")
-    post = dynamics_function(texts, state_names, [*input_names, TIME], parameters, f"{r.source}: [dynamics] flow")
+    post = _distinct(dynamics_function(texts, state_names, [*input_names, TIME], parameters,
+                                       f"{r.source}: [dynamics] flow"), "flow", texts, state_names, input_names,
+                     parameters)
     batch = _CompiledBatch(post, len(state_names), len(input_names) + 1)
 
     def flow(x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
@@ -496,7 +523,8 @@ def _is_boxes(region) -> bool:
     return isinstance(region, (Box, BoxUnion))
 
 
-def _regions(r: _Reader, state_names, parameters, number) -> dict[str, Any]:
+def _regions(r: _Reader, state_names, input_names, parameters, number) -> dict[str, Any]:
+    from .expressions import parse_expression
     from .regions import Inequality, Intersection
     from .sets import Box, BoxUnion
 
@@ -505,7 +533,7 @@ def _regions(r: _Reader, state_names, parameters, number) -> dict[str, Any]:
              "{ intersection = [region, ...] } or the name of another region")
 
     def box(where: str, table) -> Box:
-        if not isinstance(table, dict) or set(table) - {"lower", "upper", "dims"} or not {"lower", "upper"} <= set(table):
+        if not isinstance(table, dict) or not {"lower", "upper"} <= set(table) <= {"lower", "upper", "dims"}:
             r.fail(where, f"{forms}; got {table!r}")
         dims = table.get("dims")
         if dims is not None:
@@ -552,9 +580,13 @@ def _regions(r: _Reader, state_names, parameters, number) -> dict[str, Any]:
         if isinstance(value, dict) and "inequality" in value:
             if set(value) != {"inequality"} or not isinstance(value["inequality"], str):
                 r.fail(where, "an inequality region is { inequality = \"g(x)\" } (the set g(x) <= 0)")
+            what = f"{r.source}: {where} inequality"
+            # read once with the inputs declared, so that an input is refused as such, not as an unknown name
+            parse_expression(value["inequality"], what=what, names={
+                **{k: "parameter" for k in parameters}, **{k: "input" for k in input_names},
+                **{k: "state" for k in state_names}}).refuse_kinds(["input"], "a region is a set of states")
             with r.about(where):
-                return Inequality.from_expression(value["inequality"], state_names, parameters,
-                                                  what=f"{r.source}: {where} inequality")
+                return Inequality.from_expression(value["inequality"], state_names, parameters, what=what)
         return box(where, value)
 
     def named(name: str):
@@ -719,7 +751,7 @@ def _closed_loop(problem: Problem, result, trajectory) -> dict[str, Any]:
     if isinstance(result, MissionResult):
         visits = {name: np.flatnonzero(_point_labels(region, states, period)) for name, region in spec.labels.items()}
         out["visit_steps"] = {name: steps.tolist()[:50] for name, steps in visits.items()}
-        accepting = np.asarray(result.automaton.accepting_mask())[np.maximum(trajectory.automaton_states, 0)]
+        accepting = np.asarray(result.automaton.accepting_mask)[np.maximum(trajectory.automaton_states, 0)]
         entered = int(np.sum(accepting[1:] & ~accepting[:-1]) + accepting[0])
         out["accepting_visits"] = entered
         met = trajectory.status == "target-reached" if result.automaton.acceptance.value == "finite" else (
@@ -743,18 +775,33 @@ def _json_default(value):
     raise TypeError(f"{type(value).__name__} is not JSON")
 
 
-def _drawable(region):
-    """The boxes of ``region`` a figure can draw (an intersection: its box parts), or ``None``."""
+def _drawable(region, domain, dims: tuple[int, int]):
+    """The boxes of ``region`` a figure can draw, projected on the figure's ``dims`` and cut to the domain
+    box (an intersection: the intersection of its box parts), or ``None`` (an inequality)."""
     from .regions import Intersection
-    from .sets import BoxUnion
+    from .sets import Box, BoxUnion, as_union
 
-    if _is_boxes(region):
-        return region
+    n = len(domain.lower)
+    pick = list(dims)
+    lo_d, hi_d = np.asarray(domain.lower)[pick], np.asarray(domain.upper)[pick]
     if isinstance(region, Intersection):
-        boxes = [box for part in map(_drawable, region.parts) if part is not None for box in BoxUnion([part] if
-                 not isinstance(part, BoxUnion) else list(part))]
+        parts = [part for part in (_drawable(q, domain, dims) for q in region.parts) if part is not None]
+        if not parts:
+            return None
+        boxes = list(parts[0])
+        for part in parts[1:]:   # pairwise intersections of the parts' boxes
+            boxes = [Box(np.maximum(a.lower, b.lower), np.minimum(a.upper, b.upper), dims=dims) for a in boxes
+                     for b in part if np.all(np.maximum(a.lower, b.lower) < np.minimum(a.upper, b.upper))]
         return BoxUnion(boxes) if boxes else None
-    return None
+    if not _is_boxes(region):
+        return None
+    boxes = []
+    for box in as_union(region):
+        lo, hi = box.bounds_in(n)
+        lo, hi = np.maximum(lo[pick], lo_d), np.minimum(hi[pick], hi_d)
+        if np.all(lo < hi):
+            boxes.append(Box(lo, hi, dims=dims))
+    return BoxUnion(boxes) if boxes else None
 
 
 def _write(out: Path, problem: Problem, model, result, trajectory, summary, controller=None) -> list[Path]:
@@ -779,20 +826,26 @@ def _write(out: Path, problem: Problem, model, result, trajectory, summary, cont
         lo, hi = problem.domain.bounds_in(len(problem.state_names))
         limits = ((lo[dims[0]], hi[dims[0]]), (lo[dims[1]], hi[dims[1]]))
         mission = isinstance(result, MissionResult)
-        labels = {k: v for k, v in ((k, _drawable(v)) for k, v in problem.spec.labels.items()) if v is not None} \
-            if mission else None
+        obstacles = None if problem.spec.obstacles is None else _drawable(problem.spec.obstacles, problem.domain, dims)
         target = getattr(problem.spec, "target_set", None)
+        labels = automaton_states = None
+        if mission and problem.kind in ("reach", "reach-avoid"):   # the mission "visit the target": draw a target
+            target = next(iter(problem.spec.labels.values()))
+        elif mission:
+            labels = {k: v for k, v in ((k, _drawable(v, problem.domain, dims)) for k, v in problem.spec.labels.items())
+                      if v is not None}
+            automaton_states = list(result.automaton.states)
+        target = None if target is None else _drawable(target, problem.domain, dims)
         square = math.isclose(limits[0][1] - limits[0][0], limits[1][1] - limits[1][0], rel_tol=0.5)
         if trajectory is not None:
-            fig = plot_workspace(trajectory, obstacles=problem.spec.obstacles, target=target, labels=labels,
-                                 automaton_states=list(result.automaton.states) if mission else None,
-                                 limits=limits, dims=dims,
+            fig = plot_workspace(trajectory, obstacles=obstacles, target=target, labels=labels,
+                                 automaton_states=automaton_states, limits=limits, dims=dims,
                                  title=f"{problem.name}: closed loop from x0 ({problem.kind})")
             _label_axes(fig, names, square)
             files += save_figure(fig, out / "figure1_states")
             files += save_figure(plot_inputs(trajectory, problem.input_names, title=f"{problem.name}: inputs"),
                                  out / "figure2_inputs")
-        fig = plot_winning_set(result, dims=dims, obstacles=problem.spec.obstacles, target=target)
+        fig = plot_winning_set(result, dims=dims, obstacles=obstacles, target=target)
         _label_axes(fig, names, square)
         files += save_figure(fig, out / "winning_set")
     summary["files"] = [p.name for p in files]
