@@ -24,7 +24,7 @@ def test_readme_tour_runs_and_wins_from_x0(capsys):
     for block in python_blocks()[:2]:          # the tour, then the check between instants on its trajectory
         exec(compile(block, "README.md", "exec"), scope)
     result, model = scope["result"], scope["model"]
-    assert model.provenance["build_path"] == "compiled (traced)"
+    assert model.provenance["build_path"] == "numpy (translation invariant in [0, 1] detected)"
     assert result.status == "realizable" and result.is_winning((0.4, 0.4, 0.0))
     assert scope["trajectory"].status == "target-reached"
     # The tour shows the build's progress as it goes, ending at every state of the model.

@@ -105,12 +105,27 @@ def _sample_in_cells(grid, cells: np.ndarray, rng) -> np.ndarray:
     return (lattice + rng.uniform(-0.5, 0.5, size=lattice.shape)) * grid.eta
 
 
+def _sample_enabled_pairs(model, count: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    """``count`` enabled (cell, input) pairs drawn uniformly, by rejection: never a list of all the
+    pairs (the aircraft has 10^8)."""
+    share = model.n_enabled_pairs / (model.grid.n_cells * model.n_inputs)
+    cells, inputs = [], []
+    found = 0
+    while found < count:
+        draw = int(min(1 << 22, max(64, 1.2 * (count - found) / share)))
+        c = rng.integers(0, model.grid.n_cells, size=draw)
+        j = rng.integers(0, model.n_inputs, size=draw)
+        keep = model.post[c, j, 0, 0] <= model.post[c, j, 1, 0]
+        cells.append(c[keep])
+        inputs.append(j[keep])
+        found += int(keep.sum())
+    return np.concatenate(cells)[:count], np.concatenate(inputs)[:count]
+
+
 def _audit_posts(model, system, integ, n_pairs, rng, reproducers) -> tuple[int, float]:
-    enabled = np.argwhere(model.enabled_mask())
-    if n_pairs == 0 or enabled.size == 0:
+    if n_pairs == 0 or model.n_enabled_pairs == 0:
         return 0, 0.0
-    pick = enabled[rng.integers(0, len(enabled), size=n_pairs)]
-    cells, inputs = pick[:, 0], pick[:, 1]
+    cells, inputs = _sample_enabled_pairs(model, n_pairs, rng)
     grid = model.grid
     x = _sample_in_cells(grid, cells, rng)
     successors = np.asarray(integ.flow(system, x, model.inputs[inputs], float(model.tau)), dtype=float)
