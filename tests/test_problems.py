@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
+from symcontrol.systems import vehicle
 from symcontrol.errors import SpecificationError
 from symcontrol.problems import load_problem, solve
 
@@ -109,13 +110,16 @@ def test_every_example_solves_from_x0_and_meets_its_specification(solved, name):
 
 # -- the examples against their sources ------------------------------------------------------------------
 
-def test_vehicle_file_builds_the_demo_model_bit_for_bit(solved):
-    """vehicle.toml (f, its closed-form flow and a Metzler bound, all as text) gives the very model of
-    `symcontrol demo vehicle` (vehicle.py's numpy flow and closed-form growth bound), and the same winning set."""
+def test_vehicle_file_builds_the_demo_model_bit_for_bit(solved, vehicle_inputs):
+    """vehicle.toml (f, its closed-form flow and a Metzler bound, all as text) gives the very model of the
+    Python API's vehicle (vehicle.py's numpy flow and closed-form growth bound), and the same winning set;
+    `symcontrol demo vehicle` solves that file."""
     from symcontrol.demo import VehicleDemoConfig, _spec, build_model
 
     problem = load_problem(EXAMPLES / "vehicle.toml")
-    demo = build_model(VehicleDemoConfig())
+    demo = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, 0.2,
+                                         vehicle_inputs, 0.3, periodic=[2])
+    assert np.array_equal(build_model(VehicleDemoConfig()).post, demo.post)
     model = problem.build(avoid=False)
     assert np.array_equal(model.grid.eta, demo.grid.eta) and model.grid.shape == demo.grid.shape
     assert np.array_equal(model.inputs, demo.inputs)

@@ -3,6 +3,7 @@
 Two constructions are offered:
 
 ``growth-bound`` (default, eta = 0.2)
+    the shipped problem file ``vehicle.toml`` (``symcontrol solve`` reads the same file):
     cells with the vehicle's growth bound and the exact cover, on the paper's
     ``D = [0, 10]^2 x [-pi, pi]`` with the heading periodic (32 cells of
     ``2 pi / 32`` per turn: eta refined to tile it). A stationary input keeps a
@@ -139,17 +140,33 @@ MISSION_LABELS = {
 }
 
 
+#: The problem file the growth-bound demo solves (shipped in the package; ``examples/`` in the repository).
+EXAMPLE = "vehicle.toml"
+
+
+def example_problem(name: str = EXAMPLE):
+    """A problem file shipped with symcontrol (``symcontrol/examples/``), read."""
+    from importlib import resources
+
+    from .problems import Problem
+
+    path = resources.files("symcontrol") / "examples" / name
+    return Problem.from_text(path.read_text(), f"symcontrol/examples/{name}")
+
+
 def build_model(config: VehicleDemoConfig, progress: Progress | None = None) -> SymbolicModel:
-    """The symbolic model the demo uses."""
-    system = vehicle.system()
+    """The symbolic model the demo uses: the shipped ``vehicle.toml`` (with the demo's eta, tau and mu)
+    for the growth-bound construction, the paper's S_qD otherwise. Every cell is built (the demo
+    reports the whole model; the obstacles are the specification's)."""
     if config.construction == "paper":
         q = Quantization(tau=config.tau, eta=config.eta, mu=config.mu, theta=config.theta, epsilon=config.epsilon)
-        return SymbolicModel.paper(system, vehicle.delta_fc_bound(), q, vehicle.PAPER_DOMAIN, progress=progress)
-    inputs = lattice_points(vehicle.INPUT_SET, config.mu)
-    return SymbolicModel.growth_bound(
-        system, vehicle.growth_bound(), vehicle.PAPER_DOMAIN, config.eta, inputs, config.tau, progress=progress,
-        periodic=[2],
-    )
+        return SymbolicModel.paper(vehicle.system(), vehicle.delta_fc_bound(), q, vehicle.PAPER_DOMAIN,
+                                   progress=progress)
+    problem = example_problem()
+    problem.eta = [config.eta] * len(problem.state_names)
+    problem.tau = config.tau
+    problem.inputs = lattice_points(vehicle.INPUT_SET, config.mu)
+    return problem.build(progress, avoid=False)
 
 
 def run_vehicle_demo(
