@@ -102,3 +102,18 @@ def test_inequality_targets_take_inner_cells_and_obstacles_outer_ones():
         inside = (points ** 2).sum(axis=1) <= 1
         assert np.all(inside[target]) and not np.any(inside[safe])
     assert 20 < target.sum() < 64 and safe.sum() > 120     # D's own boundary cells are not safe either
+
+
+def test_an_intersection_decides_its_inequalities_only_where_its_boxes_leave_them_open():
+    """Deciding the inequality only inside the box part gives the Kleene conjunction of the full
+    readings, cell for cell."""
+    import symcontrol as sc
+    from symcontrol.regions import UNKNOWN, Intersection, cell_truth
+
+    grid = sc.Grid(sc.Box([-2, -2], [2, 2]), 0.2)
+    box = sc.Box([-1.05, -0.3], [1.3, 1.5])
+    disc = sc.Inequality.from_expression("x * x + y * y - 1", ["x", "y"])
+    got = cell_truth(Intersection(disc, box), grid)
+    a, b = cell_truth(box, grid), cell_truth(disc, grid)
+    expected = np.where((a == 0) | (b == 0), 0, np.where((a == 1) & (b == 1), 1, UNKNOWN))
+    assert np.array_equal(got, expected) and (got == 1).sum() > 10 and (got == UNKNOWN).sum() > 10

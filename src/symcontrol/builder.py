@@ -181,6 +181,7 @@ class BuildPlan:
         self.period = np.ascontiguousarray(grid.period_cells, dtype=np.int64)
         self.compiled = _CompiledDynamics.prepare(sampled, inputs, covering, margin)
         self.reduced = None
+        self._reduced_bad_rows: np.ndarray | None = None
         if self.compiled is None and sampled.system.translation_invariant:
             self.reduced = _ReducedFlows.compute(sampled, grid, inputs, list(sampled.system.translation_invariant),
                                                  margin)
@@ -293,13 +294,19 @@ class BuildPlan:
         """Per state of the chunk, the active pairs whose successor (or integration margin) is not
         finite; raises on the first under ``nonfinite="error"`` (see :meth:`nonfinite_found`)."""
         if self.reduced is not None:
-            bad_rows = self.reduced.nonfinite
+            # the reduced flows are the same for every chunk: their bad rows are found once
+            if self._reduced_bad_rows is None:
+                r = self.reduced
+                self._reduced_bad_rows = r.nonfinite | np.isnan(r.margin).any(axis=2)
+            bad_rows = self._reduced_bad_rows
+            if not bad_rows.any():
+                return np.zeros(multi.shape[0], dtype=np.int64)
         else:
             bad_rows = ~np.isfinite(final).all(axis=2)
             if inc.size:
                 bad_rows |= ~np.isfinite(inc).all(axis=(2, 3))
-        # A NaN margin (step doubling of a NaN flow) disables its pair as surely as a NaN successor.
-        bad_rows = bad_rows | np.isnan(margin).any(axis=2)
+            # A NaN margin (step doubling of a NaN flow) disables its pair as surely as a NaN successor.
+            bad_rows = bad_rows | np.isnan(margin).any(axis=2)
         bad = bad_rows[rep_row] & self.active[self.grid.flat_index(multi)][:, None]
         counts = bad.sum(axis=1)
         if counts.any() and self.nonfinite == "error":

@@ -110,8 +110,11 @@ class Inequality:
         pts = np.atleast_2d(np.asarray(points, dtype=float))
         return np.array([float(self.g(p)) <= 0.0 for p in pts], dtype=bool)
 
-    def cell_truth(self, grid: Grid, grow: Sequence[float] | None = None) -> np.ndarray:
-        """Per cell of ``grid`` (flat), 1 inside, 0 outside, 2 unknown; cells grown by ``grow``."""
+    def cell_truth(self, grid: Grid, grow: Sequence[float] | None = None, cells: np.ndarray | None = None
+                   ) -> np.ndarray:
+        """Per cell of ``grid`` (flat), 1 inside, 0 outside, 2 unknown; cells grown by ``grow``.
+        ``cells`` (flat indices): decide only those, the others read 0 (an intersection decides
+        its inequalities only where its boxes leave them open)."""
         from .interval import evaluate
 
         if grid.ndim != self.state_dim:
@@ -119,9 +122,10 @@ class Inequality:
                 f"Inequality {self.description!r} is over {self.state_dim} dimensions, the grid has {grid.ndim}")
         half = grid.eta / 2 + (0.0 if grow is None else np.asarray(grow, dtype=float))
         turn_lo, _ = grid.domain.bounding_box(grid.ndim)
-        out = np.empty(grid.n_cells, dtype=np.int8)
-        for begin in range(0, grid.n_cells, _CHUNK):
-            flat = np.arange(begin, min(grid.n_cells, begin + _CHUNK))
+        out = np.zeros(grid.n_cells, dtype=np.int8)
+        chosen = np.arange(grid.n_cells) if cells is None else np.asarray(cells, dtype=np.int64)
+        for begin in range(0, chosen.size, _CHUNK):
+            flat = chosen[begin:begin + _CHUNK]
             centres = grid.point(flat)
             truth = self._box_truth(evaluate, centres - half, centres + half)
             # A periodic coordinate is read in its turn [a, a + P): a cell across the seam holds
@@ -174,9 +178,14 @@ class Intersection:
         object.__setattr__(self, "parts", tuple(_as_region(p) for p in parts))
 
     def cell_truth(self, grid: Grid, grow: Sequence[float] | None = None) -> np.ndarray:
+        # boxes first (cheap); inequalities then only where the rest is not already false
+        parts = sorted(self.parts, key=lambda p: isinstance(p, (Inequality, Intersection)))
         truth = None
-        for part in self.parts:
-            t = cell_truth(part, grid, grow)
+        for part in parts:
+            if truth is not None and isinstance(part, Inequality):
+                t = part.cell_truth(grid, grow, cells=np.flatnonzero(truth != 0))
+            else:
+                t = cell_truth(part, grid, grow)
             truth = t if truth is None else _kleene_and(truth, t)
         return truth
 
