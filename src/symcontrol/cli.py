@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+from contextlib import contextmanager
 from enum import Enum
 from pathlib import Path
 from typing import Optional
@@ -99,6 +100,14 @@ class _Bars:
         self.progress.update(self.tasks[name], completed=done, total=total)
 
 
+@contextmanager
+def _progress_bars(quiet: bool):
+    """The progress callback of long work, drawn as rich progress bars (none with ``--quiet``)."""
+    with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), console=console, disable=quiet, transient=False) as bars:
+        yield _Bars(bars)
+
+
 @demo_app.command("vehicle", cls=_Command)
 def demo_vehicle(
     out: str = typer.Option("symcontrol-demo", "--out", metavar="DIR",
@@ -134,9 +143,8 @@ def demo_vehicle(
         out_dir = _output_directory(out)
         console.print(f"[bold]symcontrol demo vehicle[/]: {config.construction} construction, eta={config.eta}, "
                       f"tau={config.tau}, {config.spec}, {config.semantics} semantics")
-        with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                      TimeElapsedColumn(), console=console, disable=quiet, transient=False) as bars:
-            result = run_vehicle_demo(config, out_dir, progress=_Bars(bars))
+        with _progress_bars(quiet) as bars:
+            result = run_vehicle_demo(config, out_dir, progress=bars)
     except (SymcontrolError, _OutputError) as exc:
         if out_dir is not None and not existed and not any(out_dir.iterdir()):
             out_dir.rmdir()  # created for this run, which wrote nothing: leave no trace
@@ -333,9 +341,8 @@ def solve_command(
         out_dir = _output_directory(out)
         console.print(f"[bold]symcontrol solve[/] {escape(str(problem_file))}: {escape(problem.name)}, "
                       f"{problem.spec.kind}")
-        with Progress(SpinnerColumn(), TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                      TimeElapsedColumn(), console=console, disable=quiet, transient=False) as bars:
-            solution = solve(problem, out_dir, progress=_Bars(bars))
+        with _progress_bars(quiet) as bars:
+            solution = solve(problem, out_dir, progress=bars)
     except (SymcontrolError, _OutputError) as exc:
         console.print(f"[red]error:[/] {escape(str(exc))}")
         raise typer.Exit(2) from None

@@ -55,7 +55,7 @@ from .automata import Acceptance, Automaton
 from .controller import Choice, Decision, determinize
 from .errors import ControllerDomainError, SpecificationError
 from .grid import Grid
-from .regions import Inequality, Intersection, Region, _as_region, cell_truth
+from .regions import Region, _as_region, cell_truth
 from .spec import CellSpec, Semantics, Specification
 from .storage import Stored
 
