@@ -29,7 +29,7 @@ from . import startup  # numba's registries, loaded lean, before any kernel
 import numpy as np
 from numba import njit
 
-from .fixpoint import _unravel, wrap_box
+from .fixpoint import _unravel, next_index, wrap_box, wrapped_flat
 from .posts import _box_count
 
 startup.invalidate_stale_cache(__file__, "posts.py", "rules.py", "fixpoint.py")
@@ -330,10 +330,7 @@ def _propagate_scan_periodic(reach, queue, tail, level, post, grid_strides, grid
         if empty:
             continue
         while True:
-            s = np.int64(0)
-            for d in range(n):
-                coordinate = pos[d] % period[d] if period[d] > 0 else pos[d]
-                s += coordinate * grid_strides[d]
+            s = wrapped_flat(pos, period, grid_strides)
             if live[s]:
                 for j in range(M):
                     visited += 1
@@ -354,14 +351,6 @@ def _propagate_scan_periodic(reach, queue, tail, level, post, grid_strides, grid
                     if inside and _hit(reach, s, s * M + j, counters, n_good):
                         tail = _flip(reach, s, j, level, live, bad, value, control, queue, tail)
                         break
-            # odometer over the window, last axis fastest
-            d = n - 1
-            while d >= 0:
-                pos[d] += 1
-                if pos[d] <= hi[d]:
-                    break
-                pos[d] = lo[d]
-                d -= 1
-            if d < 0:
+            if not next_index(pos, lo, hi):      # the window, last axis fastest
                 break
     return tail, level, visited

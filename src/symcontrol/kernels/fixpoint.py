@@ -201,6 +201,31 @@ def _unravel(flat, strides, out):
 
 
 @njit(cache=True)
+def next_index(index, lo, hi):
+    """Odometer over the box ``[lo, hi]`` (last axis fastest): step ``index``; False after the last."""
+    d = index.shape[0] - 1
+    while d >= 0:
+        index[d] += 1
+        if index[d] <= hi[d]:
+            return True
+        index[d] = lo[d]
+        d -= 1
+    return False
+
+
+@njit(cache=True)
+def wrapped_flat(index, period, strides):
+    """Flat index of the multi-index ``index``, periodic axes (``period[d] > 0``) read modulo ``period[d]``."""
+    flat = np.int64(0)
+    for d in range(index.shape[0]):
+        k = index[d]
+        if period[d] > 0:
+            k = k % period[d]
+        flat += k * strides[d]
+    return flat
+
+
+@njit(cache=True)
 def _unravel_by_inverse(flat, strides, inverse, out):
     """:func:`_unravel` with a multiplication by ``inverse = 1 / strides`` and an exact correction
     instead of integer divisions, which dominate the box tests of wide-box models."""

@@ -1,4 +1,4 @@
-"""Kernel of the permissive controller table (:func:`symcontrol.scots.permissive_table`).
+"""Kernel of the permissive controller table (:func:`symcontrol.controller.permissive_table`).
 
 A pair (state ``s``, input ``j``) of a winning state is admissible when every cell
 of its post box is winning with a value at most ``bound[s]``: the state's own value
@@ -10,10 +10,14 @@ cell that fails, so a rejected pair usually costs a few cells.
 
 from __future__ import annotations
 
-from . import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
+from . import startup  # numba's registries, loaded lean, before any kernel
 
 import numpy as np
 from numba import njit
+
+from .fixpoint import _unravel, next_index, wrapped_flat
+
+startup.invalidate_stale_cache(__file__, "fixpoint.py", "posts.py", "rules.py")
 
 
 @njit(cache=True, nogil=True)
@@ -30,10 +34,7 @@ def admissible_pairs(begin, end, states, post, shape, strides, period, winning, 
     index = np.empty(n, dtype=np.int64)
     for q in range(begin, end):
         s = states[q]
-        rem = s
-        for d in range(n):
-            multi[d] = rem // strides[d]
-            rem -= multi[d] * strides[d]
+        _unravel(s, strides, multi)
         limit = bound[s]
         for j in range(M):
             if post[s, j, 0, 0] > post[s, j, 1, 0]:
@@ -48,24 +49,12 @@ def admissible_pairs(begin, end, states, post, shape, strides, period, winning, 
             if not inside:
                 continue
             good = True
-            while good:
-                flat = np.int64(0)
-                for d in range(n):
-                    k = index[d]
-                    if period[d] > 0:
-                        k = k % period[d]
-                    flat += k * strides[d]
+            while True:
+                flat = wrapped_flat(index, period, strides)
                 if not winning[flat] or value[flat] > limit:
                     good = False
                     break
-                d = n - 1  # odometer over the box, last axis fastest
-                while d >= 0:
-                    index[d] += 1
-                    if index[d] <= hi[d]:
-                        break
-                    index[d] = lo[d]
-                    d -= 1
-                if d < 0:
+                if not next_index(index, lo, hi):
                     break
             if good:
                 out[s, j] = True
