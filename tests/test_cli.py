@@ -228,3 +228,32 @@ def test_solve_simulate_plot_export_and_info_on_a_problem_file(tmp_path):
     failed = runner.invoke(app, ["solve", str(broken), "--out", str(tmp_path / "never")])
     assert failed.exit_code == 2 and "broken.toml: [dynamics] f[0]: attribute access" in " ".join(failed.output.split())
     assert not (tmp_path / "never").exists()
+
+
+def test_solve_with_a_budget_a_storage_directory_and_a_local_dask_cluster(tmp_path):
+    """--storage DIR keeps the post boxes there; --budget too small refuses with the estimate;
+    --scheduler local solves on 2 workers with the same summary and the same controller file."""
+    pytest.importorskip("distributed")
+    import symcontrol as sc
+
+    problem = tmp_path / "line.toml"
+    problem.write_text(LINE_PROBLEM)
+    boxes = tmp_path / "boxes"
+    boxes.mkdir()
+    on_disk = runner.invoke(app, ["solve", str(problem), "--out", str(tmp_path / "disk"), "-q", "--storage", str(boxes)])
+    assert on_disk.exit_code == 0, on_disk.output
+    assert [p.suffix for p in boxes.iterdir()] == [".npy"]
+    refused = runner.invoke(app, ["solve", str(problem), "--out", str(tmp_path / "no"), "--budget", "1kB",
+                                  "--storage", "memory"])
+    assert refused.exit_code == 2 and "above the memory budget of 1000 B" in " ".join(refused.output.split())
+    bad = runner.invoke(app, ["solve", str(problem), "--out", str(tmp_path / "no"), "--budget", "lots"])
+    assert bad.exit_code == 2 and "memory budget must be a number of bytes" in bad.output
+    dask = runner.invoke(app, ["solve", str(problem), "--out", str(tmp_path / "dask"), "-q", "--scheduler", "local"])
+    assert dask.exit_code == 0, dask.output
+    assert "Dask cluster tcp://" in dask.output and "2 workers" in dask.output
+    local, remote = (json.loads((tmp_path / d / "summary.json").read_text()) for d in ("disk", "dask"))
+    for key in ("n_states", "n_transitions", "n_winning", "x0_winning", "closed_loop_status", "status"):
+        assert local[key] == remote[key], key
+    a, b = (sc.load(tmp_path / d / "controller.scz").result for d in ("disk", "dask"))
+    assert np.array_equal(a.value, b.value) and np.array_equal(a.control, b.control)
+

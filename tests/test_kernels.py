@@ -10,7 +10,7 @@ import pytest
 from symcontrol.kernels import fixpoint as fp
 from symcontrol.kernels import posts
 from symcontrol.kernels.threads import run_split
-from symcontrol.solvers import _Solver
+from symcontrol.solvers import BoxTester, _Solver
 
 
 def strides_of(shape):
@@ -79,6 +79,7 @@ def test_threaded_and_single_thread_candidates_agree(period):
     solver.period = np.array(period, dtype=np.int64)
     solver.reach_lo = np.array([-3, -2, -4], dtype=np.int64)
     solver.reach_hi = np.array([2, 3, 1], dtype=np.int64)
+    solver.tester = BoxTester(solver.strides, shape, solver.period, solver.reach_lo, solver.reach_hi)
     frontier = np.sort(rng.choice(n_cells, size=3000, replace=False)).astype(np.int64)
     flag = (rng.random(n_cells) < 0.8).astype(np.uint8)
     big = solver._candidates(frontier, flag)          # 168,000 cells: above the threshold, threaded

@@ -32,18 +32,31 @@ def test_a_huge_model_is_refused_before_any_allocation():
     assert isinstance(info.value, MemoryError)          # still a MemoryError for generic handlers
 
 
-def test_the_suggested_eta_fits_and_builds(budget):
+@pytest.mark.parametrize("storage", [None, "memory"])
+def test_the_suggested_eta_fits_and_builds(budget, storage):
+    """Refused with an eta that fits: in memory with storage='memory'; with the post boxes on disk
+    (the default when they do not fit in memory) otherwise."""
     budget("2MB")
     domain = sc.Box([0, 0], [10, 10])
     inputs = sc.lattice_points(sc.Box([-1, -1], [1, 1]), 1.0)
     with pytest.raises(sc.ModelSizeError, match=r"eta=([0-9.e-]+) or coarser would fit") as info:
-        sc.SymbolicModel.growth_bound(PLANE, SAME, domain, 0.02, inputs, 0.3)
+        sc.SymbolicModel.growth_bound(PLANE, SAME, domain, 0.02, inputs, 0.3, storage=storage)
+    assert ("even with its post boxes on disk" in str(info.value)) == (storage is None)
     fit = float(re.search(r"eta=([0-9.e-]+) or coarser", str(info.value)).group(1))
     assert fit > 0.02
-    model = sc.SymbolicModel.growth_bound(PLANE, SAME, domain, fit, inputs, 0.3)
-    assert model_bytes(model.grid, len(inputs)) <= memory_budget()
-    # the estimate is not below what is really stored
-    assert model.post.nbytes <= model_bytes(model.grid, len(inputs))
+    model = sc.SymbolicModel.growth_bound(PLANE, SAME, domain, fit, inputs, 0.3, storage=storage)
+    if storage == "memory":
+        assert not sc.poststore.on_disk(model.post)
+        assert model_bytes(model.grid, len(inputs)) <= memory_budget()
+        # the estimate is not below what is really stored
+        assert model.post.nbytes <= model_bytes(model.grid, len(inputs))
+    else:
+        assert sc.poststore.on_disk(model.post)
+        assert model_bytes(model.grid, len(inputs)) > memory_budget()        # it would not fit in memory
+        assert sc.synthesize(model, sc.Reach(sc.Box([4, 4], [6, 6]))).n_winning > 0
+    # the suggestion is the finest that fits, within its 5 % steps: 15 % finer is refused again
+    with pytest.raises(sc.ModelSizeError, match="or coarser would fit"):
+        sc.SymbolicModel.growth_bound(PLANE, SAME, domain, fit / 1.15, inputs, 0.3, storage=storage)
 
 
 def test_lattice_points_are_sized_first():

@@ -80,6 +80,8 @@ _EXPORTS = {
     "plotting": None,
     "scots": None,
     "export": None,
+    "distributed": None,
+    "poststore": None,
     "SynthesisKernel": "solvers",
     "SymcontrolError": "errors",
     "ToleranceMargin": "growth",
@@ -91,7 +93,7 @@ _EXPORTS = {
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
-    from . import plotting
+    from . import distributed, plotting, poststore
     from .abstraction import SymbolicModel, build_symbolic_model
     from .controller import Choice, ConcreteController
     from .simulation import Contact, Trajectory, simulate

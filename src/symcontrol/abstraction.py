@@ -122,14 +122,11 @@ class SymbolicModel(Stored):
         from .kernels import posts as _posts
 
         inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
-        expected = (grid.n_cells, inputs.shape[0], 2, grid.ndim)
-        if post.shape != expected:
-            raise InvalidSetError(f"post must have shape {expected}, got {post.shape}")
         if tau is not None:
             tau = check_sampling_time(tau)
         self.grid = grid
         self.inputs = inputs
-        self.post = post
+        self._set_post(post)
         self.active = np.asarray(active, dtype=bool).reshape(-1)
         self.tau = None if tau is None else float(tau)
         z = np.zeros(grid.ndim) if measurement_error is None else np.asarray(measurement_error, dtype=float)
@@ -145,6 +142,12 @@ class SymbolicModel(Stored):
         self.reach_lower = np.asarray(lower, dtype=np.int64)
         self.reach_upper = np.asarray(upper, dtype=np.int64)
         self.seconds = seconds
+
+    def _set_post(self, post: np.ndarray) -> None:
+        expected = (self.grid.n_cells, self.inputs.shape[0], 2, self.grid.ndim)
+        if post.shape != expected:
+            raise InvalidSetError(f"post must have shape {expected}, got {post.shape}")
+        self.post = post
 
     @property
     def profile(self) -> str | None:
@@ -283,6 +286,8 @@ class SymbolicModel(Stored):
         periodic: Sequence[int] = (),
         progress: Progress | None = None,
         nonfinite: NonFinite = "error",
+        storage=None,
+        executor=None,
     ) -> "SymbolicModel":
         """The paper's S_qD: states ``[D]_eta``, inputs ``[U]_mu``, radius
         ``beta(theta, tau) + gamma(mu, tau) + eta`` (Section 4, Theorem 4.1).
@@ -301,6 +306,14 @@ class SymbolicModel(Stored):
             undefined there, or a solution escaping within tau) raises
             :class:`~symcontrol.errors.DynamicsError`; ``"unsafe"``: such pairs are
             disabled, and counted in ``parameters["n_nonfinite_pairs"]``.
+        storage
+            Where the post boxes live: ``None`` (default) in memory when the model fits the
+            memory budget, else out of core in a temporary file; ``"memory"``; or a
+            directory to write them to (see :mod:`symcontrol.poststore`). Same model either way.
+        executor
+            Computes the chunks elsewhere: any ``concurrent.futures``-style executor, or a
+            ``dask.distributed.Client``, whose workers then keep them (see
+            :mod:`symcontrol.distributed`). Same model either way.
 
         Examples
         --------
@@ -321,13 +334,12 @@ class SymbolicModel(Stored):
         quantization.validate(domain=domain, input_set=U)
         grid = Grid(domain, quantization.eta, periodic=periodic)
         inputs = lattice_points(U, quantization.mu, ndim=system.input_dim)
-        check_model_size(grid, len(inputs))
         sampled = system.sampled(quantization.tau, integrator=integrator)
         construction = PaperConstruction(bound, quantization, finite_inputs, integration_margin)
         avoid_set = avoid if _is_set(avoid) else getattr(avoid, "obstacles", avoid)
         avoid_mask = None if avoid_set is None else grid.cell_mask(avoid_set, avoid_relation)
         return build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress,
-                                     nonfinite=nonfinite)
+                                     nonfinite=nonfinite, storage=storage, executor=executor)
 
     @classmethod
     def growth_bound(
@@ -348,6 +360,8 @@ class SymbolicModel(Stored):
         periodic: Sequence[int] = (),
         progress: Progress | None = None,
         nonfinite: NonFinite = "error",
+        storage=None,
+        executor=None,
     ) -> "SymbolicModel":
         """Cell abstraction on the grid of spacing ``eta`` over ``domain`` with a growth bound.
 
@@ -376,6 +390,8 @@ class SymbolicModel(Stored):
             undefined there, or a solution escaping within tau) raises
             :class:`~symcontrol.errors.DynamicsError`; ``"unsafe"``: such pairs are
             disabled, and counted in ``parameters["n_nonfinite_pairs"]``.
+        storage, executor
+            Where the post boxes live and who computes them, as for :meth:`paper`.
 
         Examples
         --------
@@ -395,7 +411,6 @@ class SymbolicModel(Stored):
             raise InvalidSetError("the SCOTS profile integrates with RK4: set ScotsProfile(substeps=...) instead "
                                   f"of integrator={integrator!r}")
         grid = Grid(domain, eta, scots_rounding=scots, periodic=periodic)
-        check_model_size(grid, len(np.atleast_2d(np.asarray(inputs))))
         sampled = system.sampled(tau, integrator=RK4(profile.substeps) if scots else integrator)
         construction = GrowthBoundConstruction(growth_bound, Cover.SCOTS if scots else Cover.EXACT,
                                                measurement_error, integration_margin)
@@ -403,7 +418,7 @@ class SymbolicModel(Stored):
         avoid_set = avoid if _is_set(avoid) else getattr(avoid, "obstacles", avoid)
         avoid_mask = None if avoid_set is None else grid.cell_mask(avoid_set, relation)
         model = build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress,
-                                     nonfinite=nonfinite)
+                                     nonfinite=nonfinite, storage=storage, executor=executor)
         if scots:
             model.parameters["profile"] = profile.name
             model.parameters["substeps"] = profile.substeps
@@ -418,13 +433,70 @@ def model_bytes(grid: Grid, n_inputs: int) -> int:
     return _model_bytes(grid.n_cells, grid.ndim, n_inputs)
 
 
-def _model_bytes(n_cells: int, n: int, n_inputs: int) -> int:
-    M = max(1, n_inputs)
-    chunk_pairs = min(n_cells, max(1, (1 << 20) // M)) * M
+def _chunk_bytes(n: int, chunk_pairs: int) -> int:
     # per chunk pair: the int32 scratch box and about six float64 arrays of n values (states,
     # successors, increments, margins) on the numpy path
+    return chunk_pairs * (2 * n * 4 + 6 * n * 8)
+
+
+def _default_chunk_pairs(n_cells: int, M: int) -> int:
+    return min(n_cells, max(1, (1 << 20) // M)) * M
+
+
+def _model_bytes(n_cells: int, n: int, n_inputs: int) -> int:
+    M = max(1, n_inputs)
     # posts (1 byte per corner coordinate), counters of the counter solver (1 byte per pair at least)
-    return n_cells * M * (2 * n + 1) + chunk_pairs * (2 * n * 4 + 6 * n * 8) + 48 * n_cells
+    return n_cells * M * (2 * n + 1) + _chunk_bytes(n, _default_chunk_pairs(n_cells, M)) + 48 * n_cells
+
+
+def _out_of_core_bytes(n_cells: int, n: int, n_inputs: int, budget: int) -> int:
+    """Peak bytes with the post boxes on disk: per-cell arrays, plus the build's chunk and one
+    mapped chunk of post boxes (the frontier solver; counters are not used out of core), each
+    at most a sixteenth of the budget."""
+    return 48 * n_cells + budget // 8
+
+
+def storage_for(grid: Grid, n_inputs: int, storage, chunk_pairs: int = 1 << 20):
+    """Where a model's post boxes go (:func:`symcontrol.poststore.resolve_storage`) and the
+    build's chunk size (smaller out of core, so the chunk takes at most a sixteenth of the
+    budget): ``(directory or None, chunk_pairs)``.
+
+    Raises :class:`~symcontrol.errors.ModelSizeError` (naming the estimate, the budget and an
+    eta that would fit) when the model fits neither in memory nor, with its post boxes on
+    disk, in the budget; ``storage="memory"`` never goes to disk.
+    """
+    from .poststore import resolve_storage
+    from .resources import memory_budget
+
+    n, M, N = grid.ndim, max(1, n_inputs), grid.n_cells
+    budget = memory_budget()
+    if storage == "memory" or (storage is None and _model_bytes(N, n, M) <= budget):
+        check_model_size(grid, M)
+        return None, chunk_pairs
+    check_cells_fit(grid, M, f"a model of {N:,} cells x {M:,} inputs, even with its post boxes on disk,")
+    chunk_pairs = max(M, min(chunk_pairs, budget // (16 * _chunk_bytes(n, 1))))
+    directory = resolve_storage(storage, post_bytes=N * M * 2 * n, describe=f"a model of {N:,} cells x {M:,} inputs")
+    return directory, chunk_pairs
+
+
+def check_cells_fit(grid: Grid, n_inputs: int, what: str) -> None:
+    """Refuse a model whose per-cell arrays (and one chunk of its post boxes) exceed the budget in
+    this process (the post boxes on disk or on workers), naming an eta that fits."""
+    from .resources import check_memory, memory_budget
+    from .sets import lattice_range
+
+    n, M, budget = grid.ndim, max(1, n_inputs), memory_budget()
+    lo, hi = grid.domain.bounding_box(n)
+
+    def at(spacing: list[float]) -> float:
+        cells = 1
+        for d, eta in enumerate(spacing):
+            k_lo, k_hi = lattice_range(lo[d], hi[d], eta)
+            cells *= max(1, k_hi - k_lo + 1)
+        return _out_of_core_bytes(cells, n, M, budget)
+
+    check_memory(what, _out_of_core_bytes(grid.n_cells, n, M, budget), spacing_name="eta",
+                 spacing=grid.eta.tolist(), estimate=at)
 
 
 def check_model_size(grid: Grid, n_inputs: int, *, widened_bytes: int = 0) -> None:

@@ -92,6 +92,8 @@ def build_symbolic_model(
     progress: Progress | None = None,
     chunk_pairs: int = 1 << 20,
     nonfinite: NonFinite = "error",
+    storage=None,
+    executor=None,
 ):
     """Compute a :class:`~symcontrol.abstraction.SymbolicModel` chunk by chunk.
 
@@ -116,27 +118,68 @@ def build_symbolic_model(
         finite raises :class:`~symcontrol.errors.DynamicsError` naming the state and the
         input. ``"unsafe"``: such pairs are disabled (no transitions, so no controller
         uses them) and counted in ``model.parameters["n_nonfinite_pairs"]``.
+    storage
+        Where the post boxes go: ``None`` (memory if the model fits the memory budget, else a
+        temporary file), ``"memory"`` or a directory (see :mod:`symcontrol.poststore`).
+    executor
+        ``None`` (this process), any ``concurrent.futures``-style executor (its workers compute
+        the chunks, stored here), or a ``dask.distributed.Client`` (the chunks are computed on
+        its workers and stay there: a :class:`~symcontrol.distributed.DistributedModel`); see
+        :mod:`symcontrol.distributed`.
     """
-    from .abstraction import SymbolicModel
+    from .abstraction import SymbolicModel, storage_for
 
     nonfinite = check_nonfinite(nonfinite)
+    dask = executor is not None and _is_dask_client(executor)
+    if dask:   # the post boxes go to the workers: this process holds the per-cell arrays only
+        from .abstraction import check_cells_fit
+
+        if storage is not None:
+            raise ArgumentTypeError(f"storage={storage!r} does not apply with a Dask client: the post boxes stay on "
+                                    "its workers (model.gather(storage=...) brings them here, on disk if need be)")
+        M = np.atleast_2d(inputs).shape[0]
+        check_cells_fit(grid, M, f"a model of {grid.n_cells:,} cells x {M:,} inputs, its post boxes on the workers,")
+        directory = None
+    else:
+        directory, chunk_pairs = storage_for(grid, np.atleast_2d(inputs).shape[0], storage, chunk_pairs)
     plan = BuildPlan.prepare(sampled, grid, inputs, construction, avoid_mask, nonfinite=nonfinite)
-    built = plan.run(progress=progress, chunk_pairs=chunk_pairs)
+    recipe = None
+    if executor is not None:
+        from .distributed import BuildRecipe
+
+        recipe = BuildRecipe(sampled, grid, plan.inputs, construction, avoid_mask, nonfinite)
     parameters = construction.parameters()
     parameters["nonfinite"] = nonfinite
+    common = dict(tau=sampled.tau, measurement_error=construction.measurement(grid.eta),
+                  construction=construction.name, parameters=parameters,
+                  provenance=_provenance(sampled, construction, plan.path))
+    if dask:
+        from .distributed import build_on_dask, make_distributed_model
+
+        chunk_states = max(1, min(grid.n_cells, chunk_pairs // plan.inputs.shape[0]))
+        chunks, futures, statistics, n_nonfinite, seconds = build_on_dask(executor, plan, recipe, chunk_states,
+                                                                          progress=progress)
+        parameters["n_nonfinite_pairs"] = n_nonfinite
+        model = make_distributed_model(grid, plan.inputs, plan.active, chunks, futures, statistics,
+                                       seconds=seconds, **common)
+        log.info("built %r in %.2f s on %d Dask workers", model, seconds, len(chunks))
+        return model
+    built = plan.run(progress=progress, chunk_pairs=chunk_pairs, directory=directory,
+                     temporary=storage is None, executor=executor, recipe=recipe)
     parameters["n_nonfinite_pairs"] = built.n_nonfinite
-    model = SymbolicModel(
-        grid, plan.inputs, built.post, built.active, tau=sampled.tau,
-        measurement_error=construction.measurement(grid.eta), construction=construction.name,
-        parameters=parameters,
-        provenance=_provenance(sampled, construction, built.path),
-        statistics=built.statistics, seconds=built.seconds,
-    )
+    model = SymbolicModel(grid, plan.inputs, built.post, built.active, statistics=built.statistics,
+                          seconds=built.seconds, **common)
     log.info("built %r in %.2f s (%s path)", model, built.seconds, built.path)
     if built.n_nonfinite:
         log.warning("%d (state, input) pairs of %r have a successor that is not finite; they are disabled "
                     "(nonfinite='unsafe')", built.n_nonfinite, sampled.system.name)
     return model
+
+
+def _is_dask_client(executor) -> bool:
+    from .distributed import is_dask_client
+
+    return is_dask_client(executor)
 
 
 def check_nonfinite(value) -> str:
@@ -223,7 +266,13 @@ class BuildPlan:
         detected = " detected" if self.sampled.system.invariance_detected else ""
         return f"numpy (translation invariant in {list(self.sampled.system.translation_invariant)}{detected})"
 
-    def run(self, *, progress: Progress | None = None, chunk_pairs: int = 1 << 20) -> BuildResult:
+    def run(self, *, progress: Progress | None = None, chunk_pairs: int = 1 << 20, directory=None,
+            temporary: bool = True, executor=None, recipe=None) -> BuildResult:
+        """All chunks, in memory or (``directory`` given) written to a ``.npy`` file there as they
+        come; with ``executor`` (any ``concurrent.futures``-style executor) the chunks are computed
+        by its workers from ``recipe`` (:class:`symcontrol.distributed.BuildRecipe`)."""
+        from .poststore import PostWriter
+
         start = time.perf_counter()
         grid, n, M = self.grid, self.grid.ndim, self.inputs.shape[0]
         N = grid.n_cells
@@ -231,28 +280,66 @@ class BuildPlan:
             raise ModelSizeError(f"grid of shape {grid.shape} has an axis too long for 32-bit offsets")
         # Offsets are computed into an int32 buffer per chunk and stored in the smallest type that
         # holds every offset seen so far (int8 for most models: 1 byte per corner coordinate).
-        post = np.empty((N, M, 2, n), dtype=np.int8)
+        writer = None if directory is None else PostWriter(directory, (N, M, 2, n), np.int8, temporary=temporary)
+        post = np.empty((N, M, 2, n) if writer is None else (0, M, 2, n), dtype=np.int8)
         chunk_states = max(1, min(N, chunk_pairs // M))
-        scratch = np.empty((chunk_states, M, 2, n), dtype=np.int32)
+        ranges = [(b, min(N, b + chunk_states)) for b in range(0, N, chunk_states)]
+        if executor is None:
+            parts = ((b, self.compute_range(b, e, chunk_states)) for b, e in ranges)
+        else:
+            from .distributed import map_ranges
+
+            parts = map_ranges(executor, recipe, ranges, chunk_states)
+        tally = _Tally(n)
+        n_nonfinite, done = 0, 0
+        try:
+            for begin, (rows, part, nonfinite) in parts:
+                n_nonfinite += nonfinite
+                needed = np.promote_types(rows.dtype, post.dtype)
+                if needed != post.dtype:
+                    log.info("widening post-box storage from %s to %s", post.dtype, needed)
+                    if writer is None:
+                        from .abstraction import check_model_size
+
+                        check_model_size(grid, M, widened_bytes=np.dtype(needed).itemsize)
+                    else:
+                        writer.widen(needed)
+                    post = post.astype(needed)
+                if writer is None:
+                    post[begin:begin + rows.shape[0]] = rows
+                else:
+                    writer.write(begin, rows)
+                tally.merge(part)
+                done += rows.shape[0]
+                if progress is not None:
+                    progress("abstraction", done, N)
+        except BaseException:
+            if writer is not None:
+                writer.discard()
+            raise
+        if writer is not None:
+            post = writer.finish()
+        return BuildResult(post, self.active, tally.result(), time.perf_counter() - start, self.path, n_nonfinite)
+
+    def compute_range(self, begin: int, end: int, chunk_states: int):
+        """Post boxes of the states ``begin .. end - 1`` in the smallest integer type that holds them,
+        computed ``chunk_states`` at a time: ``(rows, tally, n_nonfinite)``."""
+        n, M = self.grid.ndim, self.inputs.shape[0]
+        rows = np.empty((end - begin, M, 2, n), dtype=np.int8)
+        scratch = np.empty((min(chunk_states, end - begin), M, 2, n), dtype=np.int32)
         tally = _Tally(n)
         n_nonfinite = 0
-        for begin in range(0, N, chunk_states):
-            end = min(N, begin + chunk_states)
-            buffer = scratch[: end - begin]
-            stats, nonfinite = self.compute_chunk(begin, end, buffer)
+        for b in range(begin, end, chunk_states):
+            e = min(end, b + chunk_states)
+            buffer = scratch[: e - b]
+            stats, nonfinite = self.compute_chunk(b, e, buffer)
             n_nonfinite += int(nonfinite.sum())
-            needed = _fitting_dtype(stats, post.dtype, n)
-            if needed != post.dtype:
-                from .abstraction import check_model_size
-
-                check_model_size(grid, M, widened_bytes=np.dtype(needed).itemsize)
-                log.info("widening post-box storage from %s to %s", post.dtype, needed)
-                post = post.astype(needed)
-            post[begin:end] = buffer
+            needed = _fitting_dtype(stats, rows.dtype, n)
+            if needed != rows.dtype:
+                rows = rows.astype(needed)
+            rows[b - begin:e - begin] = buffer
             tally.add(stats)
-            if progress is not None:
-                progress("abstraction", end, N)
-        return BuildResult(post, self.active, tally.result(), time.perf_counter() - start, self.path, n_nonfinite)
+        return rows, tally, n_nonfinite
 
     def compute_chunk(self, begin: int, end: int, out: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Post boxes of the states ``begin .. end - 1`` into ``out`` (int32 offsets, shape
@@ -631,6 +718,13 @@ class _Tally:
             self.n_enabled += int(stats[:, 0].sum())
             self.lower = np.minimum(self.lower, stats[some, 2 : 2 + n].min(axis=0))
             self.upper = np.maximum(self.upper, stats[some, 2 + n :].max(axis=0))
+
+    def merge(self, other: "_Tally") -> None:
+        self.n_transitions += other.n_transitions
+        if other.n_enabled:
+            self.n_enabled += other.n_enabled
+            self.lower = np.minimum(self.lower, other.lower)
+            self.upper = np.maximum(self.upper, other.upper)
 
     def result(self) -> tuple[int, int, np.ndarray, np.ndarray]:
         if self.n_enabled == 0:

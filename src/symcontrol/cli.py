@@ -329,23 +329,52 @@ def solve_command(
     out: str = typer.Option("symcontrol-out", "--out", metavar="DIR",
                             help="Directory for summary.json, controller.scz, trajectory.csv and figures."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
+    scheduler: str = typer.Option(None, "--scheduler", metavar="ADDRESS",
+                                  help="Compute and keep the model on a Dask cluster: tcp://host:port, or 'local' "
+                                       "for a LocalCluster of 2 workers (needs symcontrol[dask])."),
+    budget: str = typer.Option(None, "--budget", metavar="SIZE",
+                               help="Memory budget, e.g. 8GB (default: 60%% of the available memory)."),
+    storage: str = typer.Option(None, "--storage", metavar="DIR|memory",
+                                help="Where the post boxes live: 'memory', or a directory (default: memory when "
+                                     "they fit the budget, else a temporary file)."),
 ) -> None:
     """Solve a problem file: model, synthesis, closed loop from x0, audit, files.
 
     Exits with 0 when it ran (summary.json says whether x0 wins), 2 on an invalid file.
     """
     from .problems import load_problem, solve
+    from .resources import set_memory_budget
 
+    client = None
     try:
+        if budget is not None:
+            set_memory_budget(budget)
         problem = load_problem(problem_file)
         out_dir = _output_directory(out)
+        if scheduler is not None:
+            from .distributed import connect
+
+            client = connect(scheduler)
+            console.print(f"Dask cluster {escape(str(client.scheduler.address))}: "
+                          f"{len(client.scheduler_info()['workers'])} workers")
         console.print(f"[bold]symcontrol solve[/] {escape(str(problem_file))}: {escape(problem.name)}, "
                       f"{problem.spec.kind}")
         with _progress_bars(quiet) as bars:
-            solution = solve(problem, out_dir, progress=bars)
+            solution = solve(problem, out_dir, progress=bars, executor=client, storage=storage)
     except (SymcontrolError, _OutputError) as exc:
         console.print(f"[red]error:[/] {escape(str(exc))}")
         raise typer.Exit(2) from None
+    except (ImportError, OSError) as exc:   # no dask, or a scheduler that does not answer
+        console.print(f"[red]error:[/] {escape(str(exc))}")
+        raise typer.Exit(2) from None
+    finally:
+        if budget is not None:
+            set_memory_budget(None)          # the option is this command's, not the process's
+        if client is not None:
+            cluster = getattr(client, "cluster", None) if scheduler == "local" else None
+            client.close()
+            if cluster is not None:
+                cluster.close()
     summary = solution.summary
     table = Table(title=f"{escape(problem.name)}", show_header=False)
     for key in ("n_states", "n_inputs", "n_transitions", "abstraction_seconds", "synthesis_seconds",

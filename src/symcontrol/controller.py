@@ -179,6 +179,12 @@ def permissive_table(result) -> tuple[np.ndarray, np.ndarray]:
     if not isinstance(result, SynthesisResult):
         raise ArgumentTypeError(f"permissive_table needs a SynthesisResult, got {type(result).__name__}")
     model = result.model
+    if not isinstance(model.post, np.ndarray):
+        from .errors import ModelSizeError
+
+        raise ModelSizeError("the permissive table reads every winning state's post boxes, which stay on the "
+                             "workers of this DistributedModel: synthesize on model.gather() for it, or choose "
+                             "'least-value' (no post boxes needed)")
     grid = model.grid
     winning = np.ascontiguousarray(result.winning, dtype=np.bool_)
     value = np.ascontiguousarray(result.value, dtype=np.int64)

@@ -1132,3 +1132,11 @@ def _implementation_digest() -> str:
 
 
 _INTERPRETER = _Interpreter()
+
+
+def _the_interpreter() -> _Interpreter:
+    return _INTERPRETER
+
+
+# Pickled (with a function made here, by cloudpickle for a worker) as the module's one instance.
+_Interpreter.__reduce__ = lambda self: (_the_interpreter, ())

@@ -304,7 +304,7 @@ class MissionController(Stored):
 def solve_mission(model, spec: Mission, cells: CellSpec, *, solver_kernel=None, progress=None,
                   x0: np.ndarray | None = None) -> MissionResult:
     """Winning product states of ``spec`` on ``model`` (called by :func:`symcontrol.synthesis.synthesize`)."""
-    from .solvers import _Solver
+    from .solvers import SynthesisKernel, make_solver
     from .synthesis import Status
 
     start = time.perf_counter()
@@ -315,7 +315,7 @@ def solve_mission(model, spec: Mission, cells: CellSpec, *, solver_kernel=None, 
     moves = automaton.successor_sets(truth)          # (Q, N) bit sets of possible automaton moves
     safe = cells.safe
     controllable = safe & model.active
-    solver = _Solver(model, progress)
+    solver = make_solver(model, SynthesisKernel.FRONTIER, controllable, progress)
     Q, N = automaton.n_states, model.grid.n_cells
     accepting = automaton.accepting_mask
     if automaton.acceptance == Acceptance.FINITE:

@@ -267,18 +267,21 @@ class Problem:
         return _parse(_Reader(data, source), Path(source).stem)
 
     # -- solving -------------------------------------------------------------------------------
-    def build(self, progress: Callable | None = None, *, avoid: bool = True):
+    def build(self, progress: Callable | None = None, *, avoid: bool = True, storage=None, executor=None):
         """The symbolic model: growth-bound construction, SCOTS's profile when the file asks.
 
         ``avoid``: the cells the specification's obstacles make unsafe get no transitions and
-        are never integrated (as SCOTS does); ``False`` builds every cell.
+        are never integrated (as SCOTS does); ``False`` builds every cell. ``storage``: where the
+        post boxes live (see :mod:`symcontrol.poststore`); ``executor``: who computes the chunks
+        (see :mod:`symcontrol.distributed`).
         """
         from .abstraction import SymbolicModel
 
         skip = self.spec if avoid and self.spec.obstacles is not None else None
         return SymbolicModel.growth_bound(self.system, self.growth_bound, self.domain, self.eta, self.inputs,
                                           self.tau, profile=self.profile, measurement_error=self.measurement_error,
-                                          periodic=self.periodic, avoid=skip, progress=progress)
+                                          periodic=self.periodic, avoid=skip, progress=progress, storage=storage,
+                                          executor=executor)
 
     def synthesize(self, model, progress: Callable | None = None):
         """The controller for the specification on ``model`` (with x0, the status says whether x0 wins)."""
@@ -678,9 +681,14 @@ class Solution:
     files: list[Path] = field(default_factory=list)
 
 
-def solve(problem: Problem, out_dir: str | Path | None = None, *, progress: Callable | None = None) -> Solution:
+def solve(problem: Problem, out_dir: str | Path | None = None, *, progress: Callable | None = None,
+          executor=None, storage=None) -> Solution:
     """Build, synthesize, simulate from x0 (when given and winning), audit, and write
     ``summary.json``, ``trajectory.csv``, ``controller.scz`` and the figures into ``out_dir``.
+
+    ``executor`` and ``storage``: who computes the chunks and where the post boxes live
+    (:mod:`symcontrol.distributed`, :mod:`symcontrol.poststore`); a model kept on Dask workers is
+    gathered here (on disk if it must) for the files.
 
     The summary says whether the closed loop met the specification at its sampling instants
     (``closed_loop_meets_spec``: reached the target, stayed there, stayed safe, visited the
@@ -693,9 +701,14 @@ def solve(problem: Problem, out_dir: str | Path | None = None, *, progress: Call
 
     watch = Stopwatch()
     with watch("abstraction"):
-        model = problem.build(progress)
+        model = problem.build(progress, executor=executor, storage=storage)
     with watch("synthesis"):
         result = problem.synthesize(model, progress)
+    if getattr(model, "distributed", False) and out_dir is not None:
+        import dataclasses
+
+        model = model.gather(storage=storage)
+        result = dataclasses.replace(result, model=model)
     mission = isinstance(result, MissionResult)
     has_winning = bool(np.any(result.winning))
     controller = result.concrete_controller(choose=problem.choose) if has_winning else None

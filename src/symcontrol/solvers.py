@@ -20,6 +20,7 @@ from .abstraction import SymbolicModel
 from .kernels import counters as _ct
 from .kernels import fixpoint as _fp
 from .kernels.threads import n_threads, run_split
+from .poststore import PostChunks, on_disk
 from .resources import memory_budget
 
 __all__ = ["SynthesisKernel", "CSR_BUDGET_BYTES"]
@@ -75,6 +76,59 @@ def _split_shape(shape: np.ndarray, axis: int) -> tuple[int, int, int]:
     return math.prod(dims[:axis]), dims[axis], math.prod(dims[axis + 1 :])
 
 
+class BoxTester:
+    """"Is the post box of ``(s, u)`` free of bad cells?" for a batch of candidate states, by a
+    summed-area table of the bad cells over the candidates' reach (the frontier solver's test).
+
+    It needs the grid's shape, strides and periods and the model's reach window, plus the post
+    boxes of the candidates as :class:`~symcontrol.poststore.PostChunks`, so it runs where the
+    boxes are: in this process, or on a worker holding a chunk of them (:mod:`symcontrol.distributed`).
+    """
+
+    def __init__(self, strides, grid_shape, period, reach_lo, reach_hi) -> None:
+        self.strides = np.asarray(strides, dtype=np.int64)
+        self.grid_shape = np.asarray(grid_shape, dtype=np.int64)
+        self.period = np.ascontiguousarray(period, dtype=np.int64)
+        self.reach_lo = np.asarray(reach_lo, dtype=np.int64)
+        self.reach_hi = np.asarray(reach_hi, dtype=np.int64)
+        self.n = self.strides.shape[0]
+
+    def sat(self, bad: np.ndarray, origin: np.ndarray, ext: np.ndarray):
+        """Padded summed-area table of ``bad`` over the region ``[origin, origin + ext)``."""
+        padded = ext + 1
+        cells = math.prod(int(v) for v in padded)
+        if cells < _PARALLEL_CELLS:
+            return _fp.sat_serial(bad, self.strides, origin, ext, self.period, _CHUNK)
+        sat_strides = _fp.local_strides(padded)
+        sat = np.zeros(cells, dtype=np.int32)
+        run_split(_fp.sat_fill, math.prod(int(v) for v in ext[:-1]), bad, self.strides, origin, ext,
+                  sat_strides, self.period, sat, min_items=1)
+        for axis in range(self.n):
+            outer, length, inner = _split_shape(padded, axis)
+            run_split(_fp.sweep_sum, outer * -(-inner // _CHUNK), sat, outer, length, inner, _CHUNK, min_items=1)
+        return sat, sat_strides
+
+    def check(self, posts: PostChunks, cands: np.ndarray, bad: np.ndarray, first: np.ndarray):
+        """Per candidate, an input whose post box holds no bad cell, or -1 (``first[q]`` is tried
+        first for ``cands[q]``); and the cells of the table built."""
+        out = np.empty(cands.shape[0], dtype=np.int32)
+        if cands.size == 0:
+            return out, 0
+        origin, ext = _fp.region_bounds(cands, self.strides, self.grid_shape, self.reach_lo, self.reach_hi,
+                                        self.period, True)
+        sat, sat_strides = self.sat(bad, origin, ext)
+        order = None
+        if posts.disk and cands.size > 1 and not bool(np.all(cands[1:] > cands[:-1])):
+            order = np.argsort(cands, kind="stable")
+            cands, first = cands[order], first[order]
+        for q0, q1, base, rows in posts.split(cands):
+            run_split(_fp.check_states, q1 - q0, cands[q0:q1], rows, base, self.strides, self.period, sat,
+                      sat_strides, origin, bad, first[q0:q1], out[q0:q1], min_items=256)
+        if order is not None:
+            out[order] = out.copy()
+        return out, sat.size
+
+
 class _Solver:
     """Fixed points on a model's post boxes, frontier by frontier (:data:`SynthesisKernel.FRONTIER`).
 
@@ -90,7 +144,8 @@ class _Solver:
 
     def __init__(self, model: SymbolicModel, progress: Progress | None) -> None:
         self.model = model
-        self.post = model.post
+        self.M = model.n_inputs
+        self._attach_posts(model)
         self.grid_shape = np.asarray(model.grid.shape, dtype=np.int64)
         self.strides = np.asarray(model.grid.strides, dtype=np.int64)
         self.n = model.grid.ndim
@@ -98,14 +153,21 @@ class _Solver:
         self.reach_lo = model.reach_lower
         self.reach_hi = model.reach_upper
         self.period = np.ascontiguousarray(model.grid.period_cells, dtype=np.int64)
+        self.tester = BoxTester(self.strides, self.grid_shape, self.period, self.reach_lo, self.reach_hi)
         #: The extent of a summed-area table over the whole grid (two turns on a periodic axis).
         self.table_shape = np.where(self.period > 0, 2 * self.period - 1, self.grid_shape)
         self.progress = progress
         self.iterations = 0
         self.rounds = 0
 
+    def _attach_posts(self, model: SymbolicModel) -> None:
+        self.post = model.post
+        #: The post boxes chunk by chunk (one chunk in memory; mapped a chunk at a time on disk).
+        self.posts = PostChunks(model.post)
+        self.post_storage = "disk" if self.posts.disk else "memory"
+
     def statistics(self) -> dict:
-        return {"synthesis_kernel": self.kernel.value, "work": int(self.work)}
+        return {"synthesis_kernel": self.kernel.value, "work": int(self.work), "post_storage": self.post_storage}
 
     # -- building blocks ----------------------------------------------------------------------
     def _candidates(self, frontier: np.ndarray, flag: np.ndarray) -> np.ndarray:
@@ -128,29 +190,12 @@ class _Solver:
 
     def _sat(self, bad: np.ndarray, origin: np.ndarray, ext: np.ndarray):
         """Padded summed-area table of ``bad`` over the region ``[origin, origin + ext)``."""
-        padded = ext + 1
-        cells = math.prod(int(v) for v in padded)
-        if cells < _PARALLEL_CELLS:
-            return _fp.sat_serial(bad, self.strides, origin, ext, self.period, _CHUNK)
-        sat_strides = _fp.local_strides(padded)
-        sat = np.zeros(cells, dtype=np.int32)
-        run_split(_fp.sat_fill, math.prod(int(v) for v in ext[:-1]), bad, self.strides, origin, ext,
-                  sat_strides, self.period, sat, min_items=1)
-        for axis in range(self.n):
-            outer, length, inner = _split_shape(padded, axis)
-            run_split(_fp.sweep_sum, outer * -(-inner // _CHUNK), sat, outer, length, inner, _CHUNK, min_items=1)
-        return sat, sat_strides
+        return self.tester.sat(bad, origin, ext)
 
     def _check(self, cands: np.ndarray, bad: np.ndarray, prefer: np.ndarray) -> np.ndarray:
         """Per candidate, an input whose post box holds no bad cell, or -1."""
-        origin, ext = _fp.region_bounds(cands, self.strides, self.grid_shape, self.reach_lo, self.reach_hi,
-                                        self.period, True)
-        sat, sat_strides = self._sat(bad, origin, ext)
-        self.work += sat.size + cands.shape[0] * self.post.shape[1]
-        out = np.empty(cands.shape[0], dtype=np.int32)
-        run_split(_fp.check_states, cands.shape[0],
-                  cands, self.post, self.strides, self.period, sat, sat_strides, origin, bad, prefer, out,
-                  min_items=256)
+        out, table_cells = self.tester.check(self.posts, cands, bad, prefer[cands])
+        self.work += table_cells + cands.shape[0] * self.M
         return out
 
     def _tick(self, count: int = 1) -> None:
@@ -499,7 +544,13 @@ def _pair_id_dtype(n_pairs: int) -> np.dtype:
 
 def make_solver(model: SymbolicModel, kernel: SynthesisKernel, controllable: np.ndarray,
                  progress: Progress | None) -> _Solver:
-    if kernel == SynthesisKernel.FRONTIER:
+    if getattr(model, "distributed", False):
+        from .distributed import distributed_solver
+
+        return distributed_solver(model, kernel, progress)
+    # Post boxes on disk are read a chunk at a time by the frontier kernel; the counters visit
+    # predecessors all over the model (AUTO stays with the frontier; COUNTERS, asked for, maps it all).
+    if kernel == SynthesisKernel.FRONTIER or (kernel == SynthesisKernel.AUTO and on_disk(model.post)):
         return _Solver(model, progress)
     if kernel == SynthesisKernel.COUNTERS:
         return _CounterSolver(model, progress, controllable)

@@ -298,10 +298,11 @@ def _parts(obj) -> tuple[str, dict, dict]:
 # -- the file ----------------------------------------------------------------------------------
 
 def _digest(array: np.ndarray) -> str:
+    from .poststore import byte_chunks
+
     digest = hashlib.sha256()
-    flat = np.ascontiguousarray(array).reshape(-1).view(np.uint8)
-    for begin in range(0, flat.size, _HASH_CHUNK):
-        digest.update(flat[begin:begin + _HASH_CHUNK])
+    for piece in byte_chunks(array, _HASH_CHUNK):
+        digest.update(piece)
     return digest.hexdigest()
 
 
@@ -314,7 +315,7 @@ def save(obj, path: str | Path) -> Path:
     manifest = {"format": FORMAT, "format_version": FORMAT_VERSION, "symcontrol_version": __version__,
                 "kind": kind, **info, "arrays": {}}
     for name, array in arrays.items():
-        array = np.asarray(array)
+        array = array if isinstance(array, np.memmap) else np.asarray(array)
         if array.dtype.hasobject:
             raise SpecificationError(f"array {name!r} holds Python objects, which a file cannot hold")
         manifest["arrays"][name] = {"dtype": array.dtype.str, "shape": list(array.shape), "sha256": _digest(array)}
@@ -325,7 +326,9 @@ def save(obj, path: str | Path) -> Path:
             zf.writestr(_MANIFEST, text)
             zf.writestr(_MANIFEST_SUM, hashlib.sha256(text).hexdigest())
             for name, array in arrays.items():
-                _write_array(zf, f"{name}.npy", np.ascontiguousarray(array))
+                if not isinstance(array, np.memmap) or not array.flags.c_contiguous:
+                    array = np.ascontiguousarray(array)
+                _write_array(zf, f"{name}.npy", array)
         with open(tmp, "rb+") as handle:
             os.fsync(handle.fileno())
         os.replace(tmp, path)
@@ -337,6 +340,8 @@ def save(obj, path: str | Path) -> Path:
 def _write_array(zf: zipfile.ZipFile, member: str, array: np.ndarray) -> None:
     """An ``.npy`` member whose data starts at a multiple of :data:`_ALIGN` bytes in the file: the
     local header's extra field pads it (so the data can be memory-mapped)."""
+    from .poststore import byte_chunks
+
     buffer = io.BytesIO()
     np.lib.format.write_array_header_2_0(buffer, np.lib.format.header_data_from_array_1_0(array))
     header = buffer.getvalue()
@@ -349,9 +354,8 @@ def _write_array(zf: zipfile.ZipFile, member: str, array: np.ndarray) -> None:
     info.extra = struct.pack("<HH", 0xCAFE, pad) + b"\0" * pad
     with zf.open(info, "w", force_zip64=bool(zip64)) as out:
         out.write(header)
-        flat = array.reshape(-1).view(np.uint8)
-        for begin in range(0, flat.size, _HASH_CHUNK):
-            out.write(flat[begin:begin + _HASH_CHUNK].tobytes())
+        for piece in byte_chunks(array, _HASH_CHUNK):
+            out.write(piece)
 
 
 def read_manifest(path: str | Path) -> dict:

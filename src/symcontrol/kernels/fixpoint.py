@@ -246,12 +246,14 @@ def _unravel_by_inverse(flat, strides, inverse, out):
 
 
 @njit(cache=True, nogil=True)
-def check_states(begin, end, cands, post, grid_strides, period, sat, sat_strides, sat_origin, bad_full, prefer,
-                 out):
+def check_states(begin, end, cands, post, post_base, grid_strides, period, sat, sat_strides, sat_origin, bad_full,
+                 prefer, out):
     """For candidates ``begin .. end - 1``, an input whose post box holds no bad cell, else -1.
 
-    ``prefer[s]`` (an input index or -1) is tried first; the search stops at the
-    first input that works.
+    ``post`` holds the boxes of the states ``post_base .. post_base + len(post) - 1``
+    (a chunk of the model's, or all of it with ``post_base = 0``); the candidates lie
+    there. ``prefer[q]`` (an input index or -1) is tried first for ``cands[q]``; the search stops at
+    the first input that works.
     """
     n = grid_strides.shape[0]
     multi = np.empty(n, dtype=np.int64)
@@ -259,17 +261,17 @@ def check_states(begin, end, cands, post, grid_strides, period, sat, sat_strides
     hi = np.empty(n, dtype=np.int64)
     inverse = 1.0 / grid_strides
     for q in range(begin, end):
-        out[q] = _first_good_input(cands[q], post, grid_strides, inverse, period, sat, sat_strides, sat_origin,
-                                   bad_full, prefer, multi, lo, hi)
+        out[q] = _first_good_input(cands[q], post, post_base, grid_strides, inverse, period, sat, sat_strides,
+                                   sat_origin, bad_full, prefer[q], multi, lo, hi)
 
 
 @njit(cache=True)
-def _first_good_input(s, post, grid_strides, inverse, period, sat, sat_strides, sat_origin, bad_full, prefer,
-                      multi, lo, hi):
+def _first_good_input(s, post, post_base, grid_strides, inverse, period, sat, sat_strides, sat_origin, bad_full,
+                      first_try, multi, lo, hi):
     n = grid_strides.shape[0]
     M = post.shape[1]
     _unravel_by_inverse(s, grid_strides, inverse, multi)
-    first_try = prefer[s]
+    r = s - post_base
     for t in range(M + 1):
         if t == 0:
             j = first_try
@@ -279,13 +281,13 @@ def _first_good_input(s, post, grid_strides, inverse, period, sat, sat_strides, 
             j = t - 1
             if j == first_try:
                 continue
-        if post[s, j, 0, 0] > post[s, j, 1, 0]:
+        if post[r, j, 0, 0] > post[r, j, 1, 0]:
             continue
         g_lo = 0
         g_hi = 0
         for d in range(n):
-            a = multi[d] + post[s, j, 0, d]
-            c = multi[d] + post[s, j, 1, d]
+            a = multi[d] + post[r, j, 0, d]
+            c = multi[d] + post[r, j, 1, d]
             lo[d] = a - sat_origin[d]
             hi[d] = c - sat_origin[d]
             if period[d] > 0:

@@ -94,11 +94,13 @@ def scots_target_mask(grid) -> np.ndarray:
     """SCOTS's reading of the target (``examples/aircraft/aircraft.cc``), per cell (flat): the cell
     grown by z inside the box, and ``-0.91 <= V sin(gamma) - eta_V/2 - z_V - (V + eta_V/2 + z_V)
     (eta_gamma/2 - z_gamma)`` at the cell's centre."""
-    points = grid.all_points()
     eta, z = grid.eta, np.asarray(MEASUREMENT_ERROR)
     lo, hi = TARGET_BOX.bounds_in(3)
     half = eta / 2 + z
-    inside = np.all((points - half >= lo) & (points + half <= hi), axis=1)
-    V, gamma = points[:, 0], points[:, 1]
+    # per axis, then broadcast: no array of all points (65e6 of them on the fine grid)
+    axes = [grid.axis(d) for d in range(3)]
+    inside = [(a - half[d] >= lo[d]) & (a + half[d] <= hi[d]) for d, a in enumerate(axes)]
+    V, gamma = axes[0][:, None], axes[1][None, :]
     sink = V * np.sin(gamma) - eta[0] / 2 - z[0] - (V + eta[0] / 2 + z[0]) * (eta[1] / 2 - z[1])
-    return inside & (sink >= -0.91)
+    plane = inside[0][:, None] & inside[1][None, :] & (sink >= -0.91)
+    return (plane[:, :, None] & inside[2][None, None, :]).reshape(-1)
