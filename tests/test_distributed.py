@@ -71,6 +71,14 @@ def test_a_process_pool_builds_the_same_model_from_a_problem_file():
     assert same(problem.synthesize(remote), problem.synthesize(local))
 
 
+def test_a_dask_client_as_a_plain_executor_returns_the_chunks(client, exact_model, vehicle_inputs):
+    """ChunkExecutor(client): the workers compute the chunks, which come back here (a local model)."""
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2,
+                                          vehicle_inputs, 0.3, executor=sc.distributed.ChunkExecutor(client))
+    assert not getattr(model, "distributed", False)
+    assert np.array_equal(model.post, exact_model.post) and model.n_transitions == exact_model.n_transitions
+
+
 def test_an_object_without_submit_is_not_an_executor(vehicle_inputs):
     with pytest.raises(sc.ArgumentTypeError, match=r"executor must have a submit\(fn, \*args\) method"):
         sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2,

@@ -352,11 +352,11 @@ def solve_command(
         problem = load_problem(problem_file)
         out_dir = _output_directory(out)
         if scheduler is not None:
-            from .distributed import connect
+            from .distributed import connect, workers_info
 
             client = connect(scheduler)
             console.print(f"Dask cluster {escape(str(client.scheduler.address))}: "
-                          f"{len(client.scheduler_info()['workers'])} workers")
+                          f"{len(workers_info(client))} workers")
         console.print(f"[bold]symcontrol solve[/] {escape(str(problem_file))}: {escape(problem.name)}, "
                       f"{problem.spec.kind}")
         with _progress_bars(quiet) as bars:

@@ -249,11 +249,19 @@ def _balanced_ranges(active: np.ndarray, parts: int) -> list[tuple[int, int]]:
     return [(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
 
 
+def workers_info(client) -> dict:
+    """Every worker's entry of the scheduler's information (some Dask versions list 5 by default)."""
+    try:
+        return client.scheduler_info(n_workers=-1)["workers"]
+    except TypeError:               # before n_workers existed, all were listed
+        return client.scheduler_info()["workers"]
+
+
 def build_on_dask(client, plan, recipe: BuildRecipe, chunk_states: int, *, progress=None):
     """Chunks computed on the workers of ``client`` and kept there: a :class:`DistributedModel`'s parts."""
     from .builder import _Tally
 
-    workers = sorted(client.scheduler_info()["workers"])
+    workers = sorted(workers_info(client))
     if not workers:
         raise ArgumentTypeError("the Dask client has no workers")
     start = time.perf_counter()
@@ -287,7 +295,7 @@ def _check_worker_memory(client, plan, ranges, workers, chunk_states: int) -> No
     from .abstraction import _chunk_bytes
     from .resources import format_bytes
 
-    info = client.scheduler_info()["workers"]
+    info = workers_info(client)
     n, M = plan.grid.ndim, plan.inputs.shape[0]
     for (b, e), w in zip(ranges, workers):
         limit = info.get(w, {}).get("memory_limit") or 0
