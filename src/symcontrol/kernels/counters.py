@@ -103,20 +103,6 @@ def pick_good(begin, end, states, post, counters, control):
 
 
 @njit(cache=True)
-def _next_row(idx, lo, hi):
-    """Odometer over the box ``[lo, hi]`` without its last axis: step ``idx`` to the next row;
-    False after the last one."""
-    d = idx.shape[0] - 2
-    while d >= 0:
-        idx[d] += 1
-        if idx[d] <= hi[d]:
-            return True
-        idx[d] = lo[d]
-        d -= 1
-    return False
-
-
-@njit(cache=True)
 def _row_start(idx, grid_strides):
     flat = np.int64(0)
     for d in range(idx.shape[0]):
@@ -166,7 +152,7 @@ def _pairs_into(begin, end, post, grid_strides, listed, flat_lo, flat_hi, offset
                         cursor[t - begin] += 1
                     else:
                         offsets[t + 1] += 1
-                if not _next_row(idx, lo, hi):
+                if not next_index(idx, lo, hi, n - 1):
                     break
 
 
@@ -288,7 +274,7 @@ def propagate_scan(reach, queue, tail, level, post, grid_strides, grid_shape, pe
                     if inside and _hit(reach, s, s * M + j, counters, n_good):
                         tail = _flip(reach, s, j, level, live, bad, value, control, queue, tail)
                         break
-            if not _next_row(idx, lo, hi):
+            if not next_index(idx, lo, hi, n - 1):
                 break
     return tail, level, visited
 

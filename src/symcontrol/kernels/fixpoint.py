@@ -201,9 +201,10 @@ def _unravel(flat, strides, out):
 
 
 @njit(cache=True)
-def next_index(index, lo, hi):
-    """Odometer over the box ``[lo, hi]`` (last axis fastest): step ``index``; False after the last."""
-    d = index.shape[0] - 1
+def next_index(index, lo, hi, axes=-1):
+    """Odometer over the box ``[lo, hi]`` (last axis fastest): step ``index``; False after the last.
+    ``axes >= 0``: over the first ``axes`` axes only (the rows of a box, without its last axis)."""
+    d = (index.shape[0] if axes < 0 else axes) - 1
     while d >= 0:
         index[d] += 1
         if index[d] <= hi[d]:
