@@ -25,13 +25,6 @@ import json
 import time
 
 
-def _peak_rss() -> int:
-    """Peak resident bytes of the process it runs in (a Dask worker)."""
-    import resource
-
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-
-
 def compare(coarse_file: str, fine_file: str) -> dict:
     """Winning volumes of two grids, and which share of each grid's winning cells has its centre
     in a winning cell of the other."""
@@ -101,11 +94,8 @@ def main() -> None:
     if args.budget:
         sc.set_memory_budget(args.budget)
     eta = [e * args.coarsen for e in aircraft.ETA]
-    client = None
-    if args.scheduler == "local":
-        client = sc.distributed.local_cluster(args.workers, memory_limit=args.worker_memory)
-    elif args.scheduler:
-        client = sc.distributed.connect(args.scheduler)
+    client = None if args.scheduler is None else \
+        sc.distributed.connect(args.scheduler, n_workers=args.workers, memory_limit=args.worker_memory)
     if args.scots_profile:
         start = time.perf_counter()
         model = sc.SymbolicModel.growth_bound(aircraft.system(), aircraft.growth_bound(scots_rk4=True),
@@ -148,7 +138,7 @@ def main() -> None:
         record.update({key: result.statistics[key] for key in ("rounds_on_workers", "bytes_sent", "bytes_received",
                                                                 "seconds_in_rounds")})
         record["workers"] = len(model.chunks)
-        record["worker_peak_memory_mb"] = [round(v / 2**20, 1) for v in client.run(_peak_rss).values()]
+        record["worker_peak_memory_mb"] = [round(v / 2**20, 1) for v in sc.distributed.worker_peak_memory(client)]
     if args.winning_out:
         np.savez_compressed(args.winning_out, winning=np.packbits(result.winning), shape=model.grid.shape,
                             first=model.grid.first, eta=model.grid.eta)

@@ -22,13 +22,6 @@ import json
 import time
 
 
-def _peak_rss() -> int:
-    """Peak resident bytes of the process it runs in (a Dask worker)."""
-    import resource
-
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--coarsen", type=float, default=1.0, help="multiply eta by this factor")
@@ -53,11 +46,8 @@ def main() -> None:
 
     system = cartpole.system()
     eta = [e * args.coarsen for e in cartpole.ETA]
-    client = None
-    if args.scheduler == "local":
-        client = sc.distributed.local_cluster(args.workers, memory_limit=args.worker_memory)
-    elif args.scheduler:
-        client = sc.distributed.connect(args.scheduler)
+    client = None if args.scheduler is None else \
+        sc.distributed.connect(args.scheduler, n_workers=args.workers, memory_limit=args.worker_memory)
     start = time.perf_counter()
     model = sc.SymbolicModel.growth_bound(system, cartpole.growth_bound(), cartpole.DOMAIN, eta, cartpole.INPUTS,
                                           cartpole.TAU, executor=client)
@@ -83,7 +73,7 @@ def main() -> None:
     if client is not None:
         record.update({key: result.statistics[key] for key in ("rounds_on_workers", "bytes_sent", "bytes_received",
                                                                 "seconds_in_rounds")})
-        record["worker_peak_memory_mb"] = [round(v / 2**20, 1) for v in client.run(_peak_rss).values()]
+        record["worker_peak_memory_mb"] = [round(v / 2**20, 1) for v in sc.distributed.worker_peak_memory(client)]
     if not args.no_simulate and record["x0_winning"]:
         start = time.perf_counter()
         traj = sc.simulate(system, result, cartpole.X0, max_steps=args.steps)

@@ -271,17 +271,22 @@ class BuildPlan:
         """All chunks, in memory or (``directory`` given) written to a ``.npy`` file there as they
         come; with ``executor`` (any ``concurrent.futures``-style executor) the chunks are computed
         by its workers from ``recipe`` (:class:`symcontrol.distributed.BuildRecipe`)."""
-        from .poststore import PostWriter
+        from .poststore import PostSink
 
         start = time.perf_counter()
         grid, n, M = self.grid, self.grid.ndim, self.inputs.shape[0]
         N = grid.n_cells
         if max(grid.shape) >= 2**31:
             raise ModelSizeError(f"grid of shape {grid.shape} has an axis too long for 32-bit offsets")
+
+        def check_widen(dtype) -> None:
+            from .abstraction import check_model_size
+
+            check_model_size(grid, M, widened_bytes=np.dtype(dtype).itemsize)
+
         # Offsets are computed into an int32 buffer per chunk and stored in the smallest type that
         # holds every offset seen so far (int8 for most models: 1 byte per corner coordinate).
-        writer = None if directory is None else PostWriter(directory, (N, M, 2, n), np.int8, temporary=temporary)
-        post = np.empty((N, M, 2, n) if writer is None else (0, M, 2, n), dtype=np.int8)
+        sink = PostSink((N, M, 2, n), np.int8, directory, temporary=temporary, check_widen=check_widen)
         chunk_states = max(1, min(N, chunk_pairs // M))
         ranges = [(b, min(N, b + chunk_states)) for b in range(0, N, chunk_states)]
         if executor is None:
@@ -295,30 +300,15 @@ class BuildPlan:
         try:
             for begin, (rows, part, nonfinite) in parts:
                 n_nonfinite += nonfinite
-                needed = np.promote_types(rows.dtype, post.dtype)
-                if needed != post.dtype:
-                    log.info("widening post-box storage from %s to %s", post.dtype, needed)
-                    if writer is None:
-                        from .abstraction import check_model_size
-
-                        check_model_size(grid, M, widened_bytes=np.dtype(needed).itemsize)
-                    else:
-                        writer.widen(needed)
-                    post = post.astype(needed)
-                if writer is None:
-                    post[begin:begin + rows.shape[0]] = rows
-                else:
-                    writer.write(begin, rows)
+                sink.put(begin, rows)
                 tally.merge(part)
                 done += rows.shape[0]
                 if progress is not None:
                     progress("abstraction", done, N)
         except BaseException:
-            if writer is not None:
-                writer.discard()
+            sink.discard()
             raise
-        if writer is not None:
-            post = writer.finish()
+        post = sink.finish()
         return BuildResult(post, self.active, tally.result(), time.perf_counter() - start, self.path, n_nonfinite)
 
     def compute_range(self, begin: int, end: int, chunk_states: int):

@@ -40,15 +40,16 @@ import time
 import zlib
 import uuid
 from dataclasses import dataclass, field
-from typing import Any, Iterator
+from typing import Any, Iterator, NamedTuple
 
 import numpy as np
 
 from .abstraction import SymbolicModel
 from .errors import ArgumentTypeError, ModelSizeError
+from .solvers import _Solver, ascending, in_given_order
 
-__all__ = ["BuildRecipe", "ChunkExecutor", "DistributedModel", "PostChunk", "connect", "local_cluster",
-           "is_dask_client", "map_ranges"]
+__all__ = ["BuildRecipe", "ChunkExecutor", "DistributedModel", "PostChunk", "WorkerChunk", "connect",
+           "local_cluster", "is_dask_client", "map_ranges", "worker_peak_memory", "workers_info"]
 
 #: Chunk tasks an executor holds at once (their results wait here until stored, in order).
 _WINDOW = 8
@@ -186,13 +187,26 @@ def local_cluster(n_workers: int = 2, *, memory_limit: str | int | None = "auto"
     return distributed.Client(cluster)
 
 
-def connect(scheduler: str):
+def connect(scheduler: str, *, n_workers: int = 2, memory_limit: str | int | None = "auto"):
     """A ``Client`` of a running Dask scheduler (``"tcp://host:8786"``); ``"local"`` starts a
-    :func:`local_cluster` of 2 workers."""
+    :func:`local_cluster` of ``n_workers`` workers with ``memory_limit`` each."""
     if scheduler == "local":
-        return local_cluster()
+        return local_cluster(n_workers, memory_limit=memory_limit)
     distributed = _require_dask()
     return distributed.Client(scheduler)
+
+
+def _peak_rss() -> int:
+    import resource
+    import sys
+
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak if sys.platform == "darwin" else peak * 1024
+
+
+def worker_peak_memory(client) -> list[int]:
+    """Peak resident bytes of each worker process of ``client`` so far."""
+    return list(client.run(_peak_rss).values())
 
 
 class PostChunk:
@@ -234,6 +248,17 @@ class PostChunk:
 
     def rows_range(self, begin: int, end: int) -> np.ndarray:
         return self.rows[int(begin) - self.begin:int(end) - self.begin]
+
+
+class WorkerChunk(NamedTuple):
+    """The states ``begin .. end - 1`` held by ``actor`` on ``worker``, stored as ``dtype`` in ``nbytes``."""
+
+    begin: int
+    end: int
+    worker: str
+    actor: Any
+    dtype: np.dtype
+    nbytes: int
 
 
 def _balanced_ranges(active: np.ndarray, parts: int) -> list[tuple[int, int]]:
@@ -280,7 +305,8 @@ def build_on_dask(client, plan, recipe: BuildRecipe, chunk_states: int, *, progr
         n_nonfinite += nonfinite
     if progress is not None:
         progress("abstraction", plan.grid.n_cells, plan.grid.n_cells)
-    chunks = [(b, e, w, a, np.dtype(s[2]), s[3]) for (b, e), w, a, s in zip(ranges, workers, actors, summaries)]
+    chunks = [WorkerChunk(b, e, w, a, np.dtype(s[2]), s[3])
+              for (b, e), w, a, s in zip(ranges, workers, actors, summaries)]
     return chunks, futures, tally.result(), n_nonfinite, time.perf_counter() - start
 
 
@@ -318,8 +344,8 @@ class RemotePosts:
         self._model = model
         self.shape = (model.grid.n_cells, model.n_inputs, 2, model.grid.ndim)
         self.ndim = 4
-        self.dtype = max((c[4] for c in model.chunks), key=lambda d: d.itemsize)
-        self.nbytes = sum(c[5] for c in model.chunks)
+        self.dtype = max((c.dtype for c in model.chunks), key=lambda d: d.itemsize)
+        self.nbytes = sum(c.nbytes for c in model.chunks)
 
     def __getitem__(self, key):
         key = key if isinstance(key, tuple) else (key,)
@@ -337,10 +363,10 @@ class RemotePosts:
             raise IndexError(f"state {int(flat[outside][0])} is out of range for {N:,} cells")
         flat = np.where(flat < 0, flat + N, flat)
         rows = np.empty((flat.size,) + self.shape[1:], dtype=self.dtype)
-        for begin, end, _, actor, _, _ in self._model.chunks:
-            mine = np.flatnonzero((flat >= begin) & (flat < end))
+        for chunk in self._model.chunks:
+            mine = np.flatnonzero((flat >= chunk.begin) & (flat < chunk.end))
             if mine.size:
-                rows[mine] = actor.rows_of(flat[mine]).result()
+                rows[mine] = chunk.actor.rows_of(flat[mine]).result()
         if len(key) == 1:
             return rows.reshape(states.shape + self.shape[1:])
         # the states index the fetched rows as they would index the whole array
@@ -364,37 +390,28 @@ class DistributedModel(SymbolicModel):
 
     @property
     def nbytes(self) -> int:
-        return int(sum(c[5] for c in self.chunks) + self.active.nbytes)
+        return int(sum(c.nbytes for c in self.chunks) + self.active.nbytes)
 
     def gather(self, storage=None) -> SymbolicModel:
         """The same model in this process: post boxes in memory, or on disk (``storage``, see
         :mod:`symcontrol.poststore`)."""
         from .abstraction import storage_for
-        from .poststore import CHUNK_BYTES, PostWriter
+        from .poststore import CHUNK_BYTES, PostSink
         from .resources import memory_budget
 
         directory, _ = storage_for(self.grid, self.n_inputs, storage)
         remote = RemotePosts(self)
-        writer = None if directory is None else PostWriter(directory, remote.shape, remote.dtype,
-                                                           temporary=storage is None)
-        post = np.empty(remote.shape, dtype=remote.dtype) if writer is None else None
+        sink = PostSink(remote.shape, remote.dtype, directory, temporary=storage is None)
         row_bytes = max(1, math.prod(remote.shape[1:]) * remote.dtype.itemsize)
         step = max(1, min(CHUNK_BYTES, memory_budget() // 16) // row_bytes)
         try:
-            for begin, end, _, actor, _, _ in self.chunks:
-                for b in range(begin, end, step):      # a piece at a time: never a worker's share here
-                    e = min(end, b + step)
-                    rows = actor.rows_range(b, e).result()
-                    if writer is None:
-                        post[b:e] = rows
-                    else:
-                        writer.write(b, rows)
+            for chunk in self.chunks:
+                for b in range(chunk.begin, chunk.end, step):   # a piece at a time: never a worker's share here
+                    sink.put(b, chunk.actor.rows_range(b, min(chunk.end, b + step)).result())
         except BaseException:
-            if writer is not None:
-                writer.discard()
+            sink.discard()
             raise
-        if writer is not None:
-            post = writer.finish()
+        post = sink.finish()
         return SymbolicModel(self.grid, self.inputs, post, self.active, tau=self.tau,
                              measurement_error=self.measurement_error, construction=self.construction,
                              parameters=self.parameters, provenance=self.provenance,
@@ -424,65 +441,62 @@ def make_distributed_model(grid, inputs, active, chunks, futures, statistics, **
 # -- synthesis in rounds -------------------------------------------------------------------------
 
 def distributed_solver(model, kernel, progress):
-    from .solvers import SynthesisKernel, _Solver
+    from .solvers import SynthesisKernel
 
     if kernel == SynthesisKernel.COUNTERS:
         raise ArgumentTypeError("solver='counters' needs all post boxes in one process; a DistributedModel is "
                                 "solved by the frontier kernel in rounds (solver='auto' or 'frontier'), or "
                                 "gather() it first")
-
-    class _DistributedSolver(_Solver):
-        """The frontier solver with its box tests on the workers (see the module docstring)."""
-
-        def _attach_posts(self, model) -> None:
-            self.chunks = model.chunks
-            self.post_storage = f"{len(self.chunks)} dask workers"
-            self.sent: np.ndarray | None = None
-            self.bytes_sent = 0
-            self.bytes_received = 0
-            self.round_trips = 0
-            self.round_seconds = 0.0
-
-        def statistics(self) -> dict:
-            return {**super().statistics(), "rounds_on_workers": self.round_trips,
-                    "bytes_sent": self.bytes_sent, "bytes_received": self.bytes_received,
-                    "seconds_in_rounds": round(self.round_seconds, 3)}
-
-        def _check(self, cands, bad, prefer):
-            start = time.perf_counter()
-            if self.sent is None:
-                self.sent = np.array(bad, dtype=np.uint8)
-                args = (self.strides, self.grid_shape, self.period, self.reach_lo, self.reach_hi)
-                [f.result() for f in [c[3].start(self.sent, args) for c in self.chunks]]
-                self.bytes_sent += self.sent.nbytes * len(self.chunks)
-                changed = np.empty(0, dtype=np.int64)
-            else:
-                changed = np.flatnonzero(bad != self.sent)
-                self.sent[changed] = bad[changed]
-                if changed.size * 9 > self.N:      # cheaper to send the whole replica (missions switch layers)
-                    args = (self.strides, self.grid_shape, self.period, self.reach_lo, self.reach_hi)
-                    [f.result() for f in [c[3].start(self.sent, args) for c in self.chunks]]
-                    self.bytes_sent += self.sent.nbytes * len(self.chunks)
-                    changed = np.empty(0, dtype=np.int64)
-            values = self.sent[changed]
-            first = prefer[cands].astype(np.int32)
-            order = None
-            if cands.size > 1 and not bool(np.all(cands[1:] > cands[:-1])):
-                order = np.argsort(cands, kind="stable")
-                cands, first = cands[order], first[order]
-            cuts = np.searchsorted(cands, [c[0] for c in self.chunks] + [self.N], side="left")
-            futures = []
-            for k, chunk in enumerate(self.chunks):
-                part = slice(int(cuts[k]), int(cuts[k + 1]))
-                futures.append(chunk[3].check(changed, values, cands[part], first[part]))
-                self.bytes_sent += changed.nbytes + values.nbytes + cands[part].nbytes + first[part].nbytes
-            out = np.concatenate([f.result() for f in futures]).astype(np.int32, copy=False)
-            self.bytes_received += out.nbytes
-            self.round_trips += 1
-            self.work += cands.shape[0] * self.M
-            if order is not None:
-                out[order] = out.copy()
-            self.round_seconds += time.perf_counter() - start
-            return out
-
     return _DistributedSolver(model, progress)
+
+
+class _DistributedSolver(_Solver):
+    """The frontier solver with its box tests on the workers (see the module docstring)."""
+
+    def _attach_posts(self, model) -> None:
+        self.chunks = model.chunks
+        self.post_storage = f"{len(self.chunks)} dask workers"
+        self.sent: np.ndarray | None = None
+        self.bytes_sent = 0
+        self.bytes_received = 0
+        self.round_trips = 0
+        self.round_seconds = 0.0
+
+    def statistics(self) -> dict:
+        return {**super().statistics(), "rounds_on_workers": self.round_trips,
+                "bytes_sent": self.bytes_sent, "bytes_received": self.bytes_received,
+                "seconds_in_rounds": round(self.round_seconds, 3)}
+
+    def _send_replica(self) -> None:
+        """Every worker gets the whole replica of the bad cells (and the grid's box tester)."""
+        args = (self.strides, self.grid_shape, self.period, self.reach_lo, self.reach_hi)
+        for future in [c.actor.start(self.sent, args) for c in self.chunks]:
+            future.result()
+        self.bytes_sent += self.sent.nbytes * len(self.chunks)
+
+    def _check(self, cands, bad, prefer):
+        start = time.perf_counter()
+        changed = np.empty(0, dtype=np.int64)
+        if self.sent is None:
+            self.sent = np.array(bad, dtype=np.uint8)
+            self._send_replica()
+        else:
+            changed = np.flatnonzero(bad != self.sent)
+            self.sent[changed] = bad[changed]
+            if changed.size * 9 > self.N:      # cheaper to send the whole replica (missions switch layers)
+                self._send_replica()
+                changed = np.empty(0, dtype=np.int64)
+        values = self.sent[changed]
+        cands, first, order = ascending(cands, prefer[cands].astype(np.int32))
+        cuts = np.searchsorted(cands, [c.begin for c in self.chunks] + [self.N], side="left")
+        futures = []
+        for k, chunk in enumerate(self.chunks):
+            part = slice(int(cuts[k]), int(cuts[k + 1]))
+            futures.append(chunk.actor.check(changed, values, cands[part], first[part]))
+            self.bytes_sent += changed.nbytes + values.nbytes + cands[part].nbytes + first[part].nbytes
+        out = np.concatenate([f.result() for f in futures]).astype(np.int32, copy=False)
+        self.bytes_received += out.nbytes
+        self.round_trips += 1
+        self.work += cands.shape[0] * self.M
+        self.round_seconds += time.perf_counter() - start
+        return in_given_order(out, order)

@@ -30,6 +30,7 @@ the same way.
 
 from __future__ import annotations
 
+import logging
 import math
 import mmap
 import os
@@ -42,7 +43,9 @@ from typing import Iterator
 
 import numpy as np
 
-__all__ = ["CHUNK_BYTES", "PostWriter", "PostChunks", "byte_chunks", "on_disk", "resolve_storage", "scratch_directory"]
+__all__ = ["CHUNK_BYTES", "PostWriter", "PostSink", "PostChunks", "byte_chunks", "on_disk", "resolve_storage", "scratch_directory"]
+
+log = logging.getLogger(__name__)
 
 #: Bytes of post boxes a solver maps at once when they live on disk (at most a sixteenth of the budget).
 CHUNK_BYTES = 32 << 20
@@ -159,6 +162,39 @@ class PostWriter:
         if not self._fh.closed:
             self._fh.close()
         _unlink(str(self.path))
+
+
+class PostSink:
+    """Rows of post boxes collected in memory or, given a ``directory``, in a :class:`PostWriter`
+    file; rows wider than what is stored widen the storage (``check_widen(dtype)`` is asked
+    first when in memory). :meth:`discard` after a failure, :meth:`finish` for the array."""
+
+    def __init__(self, shape: tuple[int, ...], dtype, directory: Path | None = None, *, temporary: bool = True,
+                 check_widen=None) -> None:
+        self.writer = None if directory is None else PostWriter(directory, shape, dtype, temporary=temporary)
+        self.post = np.empty(shape if self.writer is None else (0,) + tuple(shape[1:]), dtype=dtype)
+        self.check_widen = check_widen
+
+    def put(self, begin: int, rows: np.ndarray) -> None:
+        needed = np.promote_types(rows.dtype, self.post.dtype)
+        if needed != self.post.dtype:
+            log.info("widening post-box storage from %s to %s", self.post.dtype, needed)
+            if self.writer is not None:
+                self.writer.widen(needed)
+            elif self.check_widen is not None:
+                self.check_widen(needed)
+            self.post = self.post.astype(needed)
+        if self.writer is None:
+            self.post[begin:begin + rows.shape[0]] = rows
+        else:
+            self.writer.write(begin, rows)
+
+    def finish(self) -> np.ndarray:
+        return self.post if self.writer is None else self.writer.finish()
+
+    def discard(self) -> None:
+        if self.writer is not None:
+            self.writer.discard()
 
 
 def _unlink(path: str) -> None:

@@ -76,6 +76,21 @@ def _split_shape(shape: np.ndarray, axis: int) -> tuple[int, int, int]:
     return math.prod(dims[:axis]), dims[axis], math.prod(dims[axis + 1 :])
 
 
+def ascending(cands: np.ndarray, first: np.ndarray):
+    """``cands`` in ascending order with ``first`` along, and the order taken (``None``: already)."""
+    if cands.size < 2 or bool(np.all(cands[1:] > cands[:-1])):
+        return cands, first, None
+    order = np.argsort(cands, kind="stable")
+    return cands[order], first[order], order
+
+
+def in_given_order(out: np.ndarray, order: np.ndarray | None) -> np.ndarray:
+    """Results computed in :func:`ascending` order, back in the candidates' own order."""
+    if order is not None:
+        out[order] = out.copy()
+    return out
+
+
 class BoxTester:
     """"Is the post box of ``(s, u)`` free of bad cells?" for a batch of candidate states, by a
     summed-area table of the bad cells over the candidates' reach (the frontier solver's test).
@@ -118,15 +133,12 @@ class BoxTester:
                                         self.period, True)
         sat, sat_strides = self.sat(bad, origin, ext)
         order = None
-        if posts.disk and cands.size > 1 and not bool(np.all(cands[1:] > cands[:-1])):
-            order = np.argsort(cands, kind="stable")
-            cands, first = cands[order], first[order]
+        if posts.disk:      # chunks are read in order
+            cands, first, order = ascending(cands, first)
         for q0, q1, base, rows in posts.split(cands):
             run_split(_fp.check_states, q1 - q0, cands[q0:q1], rows, base, self.strides, self.period, sat,
                       sat_strides, origin, bad, first[q0:q1], out[q0:q1], min_items=256)
-        if order is not None:
-            out[order] = out.copy()
-        return out, sat.size
+        return in_given_order(out, order), sat.size
 
 
 class _Solver:
