@@ -88,7 +88,7 @@ def main() -> None:
     import numpy as np
 
     import symcontrol as sc
-    from symcontrol.resources import peak_memory_mb
+    from symcontrol.core.resources import peak_memory_mb
     from symcontrol.systems import aircraft
 
     if args.budget:
@@ -148,7 +148,7 @@ def main() -> None:
         record.update({"landing_status": traj.status, "landing_seconds": float(traj.times[-1]),
                        "landing_final_state": np.round(traj.states[-1], 4).tolist(),
                        "audit_post_violations": report.post_violations, "audit_run_violations": report.run_violations})
-        from symcontrol.plotting import plot_states, save_figure
+        from symcontrol.io.plotting import plot_states, save_figure
 
         save_figure(plot_states(traj, ("V (m/s)", "gamma (rad)", "h (m)"), dims=(2, 0),
                                 title="aircraft landing: h and V against t"), "aircraft_landing")

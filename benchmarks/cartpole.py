@@ -41,7 +41,7 @@ def main() -> None:
     import numpy as np
 
     import symcontrol as sc
-    from symcontrol.resources import peak_memory_mb
+    from symcontrol.core.resources import peak_memory_mb
     from symcontrol.systems import cartpole
 
     system = cartpole.system()

@@ -8,7 +8,7 @@ Cases (``--cases`` picks some, comma-separated):
     checked, and SCOTS's measured figures are printed beside ours.
 ``vehicle-automatic``
     The same with the growth bound computed from ``f`` alone
-    (:func:`symcontrol.jacobian.automatic_growth_bound`); reports whether
+    (:func:`symcontrol.dynamics.jacobian.automatic_growth_bound`); reports whether
     ``vehicle.X0`` wins and the hand-written bound's winning count.
 ``switched-foci``
     Liberzon and Morse's two stable foci (:mod:`symcontrol.systems.switched_foci`),
@@ -89,7 +89,7 @@ class Case:
 # -- cases (built in the child: they import symcontrol) --------------------------------------------
 def vehicle_case(growth_bound, growth_kind: str) -> Case:
     import symcontrol as sc
-    from symcontrol.spec import ReachAvoid
+    from symcontrol.specs.spec import ReachAvoid
     from symcontrol.systems import vehicle
 
     system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
@@ -106,7 +106,7 @@ def vehicle_scots_generic() -> Case:
 
 
 def vehicle_automatic() -> Case:
-    from symcontrol.jacobian import automatic_growth_bound
+    from symcontrol.dynamics.jacobian import automatic_growth_bound
     from symcontrol.systems import vehicle
 
     return vehicle_case(automatic_growth_bound(vehicle.f, 3, vehicle.SCOTS_DOMAIN), "automatic")
@@ -114,7 +114,7 @@ def vehicle_automatic() -> Case:
 
 def switched_foci() -> Case:
     import symcontrol as sc
-    from symcontrol.spec import Reach
+    from symcontrol.specs.spec import Reach
     from symcontrol.systems import switched_foci as sf
 
     # tau = 3.7 makes e^{L_p tau} ~ 130: a cell's post box spans 111 x 158 (or 158 x 111) cells.
@@ -126,7 +126,7 @@ def switched_foci() -> Case:
 
 def double_integrator_4d() -> Case:
     import symcontrol as sc
-    from symcontrol.spec import ReachAvoid
+    from symcontrol.specs.spec import ReachAvoid
     from symcontrol.systems import double_integrator as di
 
     wall = sc.Box([2.4, 1.2], [3.6, 4.8], dims=(0, 1))
@@ -138,7 +138,7 @@ def double_integrator_4d() -> Case:
 
 def jet_engine() -> Case:
     import symcontrol as sc
-    from symcontrol.spec import Reach
+    from symcontrol.specs.spec import Reach
     from symcontrol.systems import jet_engine as je
 
     return Case(je.system(), je.growth_bound(), "user", sc.Box([-1.0, -1.0], [1.0, 1.0]), 0.02,
@@ -162,8 +162,8 @@ def child(name: str, launched_at: float, samples: int, warm_only: bool, seed: in
 
     import symcontrol as sc
     from symcontrol.kernels import fixpoint
-    from symcontrol.resources import peak_memory_mb
-    from symcontrol.synthesis import synthesize
+    from symcontrol.core.resources import peak_memory_mb
+    from symcontrol.synthesis.solve import synthesize
 
     imported = time.perf_counter()
     # numba starts its JIT runtime on the first compiled call of a process, whatever the function.
@@ -274,7 +274,7 @@ def case_extras(name: str, record: dict, model, result) -> dict:
 
 def hand_written_vehicle():
     import symcontrol as sc
-    from symcontrol.synthesis import synthesize
+    from symcontrol.synthesis.solve import synthesize
 
     case = vehicle_scots_generic()
     model = sc.SymbolicModel.growth_bound(case.system, case.growth_bound, case.domain, case.eta, case.inputs,

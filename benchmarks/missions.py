@@ -29,7 +29,7 @@ def main() -> None:
     args = parser.parse_args()
 
     import symcontrol as sc
-    from symcontrol.resources import peak_memory_mb
+    from symcontrol.core.resources import peak_memory_mb
     from symcontrol.systems import vehicle
 
     inputs = sc.lattice_points(vehicle.INPUT_SET, 0.3)

@@ -34,7 +34,7 @@ def main() -> None:
     args = parser.parse_args()
     python = sys.executable
     script = Path(python).with_name("symcontrol")
-    help_command = [str(script), "--help"] if script.exists() else [python, "-m", "symcontrol.cli", "--help"]
+    help_command = [str(script), "--help"] if script.exists() else [python, "-m", "symcontrol.app.cli", "--help"]
     figures = {
         "python_seconds": median_seconds([python, "-c", "pass"], args.repeat),
         "import_seconds": median_seconds([python, "-c", "import symcontrol"], args.repeat),

@@ -22,9 +22,9 @@ import time
 
 def run_one(eta: float) -> dict:
     import symcontrol as sc
-    from symcontrol.resources import peak_memory_mb
-    from symcontrol.spec import ReachAndStay, ReachAvoid
-    from symcontrol.synthesis import synthesize
+    from symcontrol.core.resources import peak_memory_mb
+    from symcontrol.specs.spec import ReachAndStay, ReachAvoid
+    from symcontrol.synthesis.solve import synthesize
     from symcontrol.systems import vehicle
 
     system = vehicle.system()

@@ -53,8 +53,8 @@ def scots_run(kind: str = "generic") -> dict:
     declared) or ``numpy`` (numpy rhs, no hint).
     """
     import symcontrol as sc
-    from symcontrol.spec import ReachAvoid
-    from symcontrol.synthesis import synthesize
+    from symcontrol.specs.spec import ReachAvoid
+    from symcontrol.synthesis.solve import synthesize
     from symcontrol.systems import vehicle
 
     if kind == "generic":
@@ -90,8 +90,8 @@ def scots_run(kind: str = "generic") -> dict:
 
 def exact_cover_run() -> dict:
     import symcontrol as sc
-    from symcontrol.spec import ReachAndStay, ReachAvoid
-    from symcontrol.synthesis import synthesize
+    from symcontrol.specs.spec import ReachAndStay, ReachAvoid
+    from symcontrol.synthesis.solve import synthesize
     from symcontrol.systems import vehicle
 
     system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
@@ -161,7 +161,7 @@ def main() -> None:
         first_ever = fresh_process(cold)
     first_cached = fresh_process(None)
 
-    from symcontrol.resources import peak_memory_mb
+    from symcontrol.core.resources import peak_memory_mb
 
     scots_run()  # load kernels in this process
     runs = [scots_run() for _ in range(args.repeat)]

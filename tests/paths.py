@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from symcontrol.simulation import Trajectory
+from symcontrol.control.simulation import Trajectory
 
 
 def crossing_trajectory() -> Trajectory:

@@ -9,7 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 import symcontrol as sc
-from symcontrol.cli import app
+from symcontrol.app.cli import app
 
 
 @pytest.mark.parametrize("tau", [math.inf, math.nan, 0.0, -1.0, "abc", None, True])
@@ -106,6 +106,6 @@ def test_specifications_mean_what_they_say():
     with pytest.raises(sc.SpecificationError, match="use ReachAvoid"):
         sc.Reach(sc.Box([0], [1]), obstacles=sc.Box([2], [3]))
     with pytest.raises(sc.SpecificationError, match="base class"):
-        from symcontrol.spec import Specification
+        from symcontrol.specs.spec import Specification
 
         Specification(obstacles=sc.Box([2], [3]))

@@ -61,6 +61,6 @@ def test_audit_checks_its_arguments(exact_model):
 
 
 def test_sc_audit_stays_the_function_once_its_module_is_imported():
-    import symcontrol.auditing  # noqa: F401 -- a submodule named like the function would shadow it
+    import symcontrol.control.auditing  # noqa: F401 -- a submodule named like the function would shadow it
 
     assert callable(sc.audit) and sc.audit.__name__ == "audit"

@@ -7,8 +7,8 @@ import itertools
 import numpy as np
 import pytest
 
-from symcontrol.automata import Acceptance, Automaton, parse_guard, patrol, sequence
-from symcontrol.errors import SpecificationError
+from symcontrol.specs.automata import Acceptance, Automaton, parse_guard, patrol, sequence
+from symcontrol.core.errors import SpecificationError
 
 
 @pytest.mark.parametrize("text", [

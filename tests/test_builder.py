@@ -236,7 +236,7 @@ def test_an_f_numba_cannot_compile_still_evaluates():
 
 
 def test_avoid_takes_the_obstacles_of_a_specification(vehicle_inputs):
-    from symcontrol.spec import ReachAvoid
+    from symcontrol.specs.spec import ReachAvoid
 
     spec = ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
     system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)

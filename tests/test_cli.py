@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-import symcontrol.demo
-from symcontrol.cli import app
-from symcontrol.simulation import Trajectory
+import symcontrol.app.demo
+from symcontrol.app.cli import app
+from symcontrol.control.simulation import Trajectory
 from symcontrol.systems import vehicle
 
 runner = CliRunner()
@@ -61,7 +61,7 @@ def no_computation(monkeypatch):
     def refuse(*args, **kwargs):
         raise AssertionError("the demo ran although its options are invalid")
 
-    monkeypatch.setattr(symcontrol.demo, "run_vehicle_demo", refuse)
+    monkeypatch.setattr(symcontrol.app.demo, "run_vehicle_demo", refuse)
 
 
 def one_line(output: str) -> str:
@@ -120,15 +120,15 @@ def test_contacts_between_instants_get_a_visible_note(tmp_path, monkeypatch):
     crossing = Trajectory(np.array([0.0, 1.0]), np.stack([start, end]), np.array([[1.0, 0.0]]), np.zeros(2, int),
                           np.zeros(2, int), np.array([0.0, 1.0]), np.stack([start, end]), "max-steps", tau=1.0,
                           segments=(segment,))
-    real = symcontrol.demo.run_vehicle_demo
+    real = symcontrol.app.demo.run_vehicle_demo
 
     def with_a_contact(config, out_dir, **kwargs):
         result = real(config, out_dir, **kwargs)
-        result.summary["check_between_instants"] = symcontrol.demo._check_summary(
+        result.summary["check_between_instants"] = symcontrol.app.demo._check_summary(
             crossing, crossing.contacts(vehicle.OBSTACLES))
         return result
 
-    monkeypatch.setattr(symcontrol.demo, "run_vehicle_demo", with_a_contact)
+    monkeypatch.setattr(symcontrol.app.demo, "run_vehicle_demo", with_a_contact)
     result = runner.invoke(app, ["demo", "vehicle", "--out", str(tmp_path), "-q"])
     assert result.exit_code == 0, result.output
     text = one_line(result.output)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.construction import covering
+from symcontrol.abstraction.constructions import covering
 from symcontrol.kernels import posts
 from symcontrol.systems import vehicle
 

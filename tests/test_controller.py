@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.simulation import simulate
-from symcontrol.spec import Reach, ReachAndStay
-from symcontrol.synthesis import synthesize
+from symcontrol.control.simulation import simulate
+from symcontrol.specs.spec import Reach, ReachAndStay
+from symcontrol.synthesis.solve import synthesize
 from symcontrol.systems import vehicle
 
 

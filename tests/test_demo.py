@@ -9,8 +9,8 @@ from fractions import Fraction
 import numpy as np
 import pytest
 
-from symcontrol.demo import VehicleDemoConfig, _check_summary, run_vehicle_demo, time_of_step
-from symcontrol.errors import SpecificationError
+from symcontrol.app.demo import VehicleDemoConfig, _check_summary, run_vehicle_demo, time_of_step
+from symcontrol.core.errors import SpecificationError
 from symcontrol.systems import vehicle
 from paths import crossing_trajectory
 
@@ -165,7 +165,7 @@ def test_paper_demo_solves_reach_avoid_and_reports_reach_and_stay(tmp_path):
 def test_the_sequence_mission_demo_visits_a_then_b_then_w(tmp_path):
     """`--spec sequence`: visit A, then B, then W avoiding the obstacles, at eta = 0.2; the summary gives
     the automaton states, winning cells per automaton state and the first visit of each label, in order."""
-    from symcontrol.demo import VehicleDemoConfig, run_vehicle_demo
+    from symcontrol.app.demo import VehicleDemoConfig, run_vehicle_demo
 
     result = run_vehicle_demo(VehicleDemoConfig(spec="sequence"), tmp_path, figures=False)
     s = json.loads((tmp_path / "summary.json").read_text())
@@ -181,7 +181,7 @@ def test_the_sequence_mission_demo_visits_a_then_b_then_w(tmp_path):
 def test_the_demo_applies_the_smooth_choice_by_default(tmp_path):
     """Figure 2's chattering steering is the least-value choice at work; the demo applies the admissible
     input closest to the previous one, which changes the inputs less, and still reaches and stays in W."""
-    from symcontrol.demo import VehicleDemoConfig, run_vehicle_demo
+    from symcontrol.app.demo import VehicleDemoConfig, run_vehicle_demo
 
     smooth = run_vehicle_demo(VehicleDemoConfig(audit_pairs=0, audit_runs=0), figures=False)
     fastest = run_vehicle_demo(VehicleDemoConfig(choose="least-value", audit_pairs=0, audit_runs=0), figures=False)

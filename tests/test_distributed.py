@@ -17,7 +17,8 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.problems import load_problem
+import symcontrol.control.controller
+from symcontrol.app.problems import load_problem
 from symcontrol.systems import vehicle
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
@@ -159,7 +160,7 @@ def test_counters_and_the_permissive_table_need_the_boxes_here(dask_model):
         sc.synthesize(dask_model, SPECS["reach-avoid"], solver="counters")
     result = sc.synthesize(dask_model, SPECS["reach-avoid"])
     with pytest.raises(sc.ModelSizeError, match=r"synthesize on model.gather\(\)"):
-        sc.controller.permissive_table(result)
+        symcontrol.control.controller.permissive_table(result)
 
 
 def test_sizes_and_storage_are_checked_before_building_on_dask(client, vehicle_inputs, monkeypatch):
@@ -180,7 +181,7 @@ def test_sizes_and_storage_are_checked_before_building_on_dask(client, vehicle_i
 
 
 def test_a_recipe_carries_its_avoided_cells_as_compressed_bits(vehicle_inputs):
-    from symcontrol.distributed import BuildRecipe
+    from symcontrol.scale.dask import BuildRecipe
 
     grid = sc.Grid(vehicle.SCOTS_DOMAIN, 0.2)
     mask = grid.cell_mask(vehicle.OBSTACLES, "touching")

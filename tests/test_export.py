@@ -9,9 +9,9 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.controller import TableController
-from symcontrol.errors import SpecificationError
-from symcontrol.export import export_c
+from symcontrol.control.controller import TableController
+from symcontrol.core.errors import SpecificationError
+from symcontrol.io.export import export_c
 from symcontrol.systems import vehicle
 
 COMPILER = shutil.which("cc") or shutil.which("gcc")

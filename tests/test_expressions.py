@@ -15,8 +15,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import symcontrol as sc
-from symcontrol.errors import SpecificationError
-from symcontrol.expressions import (
+from symcontrol.core.errors import SpecificationError
+from symcontrol.lang.expressions import (
     MAX_DEPTH,
     MAX_LENGTH,
     dynamics_function,
@@ -24,8 +24,8 @@ from symcontrol.expressions import (
     parse_expression,
     scalar_function,
 )
-from symcontrol.growth import GrowthBound
-from symcontrol.regions import Inequality
+from symcontrol.dynamics.growth import GrowthBound
+from symcontrol.space.regions import Inequality
 from symcontrol.systems import vehicle
 
 VEHICLE_TEXT = [

@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 from mpmath import iv, mp
 
-from symcontrol import interval
-from symcontrol.interval import Interval, apply, evaluate, jacobian, powi
-from symcontrol.tracing import BINARY, UNARY, trace
+from symcontrol.lang import interval
+from symcontrol.lang.interval import Interval, apply, evaluate, jacobian, powi
+from symcontrol.lang.tracing import BINARY, UNARY, trace
 
 PRECISION = 160  # bits: far below double rounding, so mpmath's bounds are the exact range to us
 

@@ -10,8 +10,8 @@ import pytest
 from mpmath import mp
 
 from symcontrol import Box, BoundError, GrowthBound, lattice_points
-from symcontrol.bounds import falsify_growth
-from symcontrol.jacobian import JacobianBound, LocalGrowthBound, automatic_growth_bound, metzler_exponential
+from symcontrol.dynamics.bounds import falsify_growth
+from symcontrol.dynamics.jacobian import JacobianBound, LocalGrowthBound, automatic_growth_bound, metzler_exponential
 from symcontrol.systems import vehicle
 
 TAU = 0.3

@@ -10,7 +10,7 @@ import pytest
 from symcontrol.kernels import fixpoint as fp
 from symcontrol.kernels import posts
 from symcontrol.kernels.threads import run_split
-from symcontrol.solvers import BoxTester, _Solver
+from symcontrol.synthesis.solvers import BoxTester, _Solver
 
 
 def strides_of(shape):

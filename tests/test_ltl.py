@@ -8,8 +8,8 @@ import time
 import numpy as np
 import pytest
 
-from symcontrol.errors import SpecificationError
-from symcontrol.ltl import ltlf_automaton, parse_ltl
+from symcontrol.core.errors import SpecificationError
+from symcontrol.specs.ltl import ltlf_automaton, parse_ltl
 
 
 def holds(node, word, i=0):

@@ -14,9 +14,9 @@ import re
 import numpy as np
 import pytest
 
-from symcontrol.automata import Acceptance
-from symcontrol.errors import SpecificationError
-from symcontrol.ltl import ltl_buchi_automaton, parse_ltl
+from symcontrol.specs.automata import Acceptance
+from symcontrol.core.errors import SpecificationError
+from symcontrol.specs.ltl import ltl_buchi_automaton, parse_ltl
 
 LABELS = ("A", "B", "C", "O")
 
@@ -206,7 +206,7 @@ def test_the_parser_rejects_what_is_not_a_formula(text):
 
 def test_operator_runs_read_as_nested_prefix_operators():
     """``GF A`` is ``G F A`` (as Spot reads it); ``FG A`` is persistence and refused as such."""
-    from symcontrol.ltl import parse_ltl
+    from symcontrol.specs.ltl import parse_ltl
 
     assert parse_ltl("GF A & XF B") == parse_ltl("G F A & X F B")
     with pytest.raises(SpecificationError, match="persistence"):

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.abstraction import model_bytes
-from symcontrol.resources import memory_budget, parse_bytes
+from symcontrol.abstraction.model import model_bytes
+from symcontrol.core.resources import memory_budget, parse_bytes
 
 SAME = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
 PLANE = sc.ControlSystem(lambda x, u: (u[0], u[1]), 2, 2)

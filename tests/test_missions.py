@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.automata import Acceptance, Automaton, patrol, sequence
-from symcontrol.missions import Mission
+from symcontrol.specs.automata import Acceptance, Automaton, patrol, sequence
+from symcontrol.specs.missions import Mission
 
 
 MOVES = np.array([[1, 0], [-1, 0], [0, 1], [0, -1], [0, 0]])

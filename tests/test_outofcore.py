@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.poststore import PostChunks, PostWriter, on_disk
+from symcontrol.abstraction.poststore import PostChunks, PostWriter, on_disk
 from symcontrol.systems import vehicle
 
 SPECS = {

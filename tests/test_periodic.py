@@ -16,10 +16,10 @@ import pytest
 
 import bruteforce as bf
 import symcontrol as sc
-from symcontrol.errors import DynamicsError, InvalidSetError
-from symcontrol.regions import UNKNOWN, Inequality, cell_truth
-from symcontrol.spec import ReachAndStay, ReachAvoid, Safety
-from symcontrol.synthesis import SynthesisKernel
+from symcontrol.core.errors import DynamicsError, InvalidSetError
+from symcontrol.space.regions import UNKNOWN, Inequality, cell_truth
+from symcontrol.specs.spec import ReachAndStay, ReachAvoid, Safety
+from symcontrol.synthesis.solve import SynthesisKernel
 from symcontrol.systems import vehicle
 from test_missions import brute_buchi, possible_moves, random_regions
 from test_synthesis import SOLVERS, cells_as_set, random_cells, solver  # noqa: F401 (fixture)
@@ -209,8 +209,8 @@ def moving_model(rng, shape, periodic, spread=0.3):
 
 
 def test_buchi_products_on_a_periodic_grid_match_brute_force():
-    from symcontrol.automata import patrol
-    from symcontrol.missions import Mission
+    from symcontrol.specs.automata import patrol
+    from symcontrol.specs.missions import Mission
 
     checked = 0
     for seed in range(12):
@@ -390,7 +390,7 @@ def test_inequalities_across_two_seams_are_read_from_every_corner():
 def test_labels_and_sets_are_read_modulo_the_turn_at_run_time():
     """A 1-D angle x' = u: a target written past +pi is reached and recorded, an audit of a safe set
     written as [0, 2 pi] finds no false violation, and a mission reads its label as the cells do."""
-    from symcontrol.missions import _point_labels
+    from symcontrol.specs.missions import _point_labels
 
     system = sc.ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t, input_set=sc.Box([-1], [1]))
     same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
@@ -424,8 +424,8 @@ def test_periodicity_checks_accept_nan_in_the_same_places_and_scots_cover_is_ref
     model = sc.SymbolicModel.growth_bound(system, same, sc.Box([-PI], [PI]), 0.2, np.array([[0.5]]), 0.1,
                                           periodic=[0], nonfinite="unsafe")
     assert model.parameters["n_nonfinite_pairs"] > 0
-    from symcontrol.builder import build_symbolic_model
-    from symcontrol.construction import Cover, GrowthBoundConstruction
+    from symcontrol.abstraction.builder import build_symbolic_model
+    from symcontrol.abstraction.constructions import Cover, GrowthBoundConstruction
 
     grid = sc.Grid(sc.Box([-PI], [PI]), 0.2, periodic=[0])
     with pytest.raises(InvalidSetError, match="does not wrap"):

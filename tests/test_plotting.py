@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.plotting import plot_inputs, plot_winning_set, plot_workspace, save_figure
-from symcontrol.simulation import Trajectory
-from symcontrol.spec import Reach, Safety
-from symcontrol.synthesis import synthesize
+from symcontrol.io.plotting import plot_inputs, plot_winning_set, plot_workspace, save_figure
+from symcontrol.control.simulation import Trajectory
+from symcontrol.specs.spec import Reach, Safety
+from symcontrol.synthesis.solve import synthesize
 from symcontrol.systems import vehicle
 from paths import crossing_trajectory
 
@@ -113,7 +113,7 @@ def test_plots_of_fewer_than_two_dimensions_say_what_they_support():
 
 
 def test_states_against_time_draw_the_chosen_coordinates():
-    from symcontrol.plotting import plot_states
+    from symcontrol.io.plotting import plot_states
 
     traj = crossing_trajectory()
     fig = plot_states(traj, ("x", "y", "theta"), dims=(1, 0))

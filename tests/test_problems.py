@@ -16,8 +16,8 @@ import pytest
 
 import symcontrol as sc
 from symcontrol.systems import vehicle
-from symcontrol.errors import SpecificationError
-from symcontrol.problems import load_problem, solve
+from symcontrol.core.errors import SpecificationError
+from symcontrol.app.problems import load_problem, solve
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 #: Examples that take more than a few seconds: the full aircraft, about a minute and 4.6 GB (its audit).
@@ -53,13 +53,13 @@ def test_the_examples_are_there():
 
 def _inside(region, states: np.ndarray, period=None) -> np.ndarray:
     """Membership of the states in a region, computed here from its parts (boxes and g(x) <= 0)."""
-    from symcontrol.regions import Inequality, Intersection
+    from symcontrol.space.regions import Inequality, Intersection
 
     if isinstance(region, Intersection):
         return np.all([_inside(part, states, period) for part in region.parts], axis=0)
     if isinstance(region, Inequality):
         return np.array([region.g(x) <= 0 for x in states])
-    from symcontrol.sets import as_union
+    from symcontrol.space.sets import as_union
 
     return as_union(region).contains(states, period)
 
@@ -114,7 +114,7 @@ def test_vehicle_file_builds_the_demo_model_bit_for_bit(solved, vehicle_inputs):
     """vehicle.toml (f, its closed-form flow and a Metzler bound, all as text) gives the very model of the
     Python API's vehicle (vehicle.py's numpy flow and closed-form growth bound), and the same winning set;
     `symcontrol demo vehicle` solves that file."""
-    from symcontrol.demo import VehicleDemoConfig, _spec, build_model
+    from symcontrol.app.demo import VehicleDemoConfig, _spec, build_model
 
     problem = load_problem(EXAMPLES / "vehicle.toml")
     demo = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, 0.2,
@@ -168,7 +168,7 @@ def test_dcdc_modes_are_the_converters_matrices():
         from scipy.linalg import expm
 
         np.testing.assert_allclose(radii[mode - 1], expm(metzler * problem.tau) @ [1e-3, 1e-3], rtol=1e-12)
-    from symcontrol.tracing import trace
+    from symcontrol.lang.tracing import trace
 
     for mode in (1.0, 2.0):   # no TraceError: the branches are on the input
         trace(problem.system.pointwise, 2, [mode])
@@ -236,7 +236,7 @@ def test_text_systems_compiled_by_two_processes_stay_apart(tmp_path):
         path = tmp_path / f"p{k}.toml"
         path.write_text(BASE.replace('f = ["u", "0"]', f'f = ["{f0}", "{f1}"]'))
         files.append(str(path))
-    script = ("import sys, numpy as np\nfrom symcontrol.problems import load_problem\n"
+    script = ("import sys, numpy as np\nfrom symcontrol.app.problems import load_problem\n"
               "for name in sys.argv[1:]:\n"
               "    s = load_problem(name).system\n"
               "    x, u = np.array([[0.5, 1.5]]), np.array([[0.25]])\n"
@@ -394,7 +394,7 @@ def test_parameters_may_be_expressions_of_earlier_parameters(tmp_path):
 
 def test_ltl_formulas_are_read_on_finite_or_infinite_words_by_their_form(tmp_path):
     """A co-safe formula is met by a finite prefix (LTLf); GF A is a Büchi condition, not "ends in A"."""
-    from symcontrol.automata import Acceptance
+    from symcontrol.specs.automata import Acceptance
 
     text = BASE.replace('kind = "reach-and-stay"\ntarget = "W"', 'kind = "ltl"\nformula = "{}"')
     cosafe = load_problem(write(tmp_path, text.replace("{}", "F W"), "f.toml"))

@@ -1,4 +1,4 @@
-"""SCOTS v0.2 files (symcontrol.scots): the permissive table, writing and reading.
+"""SCOTS v0.2 files (symcontrol.io.scs): the permissive table, writing and reading.
 
 Ground truth, independent of the writer:
 
@@ -19,10 +19,10 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.controller import ConcreteController, TableController
-from symcontrol.errors import ArgumentTypeError, ControllerDomainError, FileFormatError, SpecificationError
-from symcontrol.controller import permissive_table
-from symcontrol.scots import read_grid, read_scs, write_grid, write_scs
+from symcontrol.control.controller import ConcreteController, TableController
+from symcontrol.core.errors import ArgumentTypeError, ControllerDomainError, FileFormatError, SpecificationError
+from symcontrol.control.controller import permissive_table
+from symcontrol.io.scs import read_grid, read_scs, write_grid, write_scs
 from symcontrol.systems import vehicle
 
 DATA = pathlib.Path(__file__).parent / "data"

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.errors import DynamicsError
-from symcontrol.simulation import Trajectory, simulate
-from symcontrol.spec import Reach
-from symcontrol.synthesis import synthesize
+from symcontrol.core.errors import DynamicsError
+from symcontrol.control.simulation import Trajectory, simulate
+from symcontrol.specs.spec import Reach
+from symcontrol.synthesis.solve import synthesize
 from symcontrol.systems import vehicle
 
 
@@ -229,7 +229,7 @@ def test_run_lengths_must_be_integers_and_fit_the_memory_budget():
 def test_thin_walls_anywhere_in_a_period_are_found(tau):
     """A straight path x = 1 + t crosses a wall 3e-9 wide (depth 1.5e-9) wherever it stands in the
     period: bounded Brent's tolerance is relative to t, so the search runs over the bracket's [0, 1]."""
-    from symcontrol.simulation import _Segment
+    from symcontrol.control.simulation import _Segment
 
     system = vehicle.system()
     segment = _Segment(system, sc.ClosedForm(), np.array([1.0, 1.0, 0.0]), np.array([1.0, 0.0]), tau)

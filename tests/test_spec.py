@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.spec import ReachAvoid, Safety
-from symcontrol.synthesis import synthesize
+from symcontrol.specs.spec import ReachAvoid, Safety
+from symcontrol.synthesis.solve import synthesize
 
 GRID = sc.Grid(sc.Box([0], [10]), 1.0)     # cells [k - 0.5, k + 0.5]
 
@@ -108,7 +108,7 @@ def test_an_intersection_decides_its_inequalities_only_where_its_boxes_leave_the
     """Deciding the inequality only inside the box part gives the Kleene conjunction of the full
     readings, cell for cell."""
     import symcontrol as sc
-    from symcontrol.regions import UNKNOWN, Intersection, cell_truth
+    from symcontrol.space.regions import UNKNOWN, Intersection, cell_truth
 
     grid = sc.Grid(sc.Box([-2, -2], [2, 2]), 0.2)
     box = sc.Box([-1.05, -0.3], [1.3, 1.5])

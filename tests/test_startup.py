@@ -27,8 +27,8 @@ def test_building_and_solving_a_model_loads_neither_scipy_nor_plotting():
     loaded = loaded_after("""
 import numpy as np
 import symcontrol as sc
-from symcontrol.spec import Reach
-from symcontrol.synthesis import synthesize
+from symcontrol.specs.spec import Reach
+from symcontrol.synthesis.solve import synthesize
 def f(x, u):
     return (u[0],)
 system = sc.ControlSystem(f, 1, 1)

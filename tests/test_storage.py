@@ -12,8 +12,8 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import symcontrol as sc
-from symcontrol.errors import ControllerDomainError, FileFormatError, SpecificationError
-from symcontrol.storage import FORMAT_VERSION, read_manifest
+from symcontrol.core.errors import ControllerDomainError, FileFormatError, SpecificationError
+from symcontrol.io.storage import FORMAT_VERSION, read_manifest
 from symcontrol.systems import vehicle
 
 

@@ -7,10 +7,10 @@ import pytest
 
 import bruteforce as bf
 import symcontrol as sc
-from symcontrol import solvers
-from symcontrol.errors import ArgumentTypeError
-from symcontrol.spec import Reach, ReachAndStay, ReachAvoid, Safety
-from symcontrol.synthesis import SynthesisKernel, synthesize
+from symcontrol.synthesis import solvers
+from symcontrol.core.errors import ArgumentTypeError
+from symcontrol.specs.spec import Reach, ReachAndStay, ReachAvoid, Safety
+from symcontrol.synthesis.solve import SynthesisKernel, synthesize
 from symcontrol.systems import vehicle
 
 #: Every way to run the fixed points: the two kernels, the counters with each way of finding

@@ -14,12 +14,12 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import symcontrol as sc
-from symcontrol.builder import build_symbolic_model
-from symcontrol.construction import Cover, GrowthBoundConstruction
-from symcontrol.errors import DynamicsError
-from symcontrol.simulation import simulate
-from symcontrol.spec import Reach
-from symcontrol.synthesis import synthesize
+from symcontrol.abstraction.builder import build_symbolic_model
+from symcontrol.abstraction.constructions import Cover, GrowthBoundConstruction
+from symcontrol.core.errors import DynamicsError
+from symcontrol.control.simulation import simulate
+from symcontrol.specs.spec import Reach
+from symcontrol.synthesis.solve import synthesize
 from symcontrol.systems import vehicle
 
 #: The growth bound of ``x' = u``: a cell keeps its size.

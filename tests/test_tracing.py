@@ -8,7 +8,7 @@ from math import cos, sin
 import numpy as np
 import pytest
 
-from symcontrol.tracing import TraceError, trace
+from symcontrol.lang.tracing import TraceError, trace
 
 
 def pendulum(x, u):

@@ -14,102 +14,106 @@ from typing import TYPE_CHECKING, Any
 # Names resolve on first use (PEP 562), so `import symcontrol` and the CLI's `--help` stay fast:
 # numpy, numba and scipy load only when something needs them.
 _EXPORTS = {
-    "AbsoluteMargin": "growth",
-    "Acceptance": "automata",
-    "Automaton": "automata",
-    "Inequality": "regions",
-    "Intersection": "regions",
-    "Mission": "missions",
-    "audit": "auditing",
-    "AuditReport": "auditing",
-    "ltlf_automaton": "ltl",
-    "ltl_buchi_automaton": "ltl",
-    "MissionResult": "missions",
-    "patrol": "automata",
-    "recurrence": "automata",
-    "sequence": "automata",
-    "ArgumentTypeError": "errors",
-    "BoundError": "errors",
-    "Box": "sets",
-    "BoxUnion": "sets",
-    "ClosedForm": "system",
-    "CompiledFlow": "system",
-    "ControlSystem": "system",
-    "ControllerDomainError": "errors",
-    "DynamicsError": "errors",
-    "FileFormatError": "errors",
-    "MissionController": "missions",
-    "load": "storage",
-    "save": "storage",
-    "Cover": "construction",
-    "DeltaFCBound": "bounds",
-    "FalsificationReport": "bounds",
-    "Grid": "grid",
-    "GrowthBound": "growth",
-    "GrowthBoundConstruction": "construction",
-    "InvalidSetError": "errors",
-    "ModelSizeError": "errors",
-    "NoMargin": "growth",
-    "PaperConstruction": "construction",
-    "PointwiseGrowthBound": "growth",
-    "Quantization": "quantization",
-    "QuantizationError": "errors",
-    "RK4": "system",
-    "SCOTS": "construction",
-    "SampledSystem": "system",
-    "ScotsProfile": "construction",
-    "SolveIVP": "system",
-    "SpecificationError": "errors",
-    "StepDoublingMargin": "growth",
-    "SymbolicModel": "abstraction",
-    "Safety": "spec",
-    "Reach": "spec",
-    "ReachAvoid": "spec",
-    "ReachAndStay": "spec",
-    "Semantics": "spec",
-    "Status": "synthesis",
-    "memory_budget": "resources",
-    "set_memory_budget": "resources",
-    "SynthesisResult": "synthesis",
-    "synthesize": "synthesis",
-    "ConcreteController": "controller",
-    "Choice": "controller",
-    "Trajectory": "simulation",
-    "Contact": "simulation",
-    "simulate": "simulation",
-    "plotting": None,
-    "scots": None,
-    "export": None,
-    "distributed": None,
-    "poststore": None,
-    "SynthesisKernel": "solvers",
-    "SymcontrolError": "errors",
-    "ToleranceMargin": "growth",
-    "Vectorized": "system",
-    "build_symbolic_model": "abstraction",
-    "falsify": "bounds",
-    "lattice_points": "sets",
-    "min_width": "sets"
+    "AbsoluteMargin": "dynamics.growth",
+    "Acceptance": "specs.automata",
+    "Automaton": "specs.automata",
+    "Inequality": "space.regions",
+    "Intersection": "space.regions",
+    "Mission": "specs.missions",
+    "audit": "control.auditing",
+    "AuditReport": "control.auditing",
+    "ltlf_automaton": "specs.ltl",
+    "ltl_buchi_automaton": "specs.ltl",
+    "MissionResult": "specs.missions",
+    "patrol": "specs.automata",
+    "recurrence": "specs.automata",
+    "sequence": "specs.automata",
+    "ArgumentTypeError": "core.errors",
+    "BoundError": "core.errors",
+    "Box": "space.sets",
+    "BoxUnion": "space.sets",
+    "ClosedForm": "dynamics.system",
+    "CompiledFlow": "dynamics.system",
+    "ControlSystem": "dynamics.system",
+    "ControllerDomainError": "core.errors",
+    "DynamicsError": "core.errors",
+    "FileFormatError": "core.errors",
+    "MissionController": "specs.missions",
+    "load": "io.storage",
+    "save": "io.storage",
+    "Cover": "abstraction.constructions",
+    "DeltaFCBound": "dynamics.bounds",
+    "FalsificationReport": "dynamics.bounds",
+    "Grid": "space.grid",
+    "GrowthBound": "dynamics.growth",
+    "GrowthBoundConstruction": "abstraction.constructions",
+    "InvalidSetError": "core.errors",
+    "ModelSizeError": "core.errors",
+    "NoMargin": "dynamics.growth",
+    "PaperConstruction": "abstraction.constructions",
+    "PointwiseGrowthBound": "dynamics.growth",
+    "Quantization": "space.quantization",
+    "QuantizationError": "core.errors",
+    "RK4": "dynamics.system",
+    "SCOTS": "abstraction.constructions",
+    "SampledSystem": "dynamics.system",
+    "ScotsProfile": "abstraction.constructions",
+    "SolveIVP": "dynamics.system",
+    "SpecificationError": "core.errors",
+    "StepDoublingMargin": "dynamics.growth",
+    "SymbolicModel": "abstraction.model",
+    "Safety": "specs.spec",
+    "Reach": "specs.spec",
+    "ReachAvoid": "specs.spec",
+    "ReachAndStay": "specs.spec",
+    "Semantics": "specs.spec",
+    "Status": "synthesis.solve",
+    "memory_budget": "core.resources",
+    "set_memory_budget": "core.resources",
+    "SynthesisResult": "synthesis.solve",
+    "synthesize": "synthesis.solve",
+    "ConcreteController": "control.controller",
+    "Choice": "control.controller",
+    "Trajectory": "control.simulation",
+    "Contact": "control.simulation",
+    "simulate": "control.simulation",
+    "plotting": "io.plotting",
+    "scots": "io.scs",
+    "export": "io.export",
+    "distributed": "scale.dask",
+    "poststore": "abstraction.poststore",
+    "SynthesisKernel": "synthesis.solvers",
+    "SymcontrolError": "core.errors",
+    "ToleranceMargin": "dynamics.growth",
+    "Vectorized": "dynamics.system",
+    "build_symbolic_model": "abstraction.model",
+    "falsify": "dynamics.bounds",
+    "lattice_points": "space.sets",
+    "min_width": "space.sets"
 }
 
+_SUBMODULES = {"plotting", "scots", "export", "distributed", "poststore"}
+
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
-    from . import distributed, plotting, poststore
-    from .abstraction import SymbolicModel, build_symbolic_model
-    from .controller import Choice, ConcreteController
-    from .simulation import Contact, Trajectory, simulate
-    from .spec import Reach, ReachAndStay, ReachAvoid, Safety, Semantics
-    from .synthesis import Status, SynthesisResult, synthesize
-    from .solvers import SynthesisKernel
-    from .automata import Acceptance, Automaton, patrol, recurrence, sequence
-    from .auditing import AuditReport, audit
-    from .ltl import ltl_buchi_automaton, ltlf_automaton
-    from .missions import Mission, MissionController, MissionResult
-    from .storage import load, save
-    from .regions import Inequality, Intersection
-    from .resources import memory_budget, set_memory_budget
-    from .construction import SCOTS, Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile
-    from .bounds import DeltaFCBound, FalsificationReport, falsify
-    from .errors import (
+    from symcontrol.scale import dask as distributed
+    from symcontrol.io import plotting
+    from symcontrol.abstraction import poststore
+    from symcontrol.abstraction.model import SymbolicModel, build_symbolic_model
+    from symcontrol.control.controller import Choice, ConcreteController
+    from symcontrol.control.simulation import Contact, Trajectory, simulate
+    from symcontrol.specs.spec import Reach, ReachAndStay, ReachAvoid, Safety, Semantics
+    from symcontrol.synthesis.solve import Status, SynthesisResult, synthesize
+    from symcontrol.synthesis.solvers import SynthesisKernel
+    from symcontrol.specs.automata import Acceptance, Automaton, patrol, recurrence, sequence
+    from symcontrol.control.auditing import AuditReport, audit
+    from symcontrol.specs.ltl import ltl_buchi_automaton, ltlf_automaton
+    from symcontrol.specs.missions import Mission, MissionController, MissionResult
+    from symcontrol.io.storage import load, save
+    from symcontrol.space.regions import Inequality, Intersection
+    from symcontrol.core.resources import memory_budget, set_memory_budget
+    from symcontrol.abstraction.constructions import SCOTS, Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile
+    from symcontrol.dynamics.bounds import DeltaFCBound, FalsificationReport, falsify
+    from symcontrol.core.errors import (
         ArgumentTypeError,
         BoundError,
         ControllerDomainError,
@@ -120,8 +124,8 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
         SpecificationError,
         SymcontrolError,
     )
-    from .grid import Grid
-    from .growth import (
+    from symcontrol.space.grid import Grid
+    from symcontrol.dynamics.growth import (
         AbsoluteMargin,
         GrowthBound,
         NoMargin,
@@ -129,17 +133,17 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
         StepDoublingMargin,
         ToleranceMargin,
     )
-    from .quantization import Quantization
-    from .sets import Box, BoxUnion, lattice_points, min_width
-    from .system import RK4, ClosedForm, CompiledFlow, ControlSystem, SampledSystem, SolveIVP, Vectorized
+    from symcontrol.space.quantization import Quantization
+    from symcontrol.space.sets import Box, BoxUnion, lattice_points, min_width
+    from symcontrol.dynamics.system import RK4, ClosedForm, CompiledFlow, ControlSystem, SampledSystem, SolveIVP, Vectorized
 
 
 def __getattr__(name: str) -> Any:
     if name not in _EXPORTS:
         raise AttributeError(f"module 'symcontrol' has no attribute {name!r}")
     module = _EXPORTS[name]
-    if module is None:  # a submodule itself (matplotlib loads only then)
-        value = importlib.import_module("." + name, __name__)
+    if module.rsplit(".", 1)[-1] == name or name in _SUBMODULES:  # a submodule itself (matplotlib loads only then)
+        value = importlib.import_module("." + module, __name__)
     else:
         value = getattr(importlib.import_module("." + module, __name__), name)
     globals()[name] = value
@@ -150,6 +154,6 @@ def __dir__() -> list[str]:
     return sorted(list(globals()) + list(_EXPORTS))
 
 
-__version__ = "0.1.0"
+from symcontrol.core.version import __version__  # noqa: E402
 
 __all__ = sorted(_EXPORTS)

@@ -1,7 +1,7 @@
 """Compiled numba kernels.
 
-The math-facing modules (:mod:`symcontrol.abstraction`,
-:mod:`symcontrol.synthesis`) prepare plain arrays and call these kernels; the
+The math-facing modules (:mod:`symcontrol.abstraction.model`,
+:mod:`symcontrol.synthesis.solve`) prepare plain arrays and call these kernels; the
 kernels know nothing of systems or specifications. All are compiled with
 ``cache=True``, so only the first run on a machine pays for compilation.
 

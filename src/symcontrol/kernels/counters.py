@@ -24,13 +24,13 @@ live states that can reach the cell (:func:`propagate_scan`: the window
 
 from __future__ import annotations
 
-from . import startup  # numba's registries, loaded lean, before any kernel
+from symcontrol.kernels import startup  # numba's registries, loaded lean, before any kernel
 
 import numpy as np
 from numba import njit
 
-from .fixpoint import _unravel, next_index, wrap_box, wrapped_flat
-from .posts import _box_count
+from symcontrol.kernels.fixpoint import _unravel, next_index, wrap_box, wrapped_flat
+from symcontrol.kernels.posts import _box_count
 
 startup.invalidate_stale_cache(__file__, "posts.py", "rules.py", "fixpoint.py")
 

@@ -1,20 +1,20 @@
-"""Compiled a-priori enclosures, Metzler bounds and matrix exponentials for :mod:`symcontrol.jacobian`.
+"""Compiled a-priori enclosures, Metzler bounds and matrix exponentials for :mod:`symcontrol.dynamics.jacobian`.
 
 The soundness argument (Picard-Lindelof / Lohner enclosures, the mean value
 theorem, Kamke-Muller comparison, rounded-up exponentials) is in
-:mod:`symcontrol.jacobian`; the interval arithmetic is :mod:`symcontrol.kernels.intervals`.
+:mod:`symcontrol.dynamics.jacobian`; the interval arithmetic is :mod:`symcontrol.kernels.intervals`.
 """
 
 from __future__ import annotations
 
-from . import startup  # numba's registries, loaded lean, before any kernel
+from symcontrol.kernels import startup  # numba's registries, loaded lean, before any kernel
 
 import math
 
 import numpy as np
 from numba import njit
 
-from .intervals import (
+from symcontrol.kernels.intervals import (
     CONST,
     INF,
     INLINE,

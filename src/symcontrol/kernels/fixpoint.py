@@ -22,12 +22,12 @@ wraps -- brought to start in the first turn -- is one box of the table.
 
 from __future__ import annotations
 
-from . import startup  # numba's registries, loaded lean, before any kernel
+from symcontrol.kernels import startup  # numba's registries, loaded lean, before any kernel
 
 import numpy as np
 from numba import njit
 
-from .posts import _box_count
+from symcontrol.kernels.posts import _box_count
 
 startup.invalidate_stale_cache(__file__, "posts.py", "rules.py")
 

@@ -3,7 +3,7 @@
 A user's ``f`` is plain Python for one state and one input. To integrate it with
 no Python call per (cell, input) pair, symcontrol writes a small module of
 numba source around it -- the right-hand side as straight-line code when it can
-be traced (:mod:`symcontrol.tracing`), the integrator unrolled over scalars,
+be traced (:mod:`symcontrol.lang.tracing`), the integrator unrolled over scalars,
 and the call into the covering rule of :mod:`symcontrol.kernels.posts` -- and
 imports it. The module's name is a hash of its text and of the user functions
 it calls, so a fresh process finds the compiled code in numba's on-disk cache

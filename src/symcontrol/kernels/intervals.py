@@ -1,14 +1,14 @@
-"""Compiled interval arithmetic: the scalar kernels behind :mod:`symcontrol.interval`.
+"""Compiled interval arithmetic: the scalar kernels behind :mod:`symcontrol.lang.interval`.
 
 Outward-rounded operations on ``(lower, upper)`` pairs of floats, the tape
 interpreter with interval forward-mode gradients, and array loops over them.
-The rounding rules and their justification are in :mod:`symcontrol.interval`;
+The rounding rules and their justification are in :mod:`symcontrol.lang.interval`;
 :mod:`symcontrol.kernels.enclosures` builds the growth-bound kernels on these.
 """
 
 from __future__ import annotations
 
-from . import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
+from symcontrol.kernels import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
 
 import math
 
@@ -33,7 +33,7 @@ NO_REFCOUNT = _without_refcounts(_JIT)
 #: larger helpers too doubled the first compilation, to 40 s, for no measurable speed.)
 INLINE = dict(_JIT, inline="always")
 
-#: Operation codes of compiled tapes (literal, so a change in :mod:`symcontrol.tracing` cannot
+#: Operation codes of compiled tapes (literal, so a change in :mod:`symcontrol.lang.tracing` cannot
 #: silently renumber a compiled kernel).
 OPCODES: dict[str, int] = {
     "x": 0, "const": 1, "powi": 2,

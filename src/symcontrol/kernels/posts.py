@@ -16,7 +16,7 @@ One kernel serves the three covering rules of symcontrol:
     only add cells -- also when a computed face lands exactly on a cell face,
     where the true face may lie just beyond it. The growth bound starts from the
     cell radius plus a bound on the rounding of the stored grid point
-    (:meth:`~symcontrol.construction.GrowthBoundConstruction.covering`), so that
+    (:meth:`~symcontrol.abstraction.constructions.GrowthBoundConstruction.covering`), so that
     difference travels through the dynamics. The one exception is a *stationary*
     dimension: the successor equals the grid point bit for bit and the radius is
     the source radius ``z[d]`` unchanged by the growth bound (the kernel's ``z``
@@ -33,14 +33,14 @@ Translation-invariant coordinates are reconstructed from increments:
 
 from __future__ import annotations
 
-from . import startup  # numba's registries, loaded lean, before any kernel
+from symcontrol.kernels import startup  # numba's registries, loaded lean, before any kernel
 
 import math
 
 import numpy as np
 from numba import njit
 
-from .rules import GUARD, LATTICE_TOL, ROUNDING, RULE_EXACT_COVER, RULE_LATTICE, RULE_SCOTS  # noqa: F401 (re-exported)
+from symcontrol.kernels.rules import GUARD, LATTICE_TOL, ROUNDING, RULE_EXACT_COVER, RULE_LATTICE, RULE_SCOTS  # noqa: F401 (re-exported)
 
 startup.invalidate_stale_cache(__file__, "rules.py")
 

@@ -1,21 +1,21 @@
-"""Kernel of the permissive controller table (:func:`symcontrol.controller.permissive_table`).
+"""Kernel of the permissive controller table (:func:`symcontrol.control.controller.permissive_table`).
 
 A pair (state ``s``, input ``j``) of a winning state is admissible when every cell
 of its post box is winning with a value at most ``bound[s]``: the state's own value
 in a stay set, one less elsewhere (what
-:meth:`symcontrol.controller.ConcreteController.admissible_inputs` tests successor
+:meth:`symcontrol.control.controller.ConcreteController.admissible_inputs` tests successor
 by successor). The box is walked cell by cell and the walk stops at the first
 cell that fails, so a rejected pair usually costs a few cells.
 """
 
 from __future__ import annotations
 
-from . import startup  # numba's registries, loaded lean, before any kernel
+from symcontrol.kernels import startup  # numba's registries, loaded lean, before any kernel
 
 import numpy as np
 from numba import njit
 
-from .fixpoint import _unravel, next_index, wrapped_flat
+from symcontrol.kernels.fixpoint import _unravel, next_index, wrapped_flat
 
 startup.invalidate_stale_cache(__file__, "fixpoint.py", "posts.py", "rules.py")
 

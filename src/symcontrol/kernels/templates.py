@@ -2,7 +2,7 @@
 
 Everything here returns source text for :func:`symcontrol.kernels.generated.load_module`.
 The arithmetic is written out in the order of SCOTS v0.2's
-``runge_kutta_fixed4`` (and of :class:`symcontrol.system.RK4`), so the compiled
+``runge_kutta_fixed4`` (and of :class:`symcontrol.dynamics.system.RK4`), so the compiled
 path gives the same bits as the numpy path and as SCOTS.
 
 Generated module layout (``n`` the state dimension):
@@ -23,7 +23,7 @@ Generated module layout (``n`` the state dimension):
 
 from __future__ import annotations
 
-from ..tracing import Trace
+from symcontrol.lang.tracing import Trace
 
 __all__ = ["module_source", "BATCH_SOURCE"]
 

@@ -9,7 +9,7 @@ parallel lowering adds seconds per kernel to the first run).
 
 from __future__ import annotations
 
-from . import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
+from symcontrol.kernels import startup  # noqa: F401  (numba's registries, loaded lean, before any kernel)
 
 import os
 import threading

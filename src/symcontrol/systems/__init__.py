@@ -1,5 +1,5 @@
 """Systems shipped with symcontrol."""
 
-from . import vehicle
+from symcontrol.systems import vehicle
 
 __all__ = ["vehicle"]

@@ -20,7 +20,7 @@ of :func:`growth_matrix`; measurement error ``z = (0.0125, 0.0025 deg, 0.05)``.
 
 Target: the cells inside ``[63, 75] x [-3 deg, 0] x [0, 2.5]`` whose sink rate
 ``V sin(gamma)`` is at least -0.91 m/s. :data:`TARGET` decides the sink rate soundly
-(interval arithmetic over the cell, :class:`~symcontrol.regions.Inequality`);
+(interval arithmetic over the cell, :class:`~symcontrol.space.regions.Inequality`);
 :func:`scots_target_mask` is SCOTS's own reading (the sink rate at the cell's corner,
 grown by hand with eta/2 and z).
 """
@@ -31,10 +31,10 @@ import math
 
 import numpy as np
 
-from ..growth import GrowthBound
-from ..regions import Inequality, Intersection
-from ..sets import Box
-from ..system import ControlSystem
+from symcontrol.dynamics.growth import GrowthBound
+from symcontrol.space.regions import Inequality, Intersection
+from symcontrol.space.sets import Box
+from symcontrol.dynamics.system import ControlSystem
 
 __all__ = ["system", "growth_bound", "growth_matrix", "DOMAIN", "ETA", "INPUTS", "TAU", "MEASUREMENT_ERROR",
            "TARGET", "TARGET_BOX", "SINK_RATE", "scots_target_mask", "X0"]

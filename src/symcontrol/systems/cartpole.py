@@ -32,10 +32,10 @@ Grids: tau = 0.1 s; states on ``[-2.4, 2.4] x [-2, 2] x [-12 deg, 12 deg] x [-2,
 spaced over ``[-10, 10]`` N (137,957,040 (cell, input) pairs).
 
 Growth bound: :func:`growth_bound` is computed from ``f`` alone
-(:meth:`~symcontrol.growth.GrowthBound.automatic`): an interval Jacobian over an a-priori
+(:meth:`~symcontrol.dynamics.growth.GrowthBound.automatic`): an interval Jacobian over an a-priori
 enclosure of every trajectory over ``[0, tau]`` from the domain's bounding box (grown by the cell
 radius), per input, gives a Metzler ``L(u)`` and ``r = e^{L(u) tau} r0``, bounded from above in
-floating point (:mod:`symcontrol.jacobian`). The nominal successors are RK4 with 10 substeps with
+floating point (:mod:`symcontrol.dynamics.jacobian`). The nominal successors are RK4 with 10 substeps with
 the default step-doubling margin, an error estimate (not a proof), as for the aircraft.
 
 ``f`` does not read the cart position, so :func:`system` declares the system translation
@@ -49,9 +49,9 @@ import math
 
 import numpy as np
 
-from ..growth import GrowthBound
-from ..sets import Box
-from ..system import ControlSystem
+from symcontrol.dynamics.growth import GrowthBound
+from symcontrol.space.sets import Box
+from symcontrol.dynamics.system import ControlSystem
 
 __all__ = ["f", "system", "growth_bound", "CART_MASS", "POLE_MASS", "HALF_LENGTH", "GRAVITY", "FORCE_MAX",
            "DOMAIN", "ETA", "INPUTS", "TAU", "SAFE", "X0"]
@@ -102,5 +102,5 @@ def system() -> ControlSystem:
 
 def growth_bound() -> GrowthBound:
     """``r = e^{L(u) tau} r0`` with ``L(u)`` an interval bound of the Jacobian over the enclosure
-    of the trajectories from :data:`DOMAIN` (:meth:`~symcontrol.growth.GrowthBound.automatic`)."""
+    of the trajectories from :data:`DOMAIN` (:meth:`~symcontrol.dynamics.growth.GrowthBound.automatic`)."""
     return GrowthBound.automatic(system(), DOMAIN)

@@ -18,9 +18,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..growth import GrowthBound
-from ..sets import Box
-from ..system import ControlSystem
+from symcontrol.dynamics.growth import GrowthBound
+from symcontrol.space.sets import Box
+from symcontrol.dynamics.system import ControlSystem
 
 __all__ = ["L", "INPUT_SET", "f", "rhs", "growth_bound", "system"]
 

@@ -15,7 +15,7 @@ sampling period. The input is the mode number as a number, ``u = (p,)``, so
 
 Growth bound. The Jacobian of mode p is A_p, so the Metzler matrix L_p with the
 diagonal of A_p and the magnitudes of its off-diagonal entries bounds it, and
-``r(tau) = e^{L_p tau} r0`` (:meth:`~symcontrol.growth.GrowthBound.metzler`).
+``r(tau) = e^{L_p tau} r0`` (:meth:`~symcontrol.dynamics.growth.GrowthBound.metzler`).
 L_p has the eigenvalue -0.1 + sqrt(2) > 0 although A_p is stable: a componentwise
 bound cannot see the rotation that makes A_p contract, so over a long sampling
 period it grows a cell e^{1.31 tau}-fold along each axis.
@@ -25,9 +25,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..growth import GrowthBound
-from ..sets import Box
-from ..system import ControlSystem
+from symcontrol.dynamics.growth import GrowthBound
+from symcontrol.space.sets import Box
+from symcontrol.dynamics.system import ControlSystem
 
 __all__ = ["A", "MODES", "INPUT_SET", "f", "rhs", "metzler", "growth_bound", "system"]
 

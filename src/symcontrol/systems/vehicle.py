@@ -39,10 +39,10 @@ import math
 
 import numpy as np
 
-from ..bounds import DeltaFCBound
-from ..growth import GrowthBound
-from ..sets import Box, BoxUnion
-from ..system import ControlSystem, Vectorized
+from symcontrol.dynamics.bounds import DeltaFCBound
+from symcontrol.dynamics.growth import GrowthBound
+from symcontrol.space.sets import Box, BoxUnion
+from symcontrol.dynamics.system import ControlSystem, Vectorized
 
 __all__ = [
     "A",
@@ -144,7 +144,7 @@ def flow(x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
 
 
 def system() -> ControlSystem:
-    """The vehicle as a :class:`~symcontrol.system.ControlSystem` (closed-form flow, invariant in x and y)."""
+    """The vehicle as a :class:`~symcontrol.dynamics.system.ControlSystem` (closed-form flow, invariant in x and y)."""
     return ControlSystem(Vectorized(rhs), 3, 2, input_set=INPUT_SET, flow=flow, translation_invariant=(0, 1),
                          name="vehicle")
 

@@ -1,0 +1,262 @@
+"""Auditing a synthesized controller against the true dynamics: posts, and closed-loop runs.
+
+(The module is ``auditing`` so that ``symcontrol.audit`` stays the function.)
+
+:func:`audit` checks two things no symbolic model can check about itself:
+
+(a) **posts** -- for ``n_pairs`` sampled (state in a cell, enabled input) pairs, the
+    real successor, integrated accurately (the system's closed form, else
+    ``solve_ivp`` at ``rtol=1e-10``), must lie in the closed cells of the pair's
+    post box. The margin is the infinity-norm distance by which it lies outside
+    (0 when inside); any positive margin is an unsound post.
+(b) **closed loop** -- from ``n_runs`` initial states sampled in winning cells, the
+    concrete controller runs on the true dynamics. At sampling instants a run
+    violates the specification when it enters an obstacle or leaves the safe set,
+    leaves the winning set, fails to reach the target within ``max_steps`` (reach
+    specifications) or leaves the target after its controller entered a stay set
+    (reach-and-stay). A mission (:class:`~symcontrol.specs.missions.MissionResult`) runs its
+    controller with memory: a co-safe mission must be accepted within the value of its
+    initial product state, a Büchi mission must visit an accepting automaton state
+    at least every (largest value + 1) periods. Between instants, contacts with obstacles are counted
+    separately (:meth:`~symcontrol.control.simulation.Trajectory.contacts`; not part of
+    the guarantee).
+
+Each violation comes with a reproducer: the state, the input, what was expected, and a
+``snippet`` of Python that reproduces it (given ``system``, ``result`` and ``numpy as np``).
+``symcontrol verify FILE --system module:name`` runs this on a saved controller.
+
+Examples
+--------
+>>> import numpy as np
+>>> import symcontrol as sc
+>>> sys = sc.ControlSystem(lambda x, u: (u[0],), 1, 1, flow=lambda x, u, t: x + u * t)
+>>> same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
+>>> model = sc.SymbolicModel.growth_bound(sys, same, sc.Box([0], [6]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.5)
+>>> report = audit(sc.synthesize(model, sc.Reach(sc.Box([3.5], [5.5]))), sys, n_pairs=200, n_runs=20)
+>>> report.post_violations, report.run_violations
+(0, 0)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from symcontrol.core.checks import integer
+from symcontrol.core.errors import ArgumentTypeError, ControllerDomainError
+from symcontrol.dynamics.system import ClosedForm, ControlSystem, SolveIVP
+
+__all__ = ["AuditReport", "audit"]
+
+
+@dataclass(frozen=True)
+class AuditReport:
+    """Counts, worst margins and reproducers of :func:`audit` (see the module docstring)."""
+
+    n_pairs: int
+    post_violations: int
+    worst_post_margin: float
+    n_runs: int
+    run_violations: int
+    runs_with_contacts_between_instants: int
+    worst_contact_depth: float
+    integrator: str
+    reproducers: tuple = field(default=())
+
+    def summary(self) -> dict:
+        return {"n_pairs": self.n_pairs, "post_violations": self.post_violations,
+                "worst_post_margin": self.worst_post_margin, "n_runs": self.n_runs,
+                "run_violations": self.run_violations,
+                "runs_with_contacts_between_instants": self.runs_with_contacts_between_instants,
+                "worst_contact_depth": self.worst_contact_depth, "integrator": self.integrator,
+                "reproducers": list(self.reproducers[:5])}
+
+
+def audit(result, system: ControlSystem, *, n_pairs: int = 10_000, n_runs: int = 100, max_steps: int = 2000,
+          seed: int = 0) -> AuditReport:
+    """Check ``result``'s model and controller against ``system``'s true dynamics (module docstring)."""
+    from symcontrol.specs.missions import MissionResult
+    from symcontrol.synthesis.solve import SynthesisResult
+
+    if not isinstance(result, (SynthesisResult, MissionResult)):
+        raise ArgumentTypeError(f"audit needs a SynthesisResult or a MissionResult, got {type(result).__name__}")
+    if not isinstance(system, ControlSystem):
+        raise ArgumentTypeError(f"audit needs the ControlSystem the model was built from, got {type(system).__name__}")
+    n_pairs = integer(n_pairs, "n_pairs", minimum=0)
+    n_runs = integer(n_runs, "n_runs", minimum=0)
+    max_steps = integer(max_steps, "max_steps", minimum=1)
+    model = result.model
+    if model.tau is None:
+        raise ArgumentTypeError("audit needs a model built by a construction (it records tau)")
+    integ = ClosedForm() if system.closed_form is not None else SolveIVP(rtol=1e-10, atol=1e-12)
+    rng = np.random.default_rng(seed)
+    reproducers: list[dict] = []
+    post_bad, worst = _audit_posts(model, system, integ, n_pairs, rng, reproducers)
+    runs = _audit_mission_runs if isinstance(result, MissionResult) else _audit_runs
+    run_bad, with_contacts, deepest = runs(result, system, n_runs, max_steps, rng, reproducers)
+    return AuditReport(n_pairs, post_bad, worst, n_runs, run_bad, with_contacts, deepest, repr(integ),
+                       tuple(reproducers))
+
+
+def _sample_in_cells(grid, cells: np.ndarray, rng) -> np.ndarray:
+    """Uniform points in the closed lattice cells of ``cells``."""
+    lattice = grid.first_index + grid.multi_index(cells)
+    return (lattice + rng.uniform(-0.5, 0.5, size=lattice.shape)) * grid.eta
+
+
+def _sample_enabled_pairs(model, count: int, rng) -> tuple[np.ndarray, np.ndarray]:
+    """``count`` enabled (cell, input) pairs drawn uniformly, by rejection: never a list of all the
+    pairs (the aircraft has 10^8)."""
+    share = model.n_enabled_pairs / (model.grid.n_cells * model.n_inputs)
+    cells, inputs = [], []
+    found = 0
+    while found < count:
+        draw = int(min(1 << 22, max(64, 1.2 * (count - found) / share)))
+        c = rng.integers(0, model.grid.n_cells, size=draw)
+        j = rng.integers(0, model.n_inputs, size=draw)
+        keep = model.post[c, j, 0, 0] <= model.post[c, j, 1, 0]
+        cells.append(c[keep])
+        inputs.append(j[keep])
+        found += int(keep.sum())
+    return np.concatenate(cells)[:count], np.concatenate(inputs)[:count]
+
+
+def _audit_posts(model, system, integ, n_pairs, rng, reproducers) -> tuple[int, float]:
+    if n_pairs == 0 or model.n_enabled_pairs == 0:
+        return 0, 0.0
+    cells, inputs = _sample_enabled_pairs(model, n_pairs, rng)
+    grid = model.grid
+    x = _sample_in_cells(grid, cells, rng)
+    successors = np.asarray(integ.flow(system, x, model.inputs[inputs], float(model.tau)), dtype=float)
+    lattice = grid.first_index + grid.multi_index(cells)
+    box = model.post[cells, inputs].astype(np.int64)
+    low = (lattice + box[:, 0, :] - 0.5) * grid.eta
+    high = (lattice + box[:, 1, :] + 0.5) * grid.eta
+    successors = grid.nearest_turn(successors, (low + high) / 2)   # an angle: whole turns from the box
+    margin = np.maximum(low - successors, successors - high).max(axis=1)
+    margin = np.where(np.isfinite(margin), np.maximum(margin, 0.0), np.inf)
+    bad = np.flatnonzero(margin > 0)
+    for p in bad[:5]:
+        state, u = x[p].tolist(), model.inputs[inputs[p]].tolist()
+        snippet = (f"# the real successor of x = {state} under u = {u} lies {float(margin[p]):.3g} outside the post "
+                   f"box [{low[p].tolist()}, {high[p].tolist()}] of cell {int(cells[p])}, input {int(inputs[p])}\n"
+                   f"successor = sc.{integ!r}.flow(system, np.array([{state}]), np.array([{u}]), {float(model.tau)!r})[0]")
+        reproducers.append({"kind": "post", "state": state, "input": u,
+                            "successor": successors[p].tolist(), "box_low": low[p].tolist(),
+                            "box_high": high[p].tolist(), "margin": float(margin[p]),
+                            "violation": f"a real successor {float(margin[p]):.3g} outside its post box",
+                            "snippet": snippet})
+    return int(bad.size), float(margin.max())
+
+
+def _audit_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[int, int, float]:
+    from symcontrol.control.simulation import simulate
+
+    winning = np.flatnonzero(result.winning & result.model.active)
+    if n_runs == 0 or winning.size == 0:
+        return 0, 0, 0.0
+    grid = result.model.grid
+    starts = _sample_in_cells(grid, winning[rng.integers(0, winning.size, size=n_runs)], rng)
+    spec = result.spec
+    obstacles, safe, target = spec.obstacles, spec.safe, spec.target_set
+    tally = _RunTally(obstacles, max_steps, reproducers)
+    for x0 in starts:
+        controller = result.concrete_controller()
+        steps_after = 20 if spec.kind == "reach-and-stay" else None
+        try:
+            traj = simulate(system, controller, x0, max_steps=max_steps, target=target, steps_after_arrival=steps_after)
+        except ControllerDomainError:
+            traj = None
+        reason = _violation(result, traj, obstacles, safe, target)
+        tally.add(x0, traj, reason)
+    return tally.counts()
+
+
+def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[int, int, float]:
+    from symcontrol.specs.automata import Acceptance
+    from symcontrol.control.simulation import simulate
+
+    model, automaton = result.model, result.automaton
+    cells = np.flatnonzero(result.winning.any(axis=0) & model.active)
+    if n_runs == 0 or cells.size == 0:
+        return 0, 0, 0.0
+    # initial states whose product state (read at x) wins: sampled in cells where some does
+    starts = []
+    for _ in range(50):
+        for x in _sample_in_cells(model.grid, cells[rng.integers(0, cells.size, size=n_runs)], rng):
+            if len(starts) < n_runs and result.is_winning(x):
+                starts.append(x)
+        if len(starts) == n_runs:
+            break
+    spec = result.spec
+    obstacles, safe = spec.obstacles, spec.safe
+    finite = automaton.acceptance == Acceptance.FINITE
+    bound = int(result.value[result.winning].max()) + 1
+    tally = _RunTally(obstacles, max_steps, reproducers)
+    for x0 in starts:
+        promised = result.value_at(x0)
+        try:
+            # a Büchi run: its first accepting visit within its value, then a whole round at most
+            horizon = max_steps if finite else min(max_steps, promised + bound + 1)
+            traj = simulate(system, result.concrete_controller(), x0, max_steps=horizon)
+        except ControllerDomainError:
+            traj = None
+        reason = _violation(result, traj, obstacles, safe, None)
+        if reason is None:
+            accepting = np.flatnonzero(automaton.accepting_mask[traj.automaton_states[traj.automaton_states >= 0]])
+            if finite and (traj.status != "target-reached" or traj.n_steps > promised):
+                reason = (f"the mission was not accepted within its value {promised} (status {traj.status!r} after "
+                          f"{traj.n_steps} steps)")
+            elif not finite:
+                visits = np.concatenate([[-1], accepting, [traj.n_steps]])
+                gap = int(np.diff(visits).max())
+                if gap > bound:
+                    reason = f"{gap} periods without an accepting automaton state (at most {bound} promised)"
+        tally.add(x0, traj, reason)
+    return tally.counts()
+
+
+class _RunTally:
+    """Violating runs (with their reproducers) and contacts between instants, counted run by run."""
+
+    def __init__(self, obstacles, max_steps: int, reproducers: list) -> None:
+        self.obstacles, self.max_steps, self.reproducers = obstacles, max_steps, reproducers
+        self.bad_runs, self.with_contacts, self.deepest = 0, 0, 0.0
+
+    def add(self, x0: np.ndarray, traj, reason: str | None) -> None:
+        if reason is not None:
+            self.bad_runs += 1
+            if len(self.reproducers) < 10:
+                snippet = (f"# {reason}\ntrajectory = sc.simulate(system, result.concrete_controller(), "
+                           f"{x0.tolist()}, max_steps={self.max_steps})")
+                self.reproducers.append({"kind": "run", "x0": x0.tolist(), "violation": reason, "snippet": snippet})
+        if traj is not None and self.obstacles is not None and traj.n_steps:
+            contacts = traj.contacts(self.obstacles)
+            if contacts:
+                self.with_contacts += 1
+                self.deepest = max(self.deepest, max(c.depth for c in contacts))
+
+    def counts(self) -> tuple[int, int, float]:
+        return self.bad_runs, self.with_contacts, self.deepest
+
+
+def _violation(result, traj, obstacles, safe, target) -> str | None:
+    if traj is None:
+        return "the controller had no winning cell for a sampled winning state"
+    if traj.status in ("left-winning-set", "initial-state-losing"):
+        return f"the run ended with status {traj.status!r} at step {traj.n_steps}"
+    if obstacles is not None and traj.inside(obstacles).any():
+        return f"an obstacle at sampling instant {int(np.flatnonzero(traj.inside(obstacles))[0])}"
+    if safe is not None and not traj.inside(safe).all():
+        return f"outside the safe set at sampling instant {int(np.flatnonzero(~traj.inside(safe))[0])}"
+    kind = result.spec.kind
+    if kind in ("reach", "reach-avoid") and traj.status != "target-reached":
+        return f"the target was not reached in {traj.n_steps} steps (status {traj.status!r})"
+    if kind == "reach-and-stay":
+        if traj.arrival_index is None:
+            return f"the target was not reached in {traj.n_steps} steps"
+        stays = np.flatnonzero(result.stay[traj.abstract_states[traj.abstract_states >= 0]])
+        if stays.size and not traj.inside(target)[stays[0]:].all():
+            return "left the target after entering a set kept in it"
+    return None

@@ -1,0 +1,691 @@
+"""Control systems (Definition 2.1) and their sampled-data systems S_tau (Section 4).
+
+A :class:`ControlSystem` is ``Sigma = (R^n, U, U, f)`` with ``x' = f(x, u)``.
+Its right-hand side comes in one of two typed forms:
+
+* a plain function ``f(x, u)`` for **one** state and **one** input (the default):
+  ``x`` and ``u`` are indexable, ``f`` returns ``n`` numbers, and it may use
+  ``math`` or ``numpy`` functions and ``if`` on the input (mode switches).
+  symcontrol compiles it with numba: the abstraction integrates it with no
+  Python call per (cell, input) pair, and terms that depend only on the input
+  are computed once per input (:mod:`symcontrol.lang.tracing`);
+* :class:`Vectorized` ``(rhs)``: numpy code over arrays, ``x`` of shape
+  ``(P, n)`` and ``u`` of shape ``(P, m)`` returning ``(P, n)``.
+
+Either way :attr:`ControlSystem.rhs` is the vectorized form (compiled for a
+pointwise ``f``), which simulation and the reference integrators use.
+
+:meth:`ControlSystem.sampled` gives the sampled-data system ``S_tau`` whose
+transitions are ``x -> xi_{x,u}(tau)`` for inputs held constant over ``tau``.
+How ``xi`` is computed is chosen by an integrator object:
+
+* :class:`RK4` -- fixed-step classical Runge-Kutta with ``substeps`` steps, in
+  exactly the arithmetic order of SCOTS v0.2's ``runge_kutta_fixed4``. An
+  approximation with error ``O(h^4)``; nothing is guaranteed about its error
+  unless a margin is added (see :mod:`symcontrol.dynamics.growth`).
+* :class:`ClosedForm` -- the user's exact flow ``phi(x, u, t)``; exact up to
+  floating-point rounding.
+* :class:`SolveIVP` -- scipy's adaptive ``solve_ivp`` for accurate reference
+  runs; its error is controlled by ``rtol``/``atol`` but not bounded rigorously.
+* :class:`CompiledFlow` -- the user's own ``post(x, u, tau)`` for one state, SCOTS's
+  ``system_post``; compiled into the abstraction kernel and taken as exact.
+
+Translation invariance: if ``f`` does not depend on some coordinates
+(``translation_invariant=(0, 1)`` for a vehicle's position), then
+``xi_{x+v,u}(t) = xi_{x,u}(t) + v`` for every ``v`` along those coordinates.
+The symbolic model then integrates once per distinct value of the other
+coordinates and replays the increments, bit for bit the same arithmetic as a
+full integration. The declaration is checked on random samples.
+
+Examples
+--------
+>>> import numpy as np
+>>> from symcontrol import ControlSystem, RK4, Box
+>>> def f(x, u):
+...     return (u[0],)
+>>> sys = ControlSystem(f, 1, 1, input_set=Box([-1], [1]))
+>>> S = sys.sampled(0.5, integrator=RK4(4))
+>>> S.post(np.array([[1.0]]), np.array([[0.5]])).tolist()
+[[1.25]]
+"""
+
+from __future__ import annotations
+
+import logging
+import types
+from dataclasses import dataclass
+from typing import Callable, Protocol, Sequence
+
+import numpy as np
+
+from symcontrol.core.errors import ArgumentTypeError, BoundError, DynamicsError, InvalidSetError
+from symcontrol.space.sets import SetLike, as_union, sample_points
+
+__all__ = [
+    "ControlSystem",
+    "Vectorized",
+    "CompiledFlow",
+    "SampledSystem",
+    "Integrator",
+    "RK4",
+    "ClosedForm",
+    "SolveIVP",
+]
+
+log = logging.getLogger(__name__)
+
+RightHandSide = Callable[[np.ndarray, np.ndarray], np.ndarray]
+FlowFunction = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
+
+#: Largest state or input dimension accepted: far beyond any symbolic model, small enough to probe.
+MAX_DIMENSION = 2**16
+#: Times at which a closed-form flow is compared with an integration of ``f`` at construction.
+FLOW_CHECK_TIMES = (0.1, 1.0)
+#: Random (state, input) pairs of that comparison (one or two more when that is a dimension).
+FLOW_CHECK_PAIRS = 8
+#: RK4 substeps of the coarse reference integration (the fine one takes twice as many).
+FLOW_CHECK_SUBSTEPS = 16
+#: Relative tolerance of that comparison, on top of the reference's own error estimate.
+FLOW_CHECK_RTOL = 1e-6
+
+_VECTORIZED_HINT = "Vectorized needs numpy code over arrays; pass f directly for a pointwise function"
+
+
+@dataclass(frozen=True)
+class Vectorized:
+    """Marks a right-hand side written in numpy over arrays: ``rhs(x (P, n), u (P, m)) -> (P, n)``."""
+
+    rhs: RightHandSide
+
+    def __post_init__(self) -> None:
+        if not callable(self.rhs):
+            raise ArgumentTypeError(f"Vectorized needs a function rhs(x, u), got {type(self.rhs).__name__}")
+
+
+class _CompiledBatch:
+    """The vectorized view of a pointwise function, compiled on first use (and cached on disk)."""
+
+    def __init__(self, func: Callable, state_dim: int, input_dim: int = 1) -> None:
+        self.func = func
+        self.state_dim = state_dim
+        self._input_dim = input_dim
+        self._kernel = None
+
+    def __call__(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        x = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
+        u = np.ascontiguousarray(np.atleast_2d(u), dtype=float)
+        if x.shape[0] != u.shape[0]:
+            if min(x.shape[0], u.shape[0]) != 1:
+                raise InvalidSetError(f"x and u must have as many rows (or one), got {x.shape[0]} and {u.shape[0]}")
+            rows = max(x.shape[0], u.shape[0])
+            x = np.ascontiguousarray(np.broadcast_to(x, (rows, x.shape[1])))
+            u = np.ascontiguousarray(np.broadcast_to(u, (rows, u.shape[1])))
+        out = np.empty((x.shape[0], self.state_dim))
+        self._compiled()(x, u, out)
+        return out
+
+    def _compiled(self) -> Callable:
+        if self._kernel is None:
+            from numba import njit
+            from numba.core.errors import NumbaError
+
+            from symcontrol.kernels.generated import load_module
+            from symcontrol.kernels.templates import BATCH_SOURCE, HEADER
+
+            module = load_module(HEADER + BATCH_SOURCE, {"f": njit(self.func)})
+            probe = np.zeros((1, self.state_dim))
+            try:
+                module.rhs_batch(probe, np.zeros((1, max(1, self._input_dim))), np.empty((1, self.state_dim)))
+                self._kernel = module.rhs_batch
+            except NumbaError as exc:
+                # f calls plain Python numba cannot compile: evaluate it in Python (slow, but right).
+                log.warning("f cannot be compiled by numba as written (%s); it is evaluated in Python",
+                            str(exc).splitlines()[0])
+                self._kernel = self._python_batch
+        return self._kernel
+
+    def _python_batch(self, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
+        for p in range(x.shape[0]):
+            out[p] = np.asarray(self.func(x[p], u[p]), dtype=float).reshape(-1)
+
+
+class ControlSystem:
+    """A control system ``x' = f(x, u)`` (Definition 2.1).
+
+    Parameters
+    ----------
+    rhs
+        The right-hand side: a plain function ``f(x, u)`` for one state and one
+        input returning ``n`` numbers (compiled by numba), or :class:`Vectorized`
+        numpy code over arrays.
+    state_dim, input_dim
+        ``n`` and ``m``.
+    input_set
+        The input set ``U`` (a box or union of boxes), used for ``mu_hat`` and for
+        sampling inputs; optional for systems used only with explicit input grids.
+    flow
+        Optional closed-form flow ``phi(x, u, t) = xi_{x,u}(t)`` for inputs constant
+        on ``[0, t]``: numpy code over arrays, ``x`` of shape ``(P, n)``, ``u`` of shape
+        ``(P, m)`` and ``t`` a float, returning ``(P, n)``. It is taken as exact, so it
+        is checked against an accurate integration of ``f`` at a few sampled states,
+        inputs and times (:data:`FLOW_CHECK_TIMES`), against RK4 of ``f`` refined until it
+        converges; a disagreement is a :class:`~symcontrol.core.errors.DynamicsError`.
+    check_flow
+        ``False`` skips the comparison of ``flow`` with ``f`` (for a flow that holds only on
+        part of the state space away from the origin, where the check samples). The flow is
+        then trusted as it is.
+    translation_invariant
+        Coordinates ``f`` does not depend on (checked on random samples).
+    detect_invariance
+        ``True`` (default): when no coordinates are declared, the builder finds those a
+        pointwise ``f`` never reads (on its traces) and integrates once per value of the
+        others when that saves at least 64 times the work (the aircraft's altitude: 335
+        times fewer integrations). ``False`` integrates every cell (the compiled kernel's
+        own arithmetic, bit for bit).
+    name
+        Used in messages and figures.
+    """
+
+    def __init__(
+        self,
+        rhs: RightHandSide,
+        state_dim: int,
+        input_dim: int,
+        *,
+        input_set: SetLike | None = None,
+        flow: FlowFunction | None = None,
+        translation_invariant: Sequence[int] = (),
+        name: str = "system",
+        check_flow: bool = True,
+        detect_invariance: bool = True,
+    ) -> None:
+        for label, value in (("state_dim", state_dim), ("input_dim", input_dim)):
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+                raise InvalidSetError(f"{label} must be an integer >= 1, got {value!r}")
+            if value > MAX_DIMENSION:
+                raise InvalidSetError(f"{label} must be at most {MAX_DIMENSION} (a grid has at least 2^n cells, and "
+                                      f"the construction's probes hold a few states), got {value}")
+        if isinstance(rhs, Vectorized):
+            self.pointwise = None
+            self.rhs = rhs.rhs
+        elif isinstance(getattr(rhs, "py_func", rhs), types.FunctionType):
+            #: The user's function for one state and one input (``None`` for a vectorized system).
+            self.pointwise = getattr(rhs, "py_func", rhs)
+            self.rhs = _CompiledBatch(self.pointwise, int(state_dim), int(input_dim))
+        else:
+            raise ArgumentTypeError(
+                f"rhs must be a function f(x, u) (a def or lambda, compiled by numba) or Vectorized(rhs), got "
+                f"{type(rhs).__name__}; wrap other callables (functools.partial, objects) in a def"
+            )
+        self.state_dim = int(state_dim)
+        self.input_dim = int(input_dim)
+        self.input_set = None if input_set is None else as_union(input_set)
+        self.closed_form = flow
+        self.name = name
+        inv = _invariant_dimensions(translation_invariant, self.state_dim)
+        self.translation_invariant = inv
+        self.detect_invariance = bool(detect_invariance)
+        #: True on the copy the builder makes when it detected the invariance itself.
+        self.invariance_detected = False
+        rng = np.random.default_rng(0)
+        x, u = self._probe_pairs(3, rng)
+        self._check_output_shape(x, u)
+        if flow is not None:
+            self._check_flow(*self._probe_pairs(FLOW_CHECK_PAIRS, rng), solves_f=bool(check_flow))
+        if inv:
+            self._check_invariance()
+
+    def __call__(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        return self.rhs(x, u)
+
+    def sampled(self, tau: float, *, integrator: "Integrator | None" = None) -> "SampledSystem":
+        """The sampled-data system ``S_tau`` (Section 4).
+
+        The default integrator is :class:`ClosedForm` when a flow was given, else
+        :class:`RK4` with 10 substeps.
+        """
+        if integrator is None:
+            integrator = ClosedForm() if self.closed_form is not None else RK4(10)
+        return SampledSystem(self, tau, integrator)
+
+    def sample_inputs(self, count: int, rng: np.random.Generator) -> np.ndarray:
+        """Uniform samples from ``U`` (from its boxes, in proportion to their volume)."""
+        if self.input_set is None:
+            raise InvalidSetError(f"system {self.name!r} has no input_set to sample from")
+        return sample_points(self.input_set, count, rng, self.input_dim)[0]
+
+    def _probe_pairs(self, at_least: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+        """Random states and inputs, as many as no dimension (``at_least`` or one or two more), so that
+        a transposed ``(n, P)`` result cannot pass for ``(P, n)``; few, so that probing costs O(n)."""
+        rows = next(p for p in range(at_least, at_least + 3) if p not in (self.state_dim, self.input_dim))
+        return rng.normal(size=(rows, self.state_dim)), self._probe_inputs(rows, rng)
+
+    def _probe_inputs(self, count: int, rng: np.random.Generator) -> np.ndarray:
+        if self.input_set is not None:
+            return self.sample_inputs(count, rng)
+        return rng.normal(size=(count, self.input_dim))
+
+    def _check_output_shape(self, x: np.ndarray, u: np.ndarray) -> None:
+        rows = x.shape[0]
+        n, m = self.state_dim, self.input_dim
+        if self.pointwise is not None:
+            # Called as plain Python: nothing is compiled until the system is used.
+            try:
+                out = np.asarray([np.asarray(self.pointwise(x[p], u[p]), dtype=float).reshape(-1)
+                                  for p in range(rows)])
+            except (ValueError, ZeroDivisionError, OverflowError):
+                # e.g. sqrt(x[0]) at a random negative probe: f may be defined only on its domain.
+                return
+            except (TypeError, IndexError) as exc:
+                raise InvalidSetError(
+                    f"f of {self.name!r} must map one state (length {n}) and one input "
+                    f"(length {m}) to {n} numbers; calling it failed: {exc}"
+                ) from exc
+            except Exception as exc:
+                raise DynamicsError(f"f of {self.name!r} failed on a state of length {n} and an input of length "
+                                    f"{m}: {type(exc).__name__}: {exc}") from exc
+            if out.shape != (rows, n):
+                raise InvalidSetError(
+                    f"f of {self.name!r} must return state_dim = {n} numbers for one state and one input, "
+                    f"returned {out.shape[1]}"
+                )
+            return
+        expected = f"must map x of shape (P, {n}) and u of shape (P, {m}) to shape (P, {n})"
+        try:
+            with np.errstate(all="ignore"):
+                out = np.asarray(self.rhs(x, u), dtype=float)
+        except TypeError as exc:
+            # math.sin(x[0]) and the like: code written for one state, handed arrays.
+            raise ArgumentTypeError(
+                f"rhs of {self.name!r} {expected}; calling it with P={rows} failed: {exc}. {_VECTORIZED_HINT}"
+            ) from exc
+        except (ValueError, IndexError) as exc:
+            raise InvalidSetError(f"rhs of {self.name!r} {expected}; calling it with P={rows} failed: {exc}") from exc
+        except Exception as exc:
+            raise DynamicsError(f"rhs of {self.name!r} failed on x of shape {x.shape} and u of shape {u.shape}: "
+                                f"{type(exc).__name__}: {exc}") from exc
+        if out.shape == (rows, n):
+            return
+        if out.shape == (n, rows):
+            why = f"shape {out.shape}, the transpose (one row per pair is needed)"
+        elif out.ndim < 2:
+            why = f"shape {out.shape}. {_VECTORIZED_HINT}"
+        else:
+            why = f"shape {out.shape}"
+        raise InvalidSetError(f"rhs of {self.name!r} {expected}; for P={rows} it returned {why}")
+
+    def _check_flow(self, x: np.ndarray, u: np.ndarray, *, solves_f: bool = True) -> None:
+        """The flow's shape, then the flow against an integration of ``f`` (it is trusted as exact)."""
+        flow = self.closed_form
+        if not callable(flow):
+            raise ArgumentTypeError(f"flow must be a function phi(x, u, t), got {type(flow).__name__}")
+        rows, n, m = x.shape[0], self.state_dim, self.input_dim
+        expected = (f"must map x of shape (P, {n}), u of shape (P, {m}) and a time t (a float) to shape "
+                    f"(P, {n})")
+        try:
+            with np.errstate(all="ignore"):
+                out = np.asarray(flow(x, u, FLOW_CHECK_TIMES[0]), dtype=float)
+        except TypeError as exc:
+            raise ArgumentTypeError(
+                f"the flow of {self.name!r} {expected}; calling it with P={rows} failed: {exc}. flow= needs "
+                "numpy code over arrays; for a post(x, u, tau) written for one state use integrator=CompiledFlow(post)"
+            ) from exc
+        except (ValueError, IndexError) as exc:
+            raise InvalidSetError(f"the flow of {self.name!r} {expected}; calling it with P={rows} failed: {exc}") \
+                from exc
+        except Exception as exc:
+            raise DynamicsError(f"the flow of {self.name!r} failed on x of shape {x.shape}, u of shape {u.shape} "
+                                f"and t = {FLOW_CHECK_TIMES[0]}: {type(exc).__name__}: {exc}") from exc
+        if out.shape != (rows, n):
+            raise InvalidSetError(f"the flow of {self.name!r} {expected}; for P={rows} it returned shape {out.shape}")
+        if solves_f:
+            self._check_flow_solves_f(x, u)
+
+    def _check_flow_solves_f(self, x: np.ndarray, u: np.ndarray) -> None:
+        """Compare ``flow(x, u, t)`` with RK4 of ``f`` at ``k`` and ``2 k`` substeps.
+
+        The tolerance is :data:`FLOW_CHECK_RTOL` relative plus ten times the difference of the two
+        integrations (an estimate of the reference's own error, about 15 times that error for RK4),
+        so a stiff or escaping sample widens its own tolerance instead of failing a right flow.
+        Samples where either side is not finite are skipped (a flow may hold only on a domain).
+        """
+        rhs = self._python_rhs if self.pointwise is not None else self.rhs
+        for t in FLOW_CHECK_TIMES:
+            with np.errstate(all="ignore"):
+                phi = np.asarray(self.closed_form(x, u, t), dtype=float)
+                fine, coarse = self._converged_reference(rhs, x, u, t)
+                gap = np.abs(phi - fine)
+                reference_error = np.abs(fine - coarse)
+                tolerance = FLOW_CHECK_RTOL * (1.0 + np.maximum(np.abs(x), np.abs(fine))) + 10.0 * reference_error
+                # Only where the reference converged (a stiff or fast sample proves nothing), and where both
+                # sides are finite (the flow may hold only on a domain; the builder checks successors).
+                trusted = reference_error <= FLOW_CHECK_RTOL * 1e-2 * (1.0 + np.abs(fine))
+                wrong = (gap > tolerance) & np.isfinite(phi) & trusted
+            if wrong.any():
+                p, d = (int(k) for k in np.argwhere(wrong)[0])
+                raise DynamicsError(
+                    f"the flow of {self.name!r} does not solve x' = f(x, u): at the state x = {_listed(x[p])} with "
+                    f"the input u = {_listed(u[p])} and t = {t}, flow(x, u, t) = {_listed(phi[p])} but integrating f "
+                    f"gives {_listed(fine[p])} (coordinate {d} differs by {gap[p, d]:.3g}, tolerance "
+                    f"{tolerance[p, d]:.3g}); a closed-form flow is taken as exact, so it must be xi_{{x,u}}(t) for "
+                    "the input held constant (if it holds only on part of the state space, which the check "
+                    "samples around the origin, pass check_flow=False and keep the domain inside that part)"
+                )
+
+    @staticmethod
+    def _converged_reference(rhs, x, u, t):
+        """RK4 of ``f`` with ``k`` and ``2 k`` substeps, doubling ``k`` (up to 2^12) until they agree."""
+        substeps = FLOW_CHECK_SUBSTEPS
+        coarse = _rk4(rhs, x, u, t, substeps)[0]
+        while True:
+            fine = _rk4(rhs, x, u, t, 2 * substeps)[0]
+            converged = np.abs(fine - coarse) <= FLOW_CHECK_RTOL * 1e-2 * (1.0 + np.abs(fine))
+            if converged.all() or 2 * substeps >= 4096:
+                return fine, coarse
+            substeps, coarse = 2 * substeps, fine
+
+    def _python_rhs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The pointwise ``f`` over rows in plain Python (NaN where it raises), for small checks."""
+        out = np.empty_like(x)
+        for p in range(x.shape[0]):
+            try:
+                out[p] = np.asarray(self.pointwise(x[p], u[p]), dtype=float).reshape(-1)
+            except (ValueError, ZeroDivisionError, OverflowError):
+                out[p] = np.nan
+        return out
+
+    def _check_invariance(self) -> None:
+        rng = np.random.default_rng(12345)
+        x = rng.normal(scale=5.0, size=(64, self.state_dim))
+        u = self._probe_inputs(64, rng)
+        base = np.asarray(self.rhs(x, u))  # compiles a pointwise f: the hint is only for the numpy path
+        for d in self.translation_invariant:
+            shifted = x.copy()
+            shifted[:, d] += rng.normal(scale=7.0, size=64)
+            moved = np.asarray(self.rhs(shifted, u))
+            # NaN where f is undefined is the same value wherever it is undefined.
+            differ = (base != moved) & ~(np.isnan(base) & np.isnan(moved))
+            if differ.any():
+                i = int(np.flatnonzero(np.any(differ, axis=1))[0])
+                raise BoundError(
+                    f"{self.name!r} was declared translation invariant in dimension {d}, but "
+                    f"f({x[i].tolist()}, u) = {base[i].tolist()} while f at x[{d}]={shifted[i, d]} "
+                    f"gives {moved[i].tolist()}"
+                )
+
+    def __repr__(self) -> str:
+        return f"ControlSystem({self.name!r}, n={self.state_dim}, m={self.input_dim})"
+
+
+class Integrator(Protocol):
+    """How ``xi_{x,u}(t)`` is computed for inputs constant on ``[0, t]``."""
+
+    #: ``True`` when the result is exact up to floating-point rounding.
+    exact: bool
+
+    def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray: ...
+
+    def increments(
+        self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float, dims: Sequence[int]
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Final states and the increments of the translation-invariant ``dims``.
+
+        Returns ``(final, inc)`` with ``inc`` of shape ``(P, K, len(dims))`` such that
+        starting from ``x[:, dims]`` and adding ``inc[:, 0], ..., inc[:, K-1]`` in order
+        reproduces the integrator's arithmetic for any translate of ``x``.
+        """
+        ...
+
+
+@dataclass(frozen=True)
+class RK4:
+    """Fixed-step classical Runge-Kutta, SCOTS v0.2's ``runge_kutta_fixed4``.
+
+    Not exact: the error is ``O((tau/substeps)^4)``. Use a margin
+    (:class:`symcontrol.dynamics.growth.StepDoublingMargin`) for a growth-bound
+    abstraction that must contain the true successors.
+    """
+
+    substeps: int = 10
+    exact = False
+
+    def __post_init__(self) -> None:
+        if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)) or self.substeps < 1:
+            raise InvalidSetError(f"RK4 needs an integer number of substeps >= 1, got {self.substeps!r}")
+
+    def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
+        return self._run(system, x, u, t, None)[0]
+
+    def increments(self, system, x, u, t, dims):
+        return self._run(system, x, u, t, list(dims))
+
+    def _run(self, system, x, u, t, dims):
+        return _rk4(system.rhs, x, u, t, self.substeps, dims)
+
+
+def _invariant_dimensions(value, state_dim: int) -> tuple[int, ...]:
+    """``translation_invariant`` as sorted dimensions, or :class:`InvalidSetError`."""
+    problem = InvalidSetError(
+        f"translation_invariant must list distinct dimensions in 0..{state_dim - 1} (integers), got {value!r}"
+    )
+    try:
+        dims = list(value)
+    except TypeError:
+        raise problem from None
+    if not all(isinstance(d, (int, np.integer)) and not isinstance(d, (bool, np.bool_)) for d in dims):
+        raise problem
+    inv = tuple(sorted(int(d) for d in dims))
+    if any(d < 0 or d >= state_dim for d in inv) or len(set(inv)) != len(inv):
+        raise problem
+    return inv
+
+
+def _listed(values: np.ndarray, most: int = 12) -> str:
+    """A vector for a message: in full, or its first ``most`` values when it is longer."""
+    values = np.asarray(values).tolist()
+    if len(values) <= most:
+        return str(values)
+    return str(values[:most])[:-1] + f", ... ({len(values)} values)]"
+
+
+def _rk4(f: RightHandSide, x: np.ndarray, u: np.ndarray, t: float, substeps: int,
+         dims: list[int] | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """``substeps`` classical RK4 steps of ``x' = f(x, u)`` over ``[0, t]``, and the increments of ``dims``."""
+    x = np.array(x, dtype=float, copy=True)
+    u = np.asarray(u, dtype=float)
+    h = float(t) / substeps
+    inc = None if dims is None else np.empty((x.shape[0], substeps, len(dims)))
+    # Same operation order as SCOTS's runge_kutta_fixed4, so results agree bitwise.
+    for s in range(substeps):
+        k0 = f(x, u)
+        k1 = f(x + h / 2 * k0, u)
+        k2 = f(x + h / 2 * k1, u)
+        k3 = f(x + h * k2, u)
+        step = (h / 6) * (k0 + 2 * k1 + 2 * k2 + k3)
+        if inc is not None:
+            inc[:, s, :] = step[:, dims]
+        x = x + step
+    return x, inc
+
+
+@dataclass(frozen=True)
+class ClosedForm:
+    """The system's closed-form flow ``phi(x, u, t)``: exact up to rounding."""
+
+    exact = True
+
+    def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
+        if system.closed_form is None:
+            raise BoundError(f"{system.name!r} has no closed-form flow; pass flow=... to ControlSystem")
+        x = np.asarray(x, dtype=float)
+        out = np.asarray(system.closed_form(x, np.asarray(u, dtype=float), float(t)))
+        if out.shape != x.shape:
+            raise InvalidSetError(
+                f"the flow of {system.name!r} must map x of shape (P, {system.state_dim}) to shape "
+                f"(P, {system.state_dim}); for x of shape {x.shape} it returned shape {out.shape}"
+            )
+        return out
+
+    def increments(self, system, x, u, t, dims):
+        # A closed-form flow of an invariant coordinate has the shape x_d + g(other coords, u, t);
+        # evaluating at x_d = 0 gives g exactly, and x_d + g is then the flow's own arithmetic.
+        x0 = np.array(x, dtype=float, copy=True)
+        x0[:, list(dims)] = 0.0
+        final = self.flow(system, x0, u, t)
+        inc = final[:, list(dims)][:, None, :].copy()
+        final[:, list(dims)] = x[:, list(dims)] + inc[:, 0, :]
+        return final, inc
+
+
+@dataclass(frozen=True)
+class SolveIVP:
+    """scipy's ``solve_ivp`` (adaptive), for accurate reference trajectories.
+
+    Pairs are integrated together as one stacked ODE, in batches of ``batch``.
+    """
+
+    method: str = "DOP853"
+    rtol: float = 1e-11
+    atol: float = 1e-12
+    batch: int = 2048
+    exact = False
+
+    def __post_init__(self) -> None:
+        from symcontrol.core.checks import integer, number
+
+        methods = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+        if self.method not in methods:
+            raise ArgumentTypeError(f"SolveIVP method must be one of solve_ivp's methods {list(methods)}, "
+                                    f"got {self.method!r}")
+        object.__setattr__(self, "rtol", number(self.rtol, "SolveIVP rtol", positive=True))
+        object.__setattr__(self, "atol", number(self.atol, "SolveIVP atol", positive=True))
+        object.__setattr__(self, "batch", integer(self.batch, "SolveIVP batch", minimum=1))
+
+    def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
+        return self.trajectory(system, x, u, np.array([float(t)]))[:, -1, :]
+
+    def increments(self, system, x, u, t, dims):
+        final = self.flow(system, x, u, t)
+        inc = (final[:, list(dims)] - np.asarray(x)[:, list(dims)])[:, None, :]
+        return final, inc
+
+    def trajectory(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, times: np.ndarray) -> np.ndarray:
+        """States at ``times`` (increasing, >= 0) for each pair: shape ``(P, len(times), n)``."""
+        from scipy.integrate import solve_ivp
+
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        times = np.asarray(times, dtype=float)
+        n = x.shape[1]
+        out = np.empty((x.shape[0], len(times), n))
+        for start in range(0, x.shape[0], self.batch):
+            xb = x[start : start + self.batch]
+            ub = u[start : start + self.batch]
+            p = xb.shape[0]
+            # A pair whose f is not finite somewhere on its way gets a NaN successor; meanwhile its
+            # derivative is 0, so that scipy's step control (which never returns on NaN) goes on.
+            poisoned = np.zeros(p, dtype=bool)
+
+            def rhs(_t, y, ub=ub, p=p, poisoned=poisoned):
+                with np.errstate(all="ignore"):
+                    values = np.array(system.rhs(y.reshape(p, n), ub), dtype=float).reshape(p, n)
+                bad = ~np.all(np.isfinite(values), axis=1) | ~np.all(np.isfinite(y.reshape(p, n)), axis=1)
+                poisoned |= bad
+                values[poisoned] = 0.0
+                return values.ravel()
+
+            t_end = float(times[-1])
+            if t_end == 0.0:
+                out[start : start + p] = xb[:, None, :]
+                continue
+            sol = solve_ivp(
+                rhs, (0.0, t_end), xb.ravel(), method=self.method, t_eval=times,
+                rtol=self.rtol, atol=self.atol,
+            )
+            if not sol.success:
+                raise BoundError(f"solve_ivp failed on {system.name!r}: {sol.message}")
+            out[start : start + p] = sol.y.reshape(p, n, len(times)).transpose(0, 2, 1)
+            out[start : start + p][poisoned] = np.nan
+        return out
+
+
+class CompiledFlow:
+    """The user's own flow ``post(x, u, tau)`` for one state and one input (SCOTS's ``system_post``).
+
+    ``post`` is plain Python returning ``n`` numbers; it is compiled by numba into
+    the abstraction kernel. symcontrol takes it as exact (no integration margin):
+    pass ``integration_margin=`` to the construction when it is not.
+    """
+
+    exact = True
+
+    def __init__(self, post: Callable) -> None:
+        if not callable(post):
+            raise ArgumentTypeError(f"CompiledFlow needs a function post(x, u, tau), got {type(post).__name__}")
+        self.post = getattr(post, "py_func", post)
+        self._batch: dict[float, _CompiledBatch] = {}
+
+    def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
+        t = float(t)
+        if t not in self._batch:
+            post = self.post
+            self._batch[t] = _CompiledBatch(_bind_time(post, t), system.state_dim, system.input_dim)
+        return self._batch[t](x, u)
+
+    def increments(self, system, x, u, t, dims):
+        final = self.flow(system, x, u, t)
+        inc = (final[:, list(dims)] - np.asarray(x)[:, list(dims)])[:, None, :]
+        return final, inc
+
+    def __repr__(self) -> str:
+        return f"CompiledFlow({getattr(self.post, '__name__', 'post')})"
+
+
+def _bind_time(post: Callable, t: float) -> Callable:
+    from numba import njit
+
+    compiled = njit(post)
+
+    def at_time(x, u):
+        return compiled(x, u, t)
+
+    return at_time
+
+
+def check_sampling_time(tau) -> float:
+    """tau as a float, or :class:`InvalidSetError` unless it is a finite positive number."""
+    if isinstance(tau, bool):
+        raise InvalidSetError(f"the sampling time tau must be a finite positive number, got {tau!r}")
+    try:
+        value = float(tau)
+    except (TypeError, ValueError, OverflowError):
+        raise InvalidSetError(f"the sampling time tau must be a finite positive number, got {tau!r}") from None
+    if not (0 < value < float("inf")):
+        raise InvalidSetError(f"the sampling time tau must be a finite positive number, got {tau!r}")
+    return value
+
+
+class SampledSystem:
+    """The sampled-data system ``S_tau(Sigma)`` of Section 4.
+
+    States ``R^n``, inputs the constant curves of duration ``tau``, transitions
+    ``x -> xi_{x,u}(tau)``. :meth:`post` evaluates many pairs at once.
+    """
+
+    def __init__(self, system: ControlSystem, tau: float, integrator: Integrator) -> None:
+        self.system = system
+        self.tau = check_sampling_time(tau)
+        self.integrator = integrator
+
+    def post(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """``xi_{x,u}(tau)`` for each row of ``x`` and ``u``."""
+        x = np.atleast_2d(np.asarray(x, dtype=float))
+        u = np.atleast_2d(np.asarray(u, dtype=float))
+        return self.integrator.flow(self.system, x, u, self.tau)
+
+    def post_increments(self, x: np.ndarray, u: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Final states and the invariant coordinates' increments (see :class:`Integrator`)."""
+        return self.integrator.increments(self.system, x, u, self.tau, self.system.translation_invariant)
+
+    def __repr__(self) -> str:
+        return f"SampledSystem({self.system.name!r}, tau={self.tau}, integrator={self.integrator!r})"

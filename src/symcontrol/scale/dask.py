@@ -1,0 +1,502 @@
+"""Models computed and solved on other processes or machines: any executor, or a Dask cluster.
+
+Two levels, both optional (the default path runs in this process and needs neither):
+
+**Any** ``concurrent.futures``-**style executor** (``executor=`` of
+:meth:`SymbolicModel.growth_bound <symcontrol.abstraction.model.SymbolicModel.growth_bound>` and
+:meth:`~symcontrol.abstraction.model.SymbolicModel.paper`): anything with ``submit(fn, *args)``
+returning a future with ``result()`` -- :class:`concurrent.futures.ProcessPoolExecutor`,
+mpi4py's ``MPIPoolExecutor``, a ``dask.distributed`` ``Client`` used as a plain executor
+(:class:`ChunkExecutor`). The chunks of states are computed by its workers from a
+:class:`BuildRecipe` (the system, grid, inputs and construction: each worker prepares the
+same plan), come back, and are stored here, in memory or on disk. The model is the same,
+bit for bit.
+
+**A Dask cluster** (``executor=`` a ``dask.distributed.Client``; ``pip install
+symcontrol[dask]``): the chunks are computed on the workers **and stay there**, one
+contiguous range of states per worker, held by a :class:`PostChunk` actor. The result is a
+:class:`DistributedModel`. :func:`symcontrol.synthesize` runs its fixed points as rounds:
+this process keeps the per-cell arrays and finds the candidates of each iteration; each
+worker receives the cells whose status changed since the last round and its candidates,
+updates its replica of the bad cells and tests its candidates' boxes against it. The
+winning set, values and inputs are bit-identical to the local path (each decision depends
+only on the bad cells and the state's own boxes; the candidates and their order are the
+same). What a round costs on the network is in ``result.statistics`` (``rounds``,
+``bytes_sent``, ``bytes_received``) and ``docs/cluster.md``.
+
+For example (``tests/test_distributed.py`` runs this on a LocalCluster)::
+
+    import symcontrol as sc
+    client = sc.distributed.local_cluster(n_workers=2, memory_limit="6GB")
+    model = sc.SymbolicModel.growth_bound(..., executor=client)        # chunks stay on the workers
+    result = sc.synthesize(model, sc.Reach(target))                   # rounds on the workers
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+import time
+import zlib
+import uuid
+from dataclasses import dataclass, field
+from typing import Any, Iterator, NamedTuple
+
+import numpy as np
+
+from symcontrol.abstraction.model import SymbolicModel
+from symcontrol.core.errors import ArgumentTypeError, ModelSizeError
+from symcontrol.synthesis.solvers import _Solver, ascending, in_given_order
+
+__all__ = ["BuildRecipe", "ChunkExecutor", "DistributedModel", "PostChunk", "WorkerChunk", "connect",
+           "local_cluster", "is_dask_client", "map_ranges", "worker_peak_memory", "workers_info"]
+
+#: Chunk tasks an executor holds at once (their results wait here until stored, in order).
+_WINDOW = 8
+
+#: Plans prepared in this process, by recipe token (a worker prepares each recipe once).
+_PLANS: "collections.OrderedDict[str, Any]" = collections.OrderedDict()
+
+
+@dataclass
+class BuildRecipe:
+    """What a worker needs to compute any chunk of a model: the inputs of
+    :meth:`BuildPlan.prepare <symcontrol.abstraction.builder.BuildPlan.prepare>` (picklable with the
+    system's ``f``: a module-level function for ``pickle``, anything for Dask's cloudpickle)."""
+
+    sampled: Any
+    grid: Any
+    inputs: np.ndarray
+    construction: Any
+    avoid_mask: np.ndarray | None
+    nonfinite: str
+    token: str = field(default_factory=lambda: uuid.uuid4().hex)
+
+    # The avoided cells travel as compressed bits (a few boxes of obstacles: a few kB), not N bytes.
+    def __getstate__(self) -> dict:
+        state = dict(self.__dict__)
+        mask = state.pop("avoid_mask")
+        state["_avoid"] = None if mask is None else \
+            (mask.shape, zlib.compress(np.packbits(np.asarray(mask, dtype=bool).reshape(-1)).tobytes()))
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        packed = state.pop("_avoid")
+        mask = None
+        if packed is not None:
+            shape, data = packed
+            bits = np.unpackbits(np.frombuffer(zlib.decompress(data), dtype=np.uint8))
+            mask = bits[: math.prod(shape)].astype(bool).reshape(shape)
+        self.__dict__.update(state)
+        self.avoid_mask = mask
+
+    def plan(self):
+        """The prepared plan, once per process."""
+        from symcontrol.abstraction.builder import BuildPlan
+
+        plan = _PLANS.get(self.token)
+        if plan is None:
+            plan = BuildPlan.prepare(self.sampled, self.grid, self.inputs, self.construction, self.avoid_mask,
+                                     nonfinite=self.nonfinite)
+            _PLANS[self.token] = plan
+            while len(_PLANS) > 4:
+                _PLANS.popitem(last=False)
+        return plan
+
+
+def serialize(recipe: BuildRecipe) -> bytes:
+    """The recipe as bytes, once: with cloudpickle when installed (it pickles lambdas and the
+    functions of problem files), else with pickle; a clear error when neither can."""
+    import pickle
+
+    try:
+        import cloudpickle
+    except ImportError:
+        cloudpickle = None
+    try:
+        return (cloudpickle or pickle).dumps(recipe)
+    except Exception as error:
+        raise ArgumentTypeError(
+            f"the system {recipe.sampled.system.name!r} cannot be sent to the executor's workers ({error}); "
+            "give f as a module-level function, or install cloudpickle (pip install 'symcontrol[dask]')") from None
+
+
+def compute_range(token: str, payload: bytes, begin: int, end: int, chunk_states: int):
+    """The task an executor runs: post boxes of the states ``begin .. end - 1``."""
+    import pickle
+
+    if token not in _PLANS:
+        pickle.loads(payload).plan()
+    return _PLANS[token].compute_range(begin, end, chunk_states)
+
+
+def map_ranges(executor, recipe: BuildRecipe, ranges, chunk_states: int) -> Iterator[tuple[int, tuple]]:
+    """``(begin, compute_range(...))`` for each range, computed by ``executor``, in order, with at
+    most :data:`_WINDOW` tasks (and their results) in flight."""
+    if not callable(getattr(executor, "submit", None)):
+        raise ArgumentTypeError(f"executor must have a submit(fn, *args) method (concurrent.futures style), "
+                                f"got {type(executor).__name__}")
+    payload = serialize(recipe)
+    pending: collections.deque = collections.deque()
+    for begin, end in ranges:
+        pending.append((begin, executor.submit(compute_range, recipe.token, payload, begin, end, chunk_states)))
+        if len(pending) >= _WINDOW:
+            first, future = pending.popleft()
+            yield first, future.result()
+    while pending:
+        first, future = pending.popleft()
+        yield first, future.result()
+
+
+def is_dask_client(executor) -> bool:
+    """Whether ``executor`` is a ``dask.distributed.Client`` (then chunks stay on its workers)."""
+    return type(executor).__module__.startswith("distributed") and hasattr(executor, "scheduler_info")
+
+
+class ChunkExecutor:
+    """A Dask ``Client`` seen as a plain executor: chunks are computed on its workers and come
+    back (``executor=ChunkExecutor(client)``), instead of staying there."""
+
+    def __init__(self, client) -> None:
+        self.client = client
+
+    def submit(self, fn, *args):
+        return self.client.submit(fn, *args, pure=False)
+
+
+# -- Dask ----------------------------------------------------------------------------------------
+
+def _require_dask():
+    try:
+        import distributed
+    except ImportError as error:  # pragma: no cover - depends on the install
+        raise ImportError("symcontrol's Dask support needs dask.distributed: pip install 'symcontrol[dask]'") \
+            from error
+    return distributed
+
+
+def local_cluster(n_workers: int = 2, *, memory_limit: str | int | None = "auto", threads_per_worker: int = 1,
+                  **kwargs):
+    """A ``Client`` of a new ``LocalCluster`` on this machine (``n_workers`` processes, each with
+    ``memory_limit``); close it with ``client.close(); client.cluster.close()`` or use it as a
+    context manager."""
+    distributed = _require_dask()
+    cluster = distributed.LocalCluster(n_workers=n_workers, threads_per_worker=threads_per_worker,
+                                       memory_limit=memory_limit, processes=True, dashboard_address=None,
+                                       **kwargs)
+    return distributed.Client(cluster)
+
+
+def connect(scheduler: str, *, n_workers: int = 2, memory_limit: str | int | None = "auto"):
+    """A ``Client`` of a running Dask scheduler (``"tcp://host:8786"``); ``"local"`` starts a
+    :func:`local_cluster` of ``n_workers`` workers with ``memory_limit`` each."""
+    if scheduler == "local":
+        return local_cluster(n_workers, memory_limit=memory_limit)
+    distributed = _require_dask()
+    return distributed.Client(scheduler)
+
+
+def _peak_rss() -> int:
+    import resource
+    import sys
+
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak if sys.platform == "darwin" else peak * 1024
+
+
+def worker_peak_memory(client) -> list[int]:
+    """Peak resident bytes of each worker process of ``client`` so far."""
+    return list(client.run(_peak_rss).values())
+
+
+class PostChunk:
+    """A Dask actor: the post boxes of the states ``begin .. end - 1``, computed and kept on its
+    worker, and the box tests of the fixed points on them."""
+
+    def __init__(self, recipe: BuildRecipe, begin: int, end: int, chunk_states: int) -> None:
+        self.begin, self.end = int(begin), int(end)
+        start = time.perf_counter()
+        self.rows, self.tally, self.n_nonfinite = recipe.plan().compute_range(self.begin, self.end, chunk_states)
+        _PLANS.pop(recipe.token, None)     # the whole range is built: the plan's per-cell arrays can go
+        self.seconds = time.perf_counter() - start
+        self.bad: np.ndarray | None = None
+        self.tester = None
+
+    def summary(self) -> tuple:
+        return self.tally, self.n_nonfinite, self.rows.dtype.str, int(self.rows.nbytes), self.seconds
+
+    def start(self, bad: np.ndarray, tester_args: tuple) -> int:
+        """A fixed point begins: the replica of the bad cells, and the grid's box tester."""
+        from symcontrol.synthesis.solvers import BoxTester
+
+        self.bad = np.array(bad, dtype=np.uint8)
+        self.tester = BoxTester(*tester_args)
+        return 0
+
+    def check(self, changed: np.ndarray, values: np.ndarray, cands: np.ndarray, first: np.ndarray) -> np.ndarray:
+        """Apply the bad cells' changes, then per candidate (ascending, in this chunk) the first
+        input whose box holds no bad cell, or -1."""
+        from symcontrol.abstraction.poststore import PostChunks
+
+        if changed.size:
+            self.bad[changed] = values
+        out, _ = self.tester.check(PostChunks(self.rows, base=self.begin), cands, self.bad, first)
+        return out
+
+    def rows_of(self, states: np.ndarray) -> np.ndarray:
+        return self.rows[np.asarray(states, dtype=np.int64) - self.begin]
+
+    def rows_range(self, begin: int, end: int) -> np.ndarray:
+        return self.rows[int(begin) - self.begin:int(end) - self.begin]
+
+
+class WorkerChunk(NamedTuple):
+    """The states ``begin .. end - 1`` held by ``actor`` on ``worker``, stored as ``dtype`` in ``nbytes``."""
+
+    begin: int
+    end: int
+    worker: str
+    actor: Any
+    dtype: np.dtype
+    nbytes: int
+
+
+def _balanced_ranges(active: np.ndarray, parts: int) -> list[tuple[int, int]]:
+    """``parts`` contiguous ranges of states with about equal numbers of active states."""
+    N = active.size
+    counts = np.cumsum(active, dtype=np.int64)
+    total = int(counts[-1]) if N else 0
+    cuts = [0]
+    for k in range(1, parts):
+        cut = int(np.searchsorted(counts, total * k // parts, side="left")) + 1
+        cuts.append(min(max(cut, cuts[-1]), N))
+    cuts.append(N)
+    return [(a, b) for a, b in zip(cuts[:-1], cuts[1:]) if b > a]
+
+
+def workers_info(client) -> dict:
+    """Every worker's entry of the scheduler's information (some Dask versions list 5 by default)."""
+    try:
+        return client.scheduler_info(n_workers=-1)["workers"]
+    except TypeError:               # before n_workers existed, all were listed
+        return client.scheduler_info()["workers"]
+
+
+def build_on_dask(client, plan, recipe: BuildRecipe, chunk_states: int, *, progress=None):
+    """Chunks computed on the workers of ``client`` and kept there: a :class:`DistributedModel`'s parts."""
+    from symcontrol.abstraction.builder import _Tally
+
+    workers = sorted(workers_info(client))
+    if not workers:
+        raise ArgumentTypeError("the Dask client has no workers")
+    start = time.perf_counter()
+    ranges = _balanced_ranges(plan.active, len(workers))
+    _check_worker_memory(client, plan, ranges, workers, chunk_states)
+    recipe_future = client.scatter(recipe, broadcast=True)
+    futures = [client.submit(PostChunk, recipe_future, b, e, chunk_states, actor=True, workers=[w],
+                             allow_other_workers=False, pure=False)
+               for (b, e), w in zip(ranges, workers)]
+    actors = [f.result() for f in futures]
+    summaries = [a.summary().result() for a in actors]
+    tally = _Tally(plan.grid.ndim)
+    n_nonfinite = 0
+    for part, nonfinite, *_ in summaries:
+        tally.merge(part)
+        n_nonfinite += nonfinite
+    if progress is not None:
+        progress("abstraction", plan.grid.n_cells, plan.grid.n_cells)
+    chunks = [WorkerChunk(b, e, w, a, np.dtype(s[2]), s[3])
+              for (b, e), w, a, s in zip(ranges, workers, actors, summaries)]
+    return chunks, futures, tally.result(), n_nonfinite, time.perf_counter() - start
+
+
+#: Share of a worker's ``memory_limit`` its post boxes and build chunk may take (Dask pauses a
+#: worker at 80 % of its limit and restarts it at 95 %).
+WORKER_SHARE = 0.7
+
+
+def _check_worker_memory(client, plan, ranges, workers, chunk_states: int) -> None:
+    """Refuse, before building, a share of post boxes above :data:`WORKER_SHARE` of its worker's
+    ``memory_limit`` (naming the worker, the share and the limit)."""
+    from symcontrol.abstraction.model import _chunk_bytes
+    from symcontrol.core.resources import format_bytes
+
+    info = workers_info(client)
+    n, M = plan.grid.ndim, plan.inputs.shape[0]
+    for (b, e), w in zip(ranges, workers):
+        limit = info.get(w, {}).get("memory_limit") or 0
+        need = (e - b) * M * 2 * n + _chunk_bytes(n, min(chunk_states, e - b) * M)
+        if limit and need > WORKER_SHARE * limit:
+            raise ModelSizeError(
+                f"worker {w} would hold states {b:,}..{e - 1:,}: about {format_bytes(need)} of post boxes and "
+                f"scratch, above {WORKER_SHARE:.0%} of its memory_limit of {format_bytes(limit)}; add workers, "
+                "raise memory_limit, or use a coarser eta")
+
+
+class RemotePosts:
+    """``model.post`` of a :class:`DistributedModel`: rows fetched from the workers by state.
+
+    ``post[states, ...]`` with an integer or an integer array first (what simulation and the
+    audit read); a slice over all states would move the whole model here and is refused.
+    """
+
+    def __init__(self, model: "DistributedModel") -> None:
+        self._model = model
+        self.shape = (model.grid.n_cells, model.n_inputs, 2, model.grid.ndim)
+        self.ndim = 4
+        self.dtype = max((c.dtype for c in model.chunks), key=lambda d: d.itemsize)
+        self.nbytes = sum(c.nbytes for c in model.chunks)
+
+    def __getitem__(self, key):
+        key = key if isinstance(key, tuple) else (key,)
+        first = key[0]
+        if isinstance(first, slice) or first is Ellipsis or first is None:
+            raise ModelSizeError("the post boxes of a DistributedModel stay on the workers: index them by states "
+                                 "(post[states, ...]) or call model.gather() for a local model")
+        states = np.asarray(first)
+        if states.dtype == bool or not np.issubdtype(states.dtype, np.integer):
+            raise IndexError(f"a DistributedModel's post is indexed by integer states first, got {first!r}")
+        N = self.shape[0]
+        flat = states.reshape(-1).astype(np.int64)
+        outside = (flat < -N) | (flat >= N)
+        if outside.any():
+            raise IndexError(f"state {int(flat[outside][0])} is out of range for {N:,} cells")
+        flat = np.where(flat < 0, flat + N, flat)
+        rows = np.empty((flat.size,) + self.shape[1:], dtype=self.dtype)
+        for chunk in self._model.chunks:
+            mine = np.flatnonzero((flat >= chunk.begin) & (flat < chunk.end))
+            if mine.size:
+                rows[mine] = chunk.actor.rows_of(flat[mine]).result()
+        if len(key) == 1:
+            return rows.reshape(states.shape + self.shape[1:])
+        # the states index the fetched rows as they would index the whole array
+        return rows[(np.arange(flat.size).reshape(states.shape),) + key[1:]]
+
+
+class DistributedModel(SymbolicModel):
+    """A :class:`~symcontrol.abstraction.model.SymbolicModel` whose post boxes stay on the workers of a
+    Dask cluster (one contiguous range of states per worker). :func:`symcontrol.synthesize`
+    solves it in rounds on the workers; :meth:`gather` makes a local model (in memory or on
+    disk); ``post[states, ...]`` fetches the rows of some states."""
+
+    distributed = True
+
+    def _set_post(self, post) -> None:
+        pass
+
+    @property
+    def post(self):
+        return RemotePosts(self)
+
+    @property
+    def nbytes(self) -> int:
+        return int(sum(c.nbytes for c in self.chunks) + self.active.nbytes)
+
+    def gather(self, storage=None) -> SymbolicModel:
+        """The same model in this process: post boxes in memory, or on disk (``storage``, see
+        :mod:`symcontrol.abstraction.poststore`)."""
+        from symcontrol.abstraction.model import storage_for
+        from symcontrol.abstraction.poststore import CHUNK_BYTES, PostSink
+        from symcontrol.core.resources import memory_budget
+
+        directory, _ = storage_for(self.grid, self.n_inputs, storage)
+        remote = RemotePosts(self)
+        sink = PostSink(remote.shape, remote.dtype, directory, temporary=storage is None)
+        row_bytes = max(1, math.prod(remote.shape[1:]) * remote.dtype.itemsize)
+        step = max(1, min(CHUNK_BYTES, memory_budget() // 16) // row_bytes)
+        try:
+            for chunk in self.chunks:
+                for b in range(chunk.begin, chunk.end, step):   # a piece at a time: never a worker's share here
+                    sink.put(b, chunk.actor.rows_range(b, min(chunk.end, b + step)).result())
+        except BaseException:
+            sink.discard()
+            raise
+        post = sink.finish()
+        return SymbolicModel(self.grid, self.inputs, post, self.active, tau=self.tau,
+                             measurement_error=self.measurement_error, construction=self.construction,
+                             parameters=self.parameters, provenance=self.provenance,
+                             statistics=(self.n_enabled_pairs, self.n_transitions, self.reach_lower,
+                                         self.reach_upper), seconds=self.seconds)
+
+    def save(self, path, **kwargs):
+        raise ModelSizeError("a DistributedModel's post boxes stay on the workers; save model.gather() "
+                             "(model.gather(storage=directory) keeps them on disk)")
+
+    def __reduce__(self):
+        raise TypeError("a DistributedModel refers to actors of a running cluster and cannot be pickled; "
+                        "send model.gather() instead")
+
+    def __repr__(self) -> str:
+        return super().__repr__().replace("SymbolicModel(", f"DistributedModel(workers={len(self.chunks)}, ", 1)
+
+
+
+def make_distributed_model(grid, inputs, active, chunks, futures, statistics, **kwargs) -> DistributedModel:
+    model = DistributedModel(grid, inputs, None, active, statistics=statistics, **kwargs)
+    model.chunks = chunks
+    model._futures = futures            # keeps the actors alive
+    return model
+
+
+# -- synthesis in rounds -------------------------------------------------------------------------
+
+def distributed_solver(model, kernel, progress):
+    from symcontrol.synthesis.solvers import SynthesisKernel
+
+    if kernel == SynthesisKernel.COUNTERS:
+        raise ArgumentTypeError("solver='counters' needs all post boxes in one process; a DistributedModel is "
+                                "solved by the frontier kernel in rounds (solver='auto' or 'frontier'), or "
+                                "gather() it first")
+    return _DistributedSolver(model, progress)
+
+
+class _DistributedSolver(_Solver):
+    """The frontier solver with its box tests on the workers (see the module docstring)."""
+
+    def _attach_posts(self, model) -> None:
+        self.chunks = model.chunks
+        self.post_storage = f"{len(self.chunks)} dask workers"
+        self.sent: np.ndarray | None = None
+        self.bytes_sent = 0
+        self.bytes_received = 0
+        self.round_trips = 0
+        self.round_seconds = 0.0
+
+    def statistics(self) -> dict:
+        return {**super().statistics(), "rounds_on_workers": self.round_trips,
+                "bytes_sent": self.bytes_sent, "bytes_received": self.bytes_received,
+                "seconds_in_rounds": round(self.round_seconds, 3)}
+
+    def _send_replica(self) -> None:
+        """Every worker gets the whole replica of the bad cells (and the grid's box tester)."""
+        args = (self.strides, self.grid_shape, self.period, self.reach_lo, self.reach_hi)
+        for future in [c.actor.start(self.sent, args) for c in self.chunks]:
+            future.result()
+        self.bytes_sent += self.sent.nbytes * len(self.chunks)
+
+    def _check(self, cands, bad, prefer):
+        start = time.perf_counter()
+        changed = np.empty(0, dtype=np.int64)
+        if self.sent is None:
+            self.sent = np.array(bad, dtype=np.uint8)
+            self._send_replica()
+        else:
+            changed = np.flatnonzero(bad != self.sent)
+            self.sent[changed] = bad[changed]
+            if changed.size * 9 > self.N:      # cheaper to send the whole replica (missions switch layers)
+                self._send_replica()
+                changed = np.empty(0, dtype=np.int64)
+        values = self.sent[changed]
+        cands, first, order = ascending(cands, prefer[cands].astype(np.int32))
+        cuts = np.searchsorted(cands, [c.begin for c in self.chunks] + [self.N], side="left")
+        futures = []
+        for k, chunk in enumerate(self.chunks):
+            part = slice(int(cuts[k]), int(cuts[k + 1]))
+            futures.append(chunk.actor.check(changed, values, cands[part], first[part]))
+            self.bytes_sent += changed.nbytes + values.nbytes + cands[part].nbytes + first[part].nbytes
+        out = np.concatenate([f.result() for f in futures]).astype(np.int32, copy=False)
+        self.bytes_received += out.nbytes
+        self.round_trips += 1
+        self.work += cands.shape[0] * self.M
+        self.round_seconds += time.perf_counter() - start
+        return in_given_order(out, order)

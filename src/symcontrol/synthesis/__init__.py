@@ -1,0 +1,1 @@
+"""symcontrol.synthesis.solve."""
