@@ -99,7 +99,7 @@ def main() -> None:
     if args.scots_profile:
         start = time.perf_counter()
         model = sc.SymbolicModel.growth_bound(aircraft.system(), aircraft.growth_bound(scots_rk4=True),
-                                              aircraft.DOMAIN, eta, aircraft.INPUTS, aircraft.TAU,
+                                              aircraft.DOMAIN, eta=eta, inputs=aircraft.INPUTS, tau=aircraft.TAU,
                                               measurement_error=aircraft.MEASUREMENT_ERROR,
                                               profile=sc.ScotsProfile(substeps=5), storage=args.storage)
         print(json.dumps({"profile": "scots", "n_states": model.n_states, "n_inputs": model.n_inputs,
@@ -110,7 +110,7 @@ def main() -> None:
         return
     start = time.perf_counter()
     model = sc.SymbolicModel.growth_bound(aircraft.system(), aircraft.growth_bound(scots_rk4=args.scots_rk4),
-                                          aircraft.DOMAIN, eta, aircraft.INPUTS, aircraft.TAU,
+                                          aircraft.DOMAIN, eta=eta, inputs=aircraft.INPUTS, tau=aircraft.TAU,
                                           measurement_error=aircraft.MEASUREMENT_ERROR,
                                           integrator=sc.RK4(args.substeps), storage=args.storage,
                                           executor=client)

@@ -8,7 +8,7 @@ Cases (``--cases`` picks some, comma-separated):
     checked, and SCOTS's measured figures are printed beside ours.
 ``vehicle-automatic``
     The same with the growth bound computed from ``f`` alone
-    (:func:`symcontrol.dynamics.jacobian.automatic_growth_bound`); reports whether
+    (:func:`symcontrol.dynamics.growth.automatic_growth_bound`); reports whether
     ``vehicle.X0`` wins and the hand-written bound's winning count.
 ``switched-foci``
     Liberzon and Morse's two stable foci (:mod:`symcontrol.systems.switched_foci`),
@@ -106,7 +106,7 @@ def vehicle_scots_generic() -> Case:
 
 
 def vehicle_automatic() -> Case:
-    from symcontrol.dynamics.jacobian import automatic_growth_bound
+    from symcontrol.dynamics.growth import automatic_growth_bound
     from symcontrol.systems import vehicle
 
     return vehicle_case(automatic_growth_bound(vehicle.f, 3, vehicle.SCOTS_DOMAIN), "automatic")
@@ -171,8 +171,8 @@ def child(name: str, launched_at: float, samples: int, warm_only: bool, seed: in
     runtime = time.perf_counter()
     case = CASES[name]()
     a0 = time.perf_counter()
-    model = sc.SymbolicModel.growth_bound(case.system, case.growth_bound, case.domain, case.eta, case.inputs,
-                                          case.tau, **case.options)
+    model = sc.SymbolicModel.growth_bound(case.system, case.growth_bound, case.domain, eta=case.eta, inputs=case.inputs,
+                                          tau=case.tau, **case.options)
     a1 = time.perf_counter()
     result = synthesize(model, case.spec, semantics=case.semantics)
     s1 = time.perf_counter()
@@ -184,8 +184,8 @@ def child(name: str, launched_at: float, samples: int, warm_only: bool, seed: in
     best = first
     for _ in range(repeat - 1):
         t0 = time.perf_counter()
-        again = sc.SymbolicModel.growth_bound(case.system, case.growth_bound, case.domain, case.eta, case.inputs,
-                                              case.tau, **case.options)
+        again = sc.SymbolicModel.growth_bound(case.system, case.growth_bound, case.domain, eta=case.eta, inputs=case.inputs,
+                                              tau=case.tau, **case.options)
         t1 = time.perf_counter()
         synthesize(again, case.spec, semantics=case.semantics)
         t2 = time.perf_counter()
@@ -277,8 +277,8 @@ def hand_written_vehicle():
     from symcontrol.synthesis.solve import synthesize
 
     case = vehicle_scots_generic()
-    model = sc.SymbolicModel.growth_bound(case.system, case.growth_bound, case.domain, case.eta, case.inputs,
-                                          case.tau, **case.options)
+    model = sc.SymbolicModel.growth_bound(case.system, case.growth_bound, case.domain, eta=case.eta, inputs=case.inputs,
+                                          tau=case.tau, **case.options)
     return synthesize(model, case.spec, semantics=case.semantics)
 
 

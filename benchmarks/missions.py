@@ -44,7 +44,7 @@ def main() -> None:
     for domain_name, domain, periodic in (("[0,10]^2 x [-pi,pi], heading periodic", vehicle.PAPER_DOMAIN, [2]),
                                           ("[0,10]^2 x [-3.5,3.5] (SCOTS), not periodic", vehicle.SCOTS_DOMAIN, [])):
         start = time.perf_counter()
-        model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), domain, 0.2, inputs, 0.3,
+        model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), domain, eta=0.2, inputs=inputs, tau=0.3,
                                               periodic=periodic)
         abstraction = time.perf_counter() - start
         run_specs(sc, vehicle, peak_memory_mb, model, domain_name, abstraction, specs, labels, args.repeat)

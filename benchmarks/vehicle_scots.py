@@ -64,7 +64,7 @@ def scots_run(kind: str = "generic") -> dict:
                                   translation_invariant=(0, 1) if kind == "invariant" else ())
     inputs = sc.lattice_points(vehicle.INPUT_SET, 0.3)
     start = time.perf_counter()
-    model = sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2, inputs, 0.3,
+    model = sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2, inputs=inputs, tau=0.3,
                                           profile=sc.SCOTS, avoid=vehicle.OBSTACLES)
     abstraction = time.perf_counter() - start
     start = time.perf_counter()
@@ -98,7 +98,7 @@ def exact_cover_run() -> dict:
     inputs = sc.lattice_points(vehicle.INPUT_SET, 0.3)
     start = time.perf_counter()
     # Same integrator as SCOTS (RK4, 10 substeps) and no margin, so only the cover differs.
-    model = sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2, inputs, 0.3,
+    model = sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2, inputs=inputs, tau=0.3,
                                           integrator=sc.RK4(10), integration_margin=sc.NoMargin(),
                                           avoid=vehicle.OBSTACLES)
     abstraction = time.perf_counter() - start

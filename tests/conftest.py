@@ -19,7 +19,7 @@ def scots_model(vehicle_inputs):
     """SCOTS v0.2's vehicle abstraction (RK4 with 10 substeps, SCOTS's cover and avoid rule), f pointwise."""
     system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
     return sc.SymbolicModel.growth_bound(
-        system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2, vehicle_inputs, 0.3,
+        system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2, inputs=vehicle_inputs, tau=0.3,
         profile=sc.SCOTS, avoid=vehicle.OBSTACLES,
     )
 
@@ -28,5 +28,5 @@ def scots_model(vehicle_inputs):
 def exact_model(vehicle_inputs):
     """The growth-bound abstraction with the exact cover and the closed-form flow (the demo's model)."""
     return sc.SymbolicModel.growth_bound(
-        vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2, vehicle_inputs, 0.3,
+        vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2, inputs=vehicle_inputs, tau=0.3,
     )

@@ -94,8 +94,8 @@ def covering_cells_contain(model, s, j, points):
 
 @pytest.mark.parametrize("integrator", [None, sc.RK4(4)], ids=["closed-form", "rk4+margin"])
 def test_growth_bound_posts_contain_accurate_successors(vehicle_inputs, integrator):
-    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), SMALL_D, 0.2,
-                                          vehicle_inputs, 0.3, integrator=integrator)
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), SMALL_D, eta=0.2,
+                                          inputs=vehicle_inputs, tau=0.3, integrator=integrator)
     grid = model.grid
     rng = np.random.default_rng(12)
     system = vehicle.system()
@@ -155,10 +155,10 @@ def test_scots_profile_reproduces_scots_counts(scots_model):
 @pytest.mark.parametrize("integrator", [sc.RK4(10), sc.ClosedForm()])
 def test_translation_invariance_gives_the_same_model(vehicle_inputs, integrator):
     plain = sc.ControlSystem(sc.Vectorized(vehicle.rhs), 3, 2, input_set=vehicle.INPUT_SET, flow=vehicle.flow)
-    model_plain = sc.SymbolicModel.growth_bound(plain, vehicle.growth_bound(), SMALL_D, 0.2, vehicle_inputs, 0.3,
+    model_plain = sc.SymbolicModel.growth_bound(plain, vehicle.growth_bound(), SMALL_D, eta=0.2, inputs=vehicle_inputs, tau=0.3,
                                                 integrator=integrator, integration_margin=sc.NoMargin())
-    model_inv = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), SMALL_D, 0.2,
-                                              vehicle_inputs, 0.3, integrator=integrator,
+    model_inv = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), SMALL_D, eta=0.2,
+                                              inputs=vehicle_inputs, tau=0.3, integrator=integrator,
                                               integration_margin=sc.NoMargin())
     assert np.array_equal(model_plain.post, model_inv.post)
     assert model_plain.n_transitions == model_inv.n_transitions
@@ -252,8 +252,8 @@ def test_scots_cover_matches_a_transcription_of_scots(scots_model):
 def test_exact_cover_is_the_fewest_cells(vehicle_inputs, measurement_error):
     """Cells covering [xi - r(eta/2 + z) - z, xi + r(eta/2 + z) + z]; a stationary input with z > 0 needs the
     neighbours too (the measured state may be off by z)."""
-    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), SMALL_D, 0.2, vehicle_inputs,
-                                          0.3, measurement_error=measurement_error)
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), SMALL_D, eta=0.2, inputs=vehicle_inputs,
+                                          tau=0.3, measurement_error=measurement_error)
     grid = model.grid
     z = np.full(3, measurement_error)
     radius = vehicle.growth_bound()(grid.eta / 2 + z, model.inputs, 0.3) + z

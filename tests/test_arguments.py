@@ -15,7 +15,7 @@ from symcontrol.app.cli import app
 @pytest.mark.parametrize("tau", [math.inf, math.nan, 0.0, -1.0, "abc", None, True])
 def test_sampling_time_must_be_finite_and_positive(tau):
     system = sc.ControlSystem(lambda x, u: (u[0],), 1, 1)
-    with pytest.raises(sc.InvalidSetError, match="tau must be a finite positive number, got"):
+    with pytest.raises(sc.QuantizationError, match="tau must be a finite positive number, got"):
         system.sampled(tau)
 
 
@@ -93,7 +93,7 @@ def test_a_nan_input_row_is_an_error_not_a_dropped_input():
     system = sc.ControlSystem(lambda x, u: (u[0],), 1, 1)
     same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
     with pytest.raises(sc.InvalidSetError, match=r"inputs must be finite; row 1 is \[nan\]"):
-        sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [2]), 0.5, np.array([[0.0], [math.nan]]), 1.0)
+        sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [2]), eta=0.5, inputs=np.array([[0.0], [math.nan]]), tau=1.0)
 
 
 def test_cli_errors_keep_bracketed_values(tmp_path):

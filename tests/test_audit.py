@@ -21,7 +21,7 @@ def test_a_halved_growth_bound_is_caught(vehicle_inputs):
     reproducer's successor (integrated again here) really lies outside the box it reports."""
     bound = vehicle.growth_bound()
     half = sc.GrowthBound(lambda r0, u, t: 0.5 * bound(r0, u, t), description="halved")
-    model = sc.SymbolicModel.growth_bound(vehicle.system(), half, vehicle.SCOTS_DOMAIN, 0.2, vehicle_inputs, 0.3)
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), half, vehicle.SCOTS_DOMAIN, eta=0.2, inputs=vehicle_inputs, tau=0.3)
     result = sc.synthesize(model, sc.ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES))
     report = sc.audit(result, vehicle.system(), n_pairs=3000, n_runs=0)
     assert report.post_violations > 0 and report.worst_post_margin > 0
@@ -37,8 +37,8 @@ def test_a_halved_growth_bound_is_caught(vehicle_inputs):
 def test_missions_are_audited_with_their_memory(vehicle_inputs):
     """A patrol on the periodic vehicle: runs keep visiting accepting automaton states as promised; the
     same mission on a model with a halved growth bound shows unsound posts."""
-    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, 0.2,
-                                          vehicle_inputs, 0.3, periodic=[2])
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, eta=0.2,
+                                          inputs=vehicle_inputs, tau=0.3, periodic=[2])
     labels = {"A": sc.Box([1.4, 5.0], [2.0, 5.6], dims=(0, 1)), "W": vehicle.TARGET}
     mission = sc.Mission(sc.patrol("A", "W"), labels, obstacles=vehicle.OBSTACLES)
     result = sc.synthesize(model, mission, x0=vehicle.X0)
@@ -46,7 +46,7 @@ def test_missions_are_audited_with_their_memory(vehicle_inputs):
     assert report.post_violations == 0 and report.run_violations == 0 and report.n_runs == 3
     bound = vehicle.growth_bound()
     half = sc.GrowthBound(lambda r0, u, t: 0.5 * bound(r0, u, t), description="halved")
-    unsound = sc.SymbolicModel.growth_bound(vehicle.system(), half, vehicle.PAPER_DOMAIN, 0.2, vehicle_inputs, 0.3,
+    unsound = sc.SymbolicModel.growth_bound(vehicle.system(), half, vehicle.PAPER_DOMAIN, eta=0.2, inputs=vehicle_inputs, tau=0.3,
                                             periodic=[2])
     report = sc.audit(sc.synthesize(unsound, mission), vehicle.system(), n_pairs=2000, n_runs=0)
     assert report.post_violations > 0

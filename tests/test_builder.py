@@ -18,7 +18,7 @@ def vehicle_models(inputs, **options):
     """The same model from the pointwise f (compiled path) and from the vectorized rhs (numpy path)."""
     compiled = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET, detect_invariance=False)
     numpy_path = sc.ControlSystem(sc.Vectorized(vehicle.rhs), 3, 2, input_set=vehicle.INPUT_SET)
-    return [sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, 0.2, inputs, 0.3, **options)
+    return [sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, eta=0.2, inputs=inputs, tau=0.3, **options)
             for system in (compiled, numpy_path)]
 
 
@@ -74,7 +74,7 @@ GLOBAL_BOUND = sc.GrowthBound.metzler(np.array([[0.2, 1.0], [0.5, 0.0]]))
 def test_switched_and_untraceable_systems_match_the_numpy_path(f, f_numpy, path):
     inputs = np.array([[0.0], [1.0], [0.25]])
     D = sc.Box([-2.0, -2.0], [2.0, 2.0])
-    models = [sc.SymbolicModel.growth_bound(sc.ControlSystem(rhs, 2, 1), GLOBAL_BOUND, D, 0.05, inputs, 0.2,
+    models = [sc.SymbolicModel.growth_bound(sc.ControlSystem(rhs, 2, 1), GLOBAL_BOUND, D, eta=0.05, inputs=inputs, tau=0.2,
                                             integrator=sc.RK4(6))
               for rhs in (f, sc.Vectorized(f_numpy))]
     assert models[0].provenance["build_path"] == path
@@ -85,7 +85,7 @@ def test_switched_and_untraceable_systems_match_the_numpy_path(f, f_numpy, path)
 def test_compiled_posts_contain_solve_ivp_successors(vehicle_inputs):
     """Exact cover, RK4 with the default margin: accurate trajectories from points of a cell end in its post."""
     system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
-    model = sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, 0.2, vehicle_inputs, 0.3,
+    model = sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, eta=0.2, inputs=vehicle_inputs, tau=0.3,
                                           integrator=sc.RK4(4))
     rng = np.random.default_rng(3)
     grid = model.grid
@@ -108,9 +108,9 @@ def test_pointwise_growth_bound_is_compiled_into_the_kernel(vehicle_inputs):
         return (r0[0] + c * r0[2] * tau, r0[1] + c * r0[2] * tau, r0[2])
 
     system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
-    local = sc.SymbolicModel.growth_bound(system, sc.PointwiseGrowthBound(radius_post), SMALL_D, 0.2,
-                                          vehicle_inputs, 0.3, profile=sc.SCOTS)
-    shared = sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, 0.2, vehicle_inputs, 0.3,
+    local = sc.SymbolicModel.growth_bound(system, sc.PointwiseGrowthBound(radius_post), SMALL_D, eta=0.2,
+                                          inputs=vehicle_inputs, tau=0.3, profile=sc.SCOTS)
+    shared = sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, eta=0.2, inputs=vehicle_inputs, tau=0.3,
                                            profile=sc.SCOTS)
     assert np.array_equal(local.post, shared.post)
 
@@ -124,8 +124,8 @@ def test_compiled_flow_matches_the_closed_form():
     D = sc.Box([0.0, 0.0], [4.0, 4.0])
     system = sc.ControlSystem(lambda x, u: (u[0], -u[0]), 2, 1,
                               flow=lambda x, u, t: np.stack([x[:, 0] + u[:, 0] * t, x[:, 1] - u[:, 0] * t], 1))
-    compiled = sc.SymbolicModel.growth_bound(system, same, D, 0.5, inputs, 1.0, integrator=sc.CompiledFlow(post))
-    closed = sc.SymbolicModel.growth_bound(system, same, D, 0.5, inputs, 1.0)
+    compiled = sc.SymbolicModel.growth_bound(system, same, D, eta=0.5, inputs=inputs, tau=1.0, integrator=sc.CompiledFlow(post))
+    closed = sc.SymbolicModel.growth_bound(system, same, D, eta=0.5, inputs=inputs, tau=1.0)
     assert compiled.provenance["build_path"] == "compiled (flow)"
     assert np.array_equal(compiled.post, closed.post)
 
@@ -162,13 +162,13 @@ def test_model_is_a_plain_value(scots_model):
 
 def test_scots_profile_settings_are_checked(vehicle_inputs):
     system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
-    with pytest.raises(sc.InvalidSetError, match="ScotsProfile\\(substeps=...\\)"):
-        sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, 0.2, vehicle_inputs, 0.3,
+    with pytest.raises(sc.InvalidSetError, match="sc.SCOTS\\(substeps=...\\)"):
+        sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, eta=0.2, inputs=vehicle_inputs, tau=0.3,
                                       profile=sc.SCOTS, integrator=sc.RK4(5))
     with pytest.raises(sc.InvalidSetError, match="integer number of RK4 substeps"):
-        sc.ScotsProfile(substeps=0)
+        sc.SCOTS(substeps=0)
     with pytest.raises(sc.ArgumentTypeError, match="profile must be symcontrol.SCOTS"):
-        sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, 0.2, vehicle_inputs, 0.3,
+        sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, eta=0.2, inputs=vehicle_inputs, tau=0.3,
                                       profile="scots")
 
 
@@ -180,7 +180,7 @@ def test_pointwise_growth_bound_gets_the_measurement_error_pad():
     system = sc.ControlSystem(lambda x, u: (u[0],), 1, 1, flow=lambda x, u, t: x + u * t)
     inputs = np.array([[0.85]])
     D = sc.Box([-3.0], [3.0])
-    models = [sc.SymbolicModel.growth_bound(system, gb, D, 1.0, inputs, 1.0, measurement_error=0.1,
+    models = [sc.SymbolicModel.growth_bound(system, gb, D, eta=1.0, inputs=inputs, tau=1.0, measurement_error=0.1,
                                             integrator=sc.RK4(1), integration_margin=sc.NoMargin())
               for gb in (sc.PointwiseGrowthBound(same_pointwise), sc.GrowthBound(lambda r0, u, t: r0[None, :]))]
     assert np.array_equal(models[0].post, models[1].post)
@@ -193,7 +193,7 @@ def test_negative_pointwise_radius_is_an_error():
     system = sc.ControlSystem(lambda x, u: (u[0],), 1, 1)
     with pytest.raises(sc.BoundError, match="negative or NaN radius at the cell centred at"):
         sc.SymbolicModel.growth_bound(system, sc.PointwiseGrowthBound(lambda x_c, r0, u, tau: (x_c[0],)),
-                                      sc.Box([-1.0], [1.0]), 0.5, np.array([[0.0]]), 1.0, integrator=sc.RK4(1))
+                                      sc.Box([-1.0], [1.0]), eta=0.5, inputs=np.array([[0.0]]), tau=1.0, integrator=sc.RK4(1))
 
 
 def test_fingerprints_follow_defaults_and_module_attributes():
@@ -218,7 +218,7 @@ def test_system_arguments_of_the_compiled_path_are_checked():
     assert sqrt_system.rhs(np.array([[4.0]]), np.zeros((1, 1)))[0, 0] == 2.0
     with pytest.raises(sc.BoundError, match="StepDoublingMargin needs an RK4 integrator"):
         sc.SymbolicModel.growth_bound(system, sc.GrowthBound(lambda r0, u, t: r0[None, :]), sc.Box([0.0], [1.0]),
-                                      0.5, np.array([[0.0]]), 1.0, integrator=sc.CompiledFlow(lambda x, u, t: (x[0],)),
+                                      eta=0.5, inputs=np.array([[0.0]]), tau=1.0, integrator=sc.CompiledFlow(lambda x, u, t: (x[0],)),
                                       integration_margin=sc.StepDoublingMargin())
 
 
@@ -240,8 +240,8 @@ def test_avoid_takes_the_obstacles_of_a_specification(vehicle_inputs):
 
     spec = ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
     system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
-    by_spec, by_set = (sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, 0.2, vehicle_inputs,
-                                                     0.3, profile=sc.SCOTS, avoid=avoid)
+    by_spec, by_set = (sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), SMALL_D, eta=0.2, inputs=vehicle_inputs,
+                                                     tau=0.3, profile=sc.SCOTS, avoid=avoid)
                        for avoid in (spec, vehicle.OBSTACLES))
     assert np.array_equal(by_spec.active, by_set.active) and not by_spec.active.all()
     assert np.array_equal(by_spec.post, by_set.post)
@@ -255,12 +255,12 @@ def test_local_automatic_growth_bound_through_both_paths():
     inputs = np.array([[-0.2], [0.0], [0.3]])
     compiled_system = sc.ControlSystem(je.f, 2, 1)
     local = sc.GrowthBound.automatic(compiled_system, domain, local=True)
-    models = [sc.SymbolicModel.growth_bound(system, local, domain, 0.05, inputs, 0.2, integrator=sc.RK4(8))
+    models = [sc.SymbolicModel.growth_bound(system, local, domain, eta=0.05, inputs=inputs, tau=0.2, integrator=sc.RK4(8))
               for system in (compiled_system, sc.ControlSystem(sc.Vectorized(je.rhs), 2, 1))]
     assert models[0].provenance["build_path"] == "compiled (traced)"
     assert np.array_equal(models[0].post, models[1].post) and models[0].n_enabled_pairs > 0
     global_model = sc.SymbolicModel.growth_bound(compiled_system, sc.GrowthBound.automatic(compiled_system, domain),
-                                                 domain, 0.05, inputs, 0.2, integrator=sc.RK4(8))
+                                                 domain, eta=0.05, inputs=inputs, tau=0.2, integrator=sc.RK4(8))
     assert models[0].n_transitions < global_model.n_transitions          # tighter per cell
     model, grid = models[0], models[0].grid
     rng = np.random.default_rng(2)
@@ -278,7 +278,7 @@ def test_detected_invariance_gives_the_declared_hints_model(vehicle_inputs):
     detected = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
     declared = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET, translation_invariant=(0, 1))
     everywhere = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET, detect_invariance=False)
-    models = [sc.SymbolicModel.growth_bound(s, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2, vehicle_inputs, 0.3)
+    models = [sc.SymbolicModel.growth_bound(s, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2, inputs=vehicle_inputs, tau=0.3)
               for s in (detected, declared, everywhere)]
     assert models[0].provenance["build_path"] == "numpy (translation invariant in [0, 1] detected)"
     assert models[2].provenance["build_path"] == "compiled (traced)"

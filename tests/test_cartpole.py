@@ -123,8 +123,8 @@ def test_posts_of_a_coarse_model_contain_the_real_successors():
     """The whole post (RK4 nominal successor, its margin, the growth bound, the cover) on a coarse grid."""
     eta = [4 * e for e in cartpole.ETA]
     system = cartpole.system()
-    model = sc.SymbolicModel.growth_bound(system, cartpole.growth_bound(), cartpole.DOMAIN, eta,
-                                          cartpole.INPUTS, cartpole.TAU)
+    model = sc.SymbolicModel.growth_bound(system, cartpole.growth_bound(), cartpole.DOMAIN, eta=eta,
+                                          inputs=cartpole.INPUTS, tau=cartpole.TAU)
     assert model.n_enabled_pairs > 0
     result = sc.synthesize(model, sc.Safety(safe=cartpole.SAFE))
     report = sc.audit(result, system, n_pairs=3000, n_runs=0)
@@ -138,14 +138,14 @@ COARSE_ETA = (0.15, 2.0 / 15, math.radians(0.8), 2.0 / 15)
 @pytest.fixture(scope="module")
 def coarse():
     system = cartpole.system()
-    model = sc.SymbolicModel.growth_bound(system, cartpole.growth_bound(), cartpole.DOMAIN, COARSE_ETA,
-                                          cartpole.INPUTS, cartpole.TAU)
+    model = sc.SymbolicModel.growth_bound(system, cartpole.growth_bound(), cartpole.DOMAIN, eta=COARSE_ETA,
+                                          inputs=cartpole.INPUTS, tau=cartpole.TAU)
     return system, sc.synthesize(model, sc.Safety(safe=cartpole.SAFE))
 
 
 def closed_loop(result, x0, steps: int) -> np.ndarray:
     """The controller's inputs applied to this file's own integration of Florian's equations."""
-    controller = result.concrete_controller()
+    controller = sc.ConcreteController(result)
     states = [np.asarray(x0, dtype=float)]
     for _ in range(steps):
         force = controller.decide(states[-1]).input[0]       # raises if the state is in no winning cell

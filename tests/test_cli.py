@@ -163,7 +163,7 @@ def test_verify_a_saved_controller_clean_and_unsound(tmp_path, vehicle_inputs):
     assert report["post_violations"] == 0 and report["run_violations"] == 0 and report["n_pairs"] == 3000
     bound = vehicle.growth_bound()
     half = sc.GrowthBound(lambda r0, u, t: 0.5 * bound(r0, u, t), description="halved")
-    model = sc.SymbolicModel.growth_bound(vehicle.system(), half, vehicle.PAPER_DOMAIN, 0.2, vehicle_inputs, 0.3,
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), half, vehicle.PAPER_DOMAIN, eta=0.2, inputs=vehicle_inputs, tau=0.3,
                                           periodic=[2])
     sc.synthesize(model, spec).save(tmp_path / "halved.scz")
     unsound = runner.invoke(app, ["verify", str(tmp_path / "halved.scz"), "--system",

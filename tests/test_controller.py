@@ -22,7 +22,7 @@ def line_model():
 
 def test_least_value_cell_is_chosen_on_a_face():
     res = synthesize(line_model(), Reach(sc.Box([4], [4])), semantics="epsilon-close")
-    ctrl = res.concrete_controller()
+    ctrl = sc.ConcreteController(res)
     decision = ctrl.decide(np.array([2.5]))        # on the face between cells 2 (value 2) and 3 (value 1)
     assert decision.abstract_state == 3 and decision.value == 1
     assert ctrl.decide(np.array([2.4])).abstract_state == 2
@@ -31,13 +31,13 @@ def test_least_value_cell_is_chosen_on_a_face():
 
 def test_states_outside_the_winning_set_raise():
     res = synthesize(line_model(), Reach(sc.Box([4], [4])), semantics="epsilon-close")
-    ctrl = res.concrete_controller()
+    ctrl = sc.ConcreteController(res)
     with pytest.raises(sc.ControllerDomainError, match="not in the cell of any winning"):
         ctrl(np.array([7.0]))
 
 def test_target_reached_is_a_value_not_an_exception():
     res = synthesize(line_model(), Reach(sc.Box([4], [4])), semantics="epsilon-close")
-    ctrl = res.concrete_controller()
+    ctrl = sc.ConcreteController(res)
     assert ctrl(np.array([4.0])) is None
     decision = ctrl.decide(np.array([4.0]))
     assert decision.target_reached and decision.in_target and decision.input_index == -1
@@ -46,7 +46,7 @@ def test_target_reached_is_a_value_not_an_exception():
 
 def test_admissible_inputs_contain_the_chosen_one(exact_model):
     res = synthesize(exact_model, ReachAndStay(vehicle.TARGET, obstacles=vehicle.OBSTACLES))
-    ctrl = res.concrete_controller()
+    ctrl = sc.ConcreteController(res)
     rng = np.random.default_rng(0)
     for s in rng.choice(np.flatnonzero(res.winning), size=30, replace=False):
         admissible = ctrl.admissible_inputs(s)
@@ -71,7 +71,7 @@ def test_closed_loop_refinement_reaches_and_stays(stay_result):
         x0 = grid.point(s) + grid.eta / 2 * rng.uniform(-1, 1, size=3)
         if k % 2:
             x0[k % 3] = grid.point(s)[k % 3] + grid.eta[k % 3] / 2      # on a face, up to its rounding
-        traj = simulate(system, res.concrete_controller(), x0, max_steps=2000,
+        traj = simulate(system, sc.ConcreteController(res), x0, max_steps=2000,
                         target=vehicle.TARGET, steps_after_arrival=30)
         assert traj.status == "stayed-after-arrival" and traj.arrival_index is not None
         assert not traj.collides(vehicle.OBSTACLES)
@@ -90,7 +90,7 @@ def test_stationary_refinement_on_a_face_stays_in_w(stay_result):
     grid = res.model.grid
     x0 = np.array([9.2, 0.2, -grid.eta[2] / 2])                 # face between theta = 0 and theta = -0.2
     assert len(grid.containing_cells(x0)) == 2
-    traj = simulate(vehicle.system(), res.concrete_controller(), x0, max_steps=20)
+    traj = simulate(vehicle.system(), sc.ConcreteController(res), x0, max_steps=20)
     assert traj.status == "max-steps" and traj.n_steps == 20
     assert traj.inside(vehicle.TARGET).all()
     assert np.all(traj.inputs[:, 0] == 0.0)
@@ -102,7 +102,7 @@ def test_a_state_just_outside_a_target_face_is_steered_into_the_target(stay_resu
     applied its stop input forever. The exact rule must pick the cell that contains x0 and reach W."""
     res = stay_result
     x0 = np.array([9.2, 0.50000000001, -2.6])
-    decision = res.concrete_controller().decide(x0)
+    decision = sc.ConcreteController(res).decide(x0)
     assert np.allclose(res.model.grid.point(decision.abstract_state), [9.2, 0.6, -2.6])
     assert not decision.in_target and decision.value > 0
     traj = simulate(vehicle.system(), res, x0, max_steps=200, target=vehicle.TARGET, steps_after_arrival=5)

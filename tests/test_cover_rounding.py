@@ -49,8 +49,8 @@ def uncovered(model, u_values, tau):
 @pytest.mark.parametrize("pointwise", [False, True])
 def test_the_issue_case_gets_the_cell_beyond_the_face(pointwise):
     u_values = [0.1]
-    model = sc.SymbolicModel.growth_bound(drift_system(pointwise), SAME, sc.Box([0], [3]), 0.25,
-                                          np.array([u_values]).T, 2.5, integration_margin=sc.NoMargin())
+    model = sc.SymbolicModel.growth_bound(drift_system(pointwise), SAME, sc.Box([0], [3]), eta=0.25,
+                                          inputs=np.array([u_values]).T, tau=2.5, integration_margin=sc.NoMargin())
     s = int(model.grid.containing_cells([1.0])[0])
     # the top face 1.125 + 0.25000000000000001387 lies beyond the face 1.375 of the cell centred at 1.25
     assert model.post[s, 0, 1, 0] == 2 and model.post[s, 0, 0, 0] <= 1
@@ -65,13 +65,13 @@ def test_random_drifts_are_covered_in_exact_arithmetic(pointwise):
         tau = float(rng.choice([0.5, 1.0, 2.5, 0.3]))
         # drifts that move by whole cells in decimal terms: the computed faces land on (or next to) faces
         u_values = sorted({round(m * eta / tau, 12) for m in rng.integers(-3, 4, size=5)} | {0.1, -0.7})
-        model = sc.SymbolicModel.growth_bound(drift_system(pointwise), SAME, sc.Box([0], [6]), eta,
-                                              np.array([u_values]).T, tau, integration_margin=sc.NoMargin())
+        model = sc.SymbolicModel.growth_bound(drift_system(pointwise), SAME, sc.Box([0], [6]), eta=eta,
+                                              inputs=np.array([u_values]).T, tau=tau, integration_margin=sc.NoMargin())
         assert uncovered(model, u_values, tau) == [], (eta, tau)
 
 
 def test_a_stationary_input_keeps_its_cell_exactly():
     """u = 0 gives successors equal to the centres bit for bit: trusted as exact, one cell each."""
-    model = sc.SymbolicModel.growth_bound(drift_system(False), SAME, sc.Box([0], [6]), 0.2,
-                                          np.array([[0.0]]), 0.7)
+    model = sc.SymbolicModel.growth_bound(drift_system(False), SAME, sc.Box([0], [6]), eta=0.2,
+                                          inputs=np.array([[0.0]]), tau=0.7)
     assert (model.post[:, 0, 0, 0] == 0).all() and (model.post[:, 0, 1, 0] == 0).all()

@@ -17,7 +17,10 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
+from symcontrol.space.region import Reading
+from symcontrol.space.sets import as_region
 import symcontrol.control.controller
+import symcontrol.scale.dask
 from symcontrol.app.problems import load_problem
 from symcontrol.systems import vehicle
 
@@ -50,14 +53,15 @@ def client():
 @pytest.fixture(scope="module")
 def scots_args(vehicle_inputs):
     system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
-    return (system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2, vehicle_inputs, 0.3)
+    return dict(system=system, growth_bound=vehicle.growth_bound(), domain=vehicle.SCOTS_DOMAIN, eta=0.2,
+                inputs=vehicle_inputs, tau=0.3)
 
 
 @pytest.fixture(scope="module")
 def dask_model(client, vehicle_inputs):
     """The demo's exact-cover vehicle (closed-form flow, numpy path) with its boxes on the workers."""
-    return sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2,
-                                         vehicle_inputs, 0.3, executor=client)
+    return sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2,
+                                         inputs=vehicle_inputs, tau=0.3, executor=sc.distributed.DaskExecutor(client))
 
 
 def test_a_process_pool_builds_the_same_model_from_a_problem_file():
@@ -66,28 +70,31 @@ def test_a_process_pool_builds_the_same_model_from_a_problem_file():
     local = problem.build()
     with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
         remote = problem.build(executor=pool)
-    assert not getattr(remote, "distributed", False)
+    assert remote.post_storage == "memory"
     assert remote.post.dtype == local.post.dtype and np.array_equal(remote.post, local.post)
     assert (remote.n_enabled_pairs, remote.n_transitions) == (local.n_enabled_pairs, local.n_transitions)
     assert same(problem.synthesize(remote), problem.synthesize(local))
 
 
-def test_a_dask_client_as_a_plain_executor_returns_the_chunks(client, exact_model, vehicle_inputs):
-    """ChunkExecutor(client): the workers compute the chunks, which come back here (a local model)."""
-    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2,
-                                          vehicle_inputs, 0.3, executor=sc.distributed.ChunkExecutor(client))
-    assert not getattr(model, "distributed", False)
+@pytest.mark.parametrize("wrap", ["client", "chunk-executor"])
+def test_a_dask_client_as_a_plain_executor_returns_the_chunks(client, exact_model, vehicle_inputs, wrap):
+    """executor=client and ChunkExecutor(client): the workers compute the chunks, which come back here
+    (a local model); only a DaskExecutor keeps them there."""
+    executor = client if wrap == "client" else sc.distributed.ChunkExecutor(client)
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2,
+                                          inputs=vehicle_inputs, tau=0.3, executor=executor)
+    assert model.post_storage == "memory" and type(model) is sc.SymbolicModel
     assert np.array_equal(model.post, exact_model.post) and model.n_transitions == exact_model.n_transitions
 
 
 def test_an_object_without_submit_is_not_an_executor(vehicle_inputs):
     with pytest.raises(sc.ArgumentTypeError, match=r"executor must have a submit\(fn, \*args\) method"):
-        sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2,
-                                      vehicle_inputs, 0.3, executor=object())
+        sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2,
+                                      inputs=vehicle_inputs, tau=0.3, executor=object())
 
 
 def test_the_boxes_stay_on_the_workers_one_range_each(dask_model, exact_model):
-    assert dask_model.distributed and len(dask_model.chunks) == 2
+    assert dask_model.post_storage == "workers" and len(dask_model.chunks) == 2
     (b0, e0, w0, *_), (b1, e1, w1, *_) = dask_model.chunks
     assert (b0, e0 == b1, e1) == (0, True, exact_model.grid.n_cells) and w0 != w1
     held = [c[5] for c in dask_model.chunks]
@@ -144,14 +151,14 @@ def test_a_mission_solves_on_the_workers(dask_model, exact_model):
 def test_the_compiled_path_on_the_workers_and_a_closed_loop(client, scots_args, scots_model):
     """The pointwise f (traced and compiled on each worker) with SCOTS's profile; the controller
     of the distributed result drives the real vehicle into the target."""
-    remote_model = sc.SymbolicModel.growth_bound(*scots_args, profile=sc.SCOTS, avoid=vehicle.OBSTACLES,
-                                                 executor=client)
+    remote_model = sc.SymbolicModel.growth_bound(**scots_args, profile=sc.SCOTS, avoid=vehicle.OBSTACLES,
+                                                 executor=sc.distributed.DaskExecutor(client))
     assert np.array_equal(remote_model.gather().post, scots_model.post)
     spec = sc.ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
     remote = sc.synthesize(remote_model, spec)
     assert same(remote, sc.synthesize(scots_model, spec, solver="frontier"))
     assert remote.n_winning == 48_018           # SCOTS v0.2's count for this problem
-    trajectory = sc.simulate(scots_args[0], remote.concrete_controller(), vehicle.X0, max_steps=2000)
+    trajectory = sc.simulate(scots_args["system"], sc.ConcreteController(remote), vehicle.X0, max_steps=2000)
     assert trajectory.status == "target-reached"
 
 
@@ -164,27 +171,28 @@ def test_counters_and_the_permissive_table_need_the_boxes_here(dask_model):
 
 
 def test_sizes_and_storage_are_checked_before_building_on_dask(client, vehicle_inputs, monkeypatch):
-    args = (vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2, vehicle_inputs, 0.3)
-    with pytest.raises(sc.ArgumentTypeError, match="storage='memory' does not apply with a Dask client"):
-        sc.SymbolicModel.growth_bound(*args, executor=client, storage="memory")
-    monkeypatch.setattr(sc.distributed, "WORKER_SHARE", 1e-4)     # 200 kB of each 2 GB worker
+    args = dict(system=vehicle.system(), growth_bound=vehicle.growth_bound(), domain=vehicle.SCOTS_DOMAIN, eta=0.2,
+                inputs=vehicle_inputs, tau=0.3, executor=sc.distributed.DaskExecutor(client))
+    with pytest.raises(sc.ArgumentTypeError, match="storage='memory' does not apply with a DaskExecutor"):
+        sc.SymbolicModel.growth_bound(**args, storage="memory")
+    monkeypatch.setattr(symcontrol.scale.dask, "WORKER_SHARE", 1e-4)     # 200 kB of each 2 GB worker
     with pytest.raises(sc.ModelSizeError, match=r"worker tcp://.* would hold states 0\.\.[0-9,]+: about .* above "
                                                 r"0% of its memory_limit of 1.9 GiB"):
-        sc.SymbolicModel.growth_bound(*args, executor=client)
+        sc.SymbolicModel.growth_bound(**args)
     monkeypatch.undo()
     sc.set_memory_budget("1MB")
     try:
         with pytest.raises(sc.ModelSizeError, match="its post boxes on the workers, would need about"):
-            sc.SymbolicModel.growth_bound(*args, executor=client)
+            sc.SymbolicModel.growth_bound(**args)
     finally:
         sc.set_memory_budget(None)
 
 
 def test_a_recipe_carries_its_avoided_cells_as_compressed_bits(vehicle_inputs):
-    from symcontrol.scale.dask import BuildRecipe
+    from symcontrol.abstraction.plan import BuildRecipe
 
     grid = sc.Grid(vehicle.SCOTS_DOMAIN, 0.2)
-    mask = grid.cell_mask(vehicle.OBSTACLES, "touching")
+    mask = as_region(vehicle.OBSTACLES).cells(grid, Reading.OUTER)
     recipe = BuildRecipe(None, grid, vehicle_inputs, None, mask, "error")
     copy = pickle.loads(pickle.dumps(recipe))
     assert np.array_equal(copy.avoid_mask, mask) and copy.token == recipe.token

@@ -81,11 +81,11 @@ def check_against_python(controller, inputs_table, states, tmp_path):
 
 @needs_cc
 def test_the_periodic_vehicle_controller_in_c_decides_as_python(tmp_path, vehicle_inputs):
-    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, 0.2,
-                                          vehicle_inputs, 0.3, periodic=[2])
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, eta=0.2,
+                                          inputs=vehicle_inputs, tau=0.3, periodic=[2])
     result = sc.synthesize(model, sc.ReachAndStay(vehicle.TARGET, obstacles=vehicle.OBSTACLES))
     states = sample_states(model.grid, np.random.default_rng(1))
-    report, status = check_against_python(result.concrete_controller(), model.inputs, states, tmp_path)
+    report, status = check_against_python(sc.ConcreteController(result), model.inputs, states, tmp_path)
     assert (status == 0).sum() > 30_000 and (status == 1).sum() > 10_000
     assert report.compressed_table_bytes < 0.6 * report.raw_table_bytes
 
@@ -94,13 +94,13 @@ def test_the_periodic_vehicle_controller_in_c_decides_as_python(tmp_path, vehicl
 def test_least_norm_reach_avoid_with_targets_in_c(tmp_path, vehicle_inputs):
     """SCOTS's box domain (not periodic), reach without obstacles, the least-norm choice, states in W
     (no input needed)."""
-    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.25,
-                                          vehicle_inputs, 0.3)
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.25,
+                                          inputs=vehicle_inputs, tau=0.3)
     target = sc.Box([6.0, 0.0], [10.0, 4.0], dims=(0, 1))
     result = sc.synthesize(model, sc.Reach(target))
     states = sample_states(model.grid, np.random.default_rng(2), 30_000)
     states[:500, :2] = np.random.default_rng(3).uniform([6.5, 0.5], [9.5, 3.5], size=(500, 2))   # in the target
-    _, status = check_against_python(result.concrete_controller(choose="least-norm"), model.inputs, states,
+    _, status = check_against_python(sc.ConcreteController(result, choose="least-norm"), model.inputs, states,
                                      tmp_path)
     assert (status == 2).sum() > 100 and (status == 0).sum() > 5000
 
@@ -120,4 +120,4 @@ def test_a_table_controller_in_c(tmp_path):
 def test_controllers_with_memory_are_not_exported(tmp_path, exact_model):
     result = sc.synthesize(exact_model, sc.ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES))
     with pytest.raises(SpecificationError, match="depends on the run"):
-        export_c(result.concrete_controller(choose="smooth"), tmp_path)
+        export_c(sc.ConcreteController(result, choose="smooth"), tmp_path)

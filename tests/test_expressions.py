@@ -138,8 +138,8 @@ def test_vehicle_model_from_text_is_the_model_of_vehicle_f():
     models = []
     for f in (vehicle.f, vehicle_f()):
         system = sc.ControlSystem(f, 3, 2, input_set=vehicle.INPUT_SET, detect_invariance=False)
-        models.append(sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.5,
-                                                    inputs, 0.3))
+        models.append(sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.5,
+                                                    inputs=inputs, tau=0.3))
     written, from_text = models
     assert from_text.provenance["build_path"] == "compiled (traced)" == written.provenance["build_path"]
     np.testing.assert_array_equal(from_text.post, written.post)
@@ -154,7 +154,7 @@ def test_a_text_f_that_cannot_be_traced_is_compiled_and_gives_the_hand_written_m
     bound = GrowthBound.metzler(np.array([[0.0, 1.0], [0.0, 1.0]]))
     inputs = np.array([[-1.0], [0.0], [1.0]])
     models = [sc.SymbolicModel.growth_bound(sc.ControlSystem(g, 2, 1, input_set=sc.Box([-1], [1])), bound,
-                                            sc.Box([-2, -2], [2, 2]), 0.1, inputs, 0.2) for g in (written, f)]
+                                            sc.Box([-2, -2], [2, 2]), eta=0.1, inputs=inputs, tau=0.2) for g in (written, f)]
     assert models[1].provenance["build_path"] == "compiled (direct)" == models[0].provenance["build_path"]
     np.testing.assert_array_equal(models[1].post, models[0].post)
 

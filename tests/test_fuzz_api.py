@@ -66,7 +66,7 @@ DOMAIN = sc.Box([0.0], [6.0])
 
 
 def small_model():
-    return sc.SymbolicModel.growth_bound(LINE, SAME, DOMAIN, 1.0, INPUTS, 1.5)
+    return sc.SymbolicModel.growth_bound(LINE, SAME, DOMAIN, eta=1.0, inputs=INPUTS, tau=1.5)
 
 
 MODEL = small_model()
@@ -172,18 +172,18 @@ def test_growth_bound_model(bad, name):
         keywords[name] = bad
     else:
         args[name] = bad
-    check(lambda: sc.SymbolicModel.growth_bound(LINE, SAME, args["domain"], args["eta"], args["inputs"],
-                                                args["tau"], **keywords),
+    check(lambda: sc.SymbolicModel.growth_bound(LINE, SAME, args["domain"], eta=args["eta"], inputs=args["inputs"],
+                                                tau=args["tau"], **keywords),
           name, "box", "set" if name == "domain" else name, "input" if name == "inputs" else name)
 
 
 @FUZZ
 @given(FUNCTIONS)
 def test_growth_bound_functions(bad):
-    check(lambda: sc.SymbolicModel.growth_bound(LINE, sc.GrowthBound(bad), DOMAIN, 1.0, INPUTS, 1.5),
+    check(lambda: sc.SymbolicModel.growth_bound(LINE, sc.GrowthBound(bad), DOMAIN, eta=1.0, inputs=INPUTS, tau=1.5),
           "growth bound", "radius", "radii", "func")
-    check(lambda: sc.SymbolicModel.growth_bound(LINE, bad, DOMAIN, 1.0, INPUTS, 1.5), "growth bound", "growth_bound")
-    check(lambda: sc.SymbolicModel.growth_bound(sc.ControlSystem(bad, 1, 1), SAME, DOMAIN, 1.0, INPUTS, 1.5),
+    check(lambda: sc.SymbolicModel.growth_bound(LINE, bad, DOMAIN, eta=1.0, inputs=INPUTS, tau=1.5), "growth bound", "growth_bound")
+    check(lambda: sc.SymbolicModel.growth_bound(sc.ControlSystem(bad, 1, 1), SAME, DOMAIN, eta=1.0, inputs=INPUTS, tau=1.5),
           "f", "rhs")
 
 

@@ -6,6 +6,9 @@ import itertools
 import math
 
 import numpy as np
+
+from symcontrol.space.region import Reading
+from symcontrol.space.sets import as_region
 import pytest
 
 from symcontrol import Box, BoxUnion, Grid, InvalidSetError
@@ -60,9 +63,9 @@ def cell_corners(grid, flat):
 def test_cell_relations_against_definitions():
     grid = Grid(Box([0, 0], [2, 2]), 0.25)
     region = Box([0.3, 0.55], [1.37, 1.125])
-    inside = grid.cell_mask(region, "inside").ravel()
-    touching = grid.cell_mask(region, "touching").ravel()
-    centre = grid.cell_mask(region, "centre").ravel()
+    inside = as_region(region).cells(grid, Reading.INNER).ravel()
+    touching = as_region(region).cells(grid, Reading.OUTER).ravel()
+    centre = as_region(region).cells(grid, Reading.CENTRE).ravel()
     lo, hi = np.array(region.lower), np.array(region.upper)
     for flat in range(grid.n_cells):
         corners = cell_corners(grid, flat)
@@ -75,7 +78,7 @@ def test_cell_relations_against_definitions():
 def test_cells_on_decimal_boundaries_count_as_inside():
     """W = [9, 9.5] x [0, 0.5] at eta = 0.2: cells [9.1,9.3], [9.3,9.5] and [0.1,0.3], [0.3,0.5] lie in W."""
     grid = Grid(Box([0, 0], [10, 10]), 0.2)
-    mask = grid.cell_mask(vehicle.TARGET, "inside")
+    mask = as_region(vehicle.TARGET).cells(grid, Reading.INNER)
     assert mask.sum() == 4
     assert set(map(tuple, np.round(grid.point(np.flatnonzero(mask.ravel())), 9))) == {
         (9.2, 0.2), (9.2, 0.4), (9.4, 0.2), (9.4, 0.4)}
@@ -85,10 +88,10 @@ def test_inside_is_exact_for_unions():
     """A cell covered only by two adjacent boxes together is inside their union."""
     grid = Grid(Box([0], [2]), 0.5)
     union = BoxUnion([Box([-0.25], [1.1]), Box([0.9], [2.25])])
-    assert grid.cell_mask(union, "inside").all()
-    assert not grid.cell_mask(Box([0], [2]), "inside")[[0, -1]].any()   # edge cells stick out of [0, 2]
+    assert as_region(union).cells(grid, Reading.INNER).all()
+    assert not as_region(Box([0], [2])).cells(grid, Reading.INNER)[[0, -1]].any()   # edge cells stick out of [0, 2]
     gap = BoxUnion([Box([-0.25], [0.9]), Box([1.1], [2.25])])
-    assert grid.cell_mask(gap, "inside").tolist() == [True, True, False, True, True]
+    assert as_region(gap).cells(grid, Reading.INNER).tolist() == [True, True, False, True, True]
 
 
 def test_union_domain_masks_grid_points():

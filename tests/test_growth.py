@@ -11,6 +11,7 @@ from scipy.integrate import quad
 from scipy.linalg import expm
 
 import symcontrol as sc
+from symcontrol.dynamics.margins import default_margin
 from symcontrol.systems import vehicle
 
 
@@ -82,6 +83,6 @@ def test_step_doubling_margin_covers_rk4_error():
 
 def test_default_margins():
     system = vehicle.system()
-    assert isinstance(sc.growth.default_margin(system.sampled(0.3)), sc.NoMargin)
-    assert isinstance(sc.growth.default_margin(system.sampled(0.3, integrator=sc.RK4(5))), sc.StepDoublingMargin)
-    assert isinstance(sc.growth.default_margin(system.sampled(0.3, integrator=sc.SolveIVP())), sc.ToleranceMargin)
+    assert isinstance(default_margin(system.sampled(0.3)), sc.NoMargin)
+    assert isinstance(default_margin(system.sampled(0.3, integrator=sc.RK4(5))), sc.StepDoublingMargin)
+    assert isinstance(default_margin(system.sampled(0.3, integrator=sc.SolveIVP())), sc.ToleranceMargin)

@@ -10,8 +10,9 @@ import pytest
 from mpmath import mp
 
 from symcontrol import Box, BoundError, GrowthBound, lattice_points
-from symcontrol.dynamics.bounds import falsify_growth
-from symcontrol.dynamics.jacobian import JacobianBound, LocalGrowthBound, automatic_growth_bound, metzler_exponential
+from symcontrol.dynamics.falsification import falsify_growth
+from symcontrol.dynamics.jacobian import JacobianBound, LocalGrowthBound, metzler_exponential
+from symcontrol.dynamics.growth import automatic_growth_bound
 from symcontrol.systems import vehicle
 
 TAU = 0.3

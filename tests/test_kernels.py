@@ -10,7 +10,8 @@ import pytest
 from symcontrol.kernels import fixpoint as fp
 from symcontrol.kernels import posts
 from symcontrol.kernels.threads import run_split
-from symcontrol.synthesis.solvers import BoxTester, _Solver
+from symcontrol.abstraction.boxtests import BoxTester
+from symcontrol.synthesis.frontier import FrontierSolver
 
 
 def strides_of(shape):
@@ -74,7 +75,7 @@ def test_threaded_and_single_thread_candidates_agree(period):
     rng = np.random.default_rng(5)
     shape = np.array([60, 70, 40], dtype=np.int64)
     n_cells = int(np.prod(shape))
-    solver = _Solver.__new__(_Solver)
+    solver = FrontierSolver.__new__(FrontierSolver)
     solver.strides, solver.grid_shape, solver.n = strides_of(shape), shape, 3
     solver.period = np.array(period, dtype=np.int64)
     solver.reach_lo = np.array([-3, -2, -4], dtype=np.int64)
@@ -89,7 +90,7 @@ def test_threaded_and_single_thread_candidates_agree(period):
                                  solver.period, flag, 256)
     assert np.array_equal(big, small)
     bad = (rng.random(n_cells) < 0.2).astype(np.uint8)
-    sat_threaded, strides_t = solver._sat(bad, origin, ext)
+    sat_threaded, strides_t = solver.tester.sat(bad, origin, ext)
     sat_single, strides_s = fp.sat_serial(bad, solver.strides, origin, ext, solver.period, 256)
     assert np.array_equal(sat_threaded, sat_single) and np.array_equal(strides_t, strides_s)
 

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.abstraction.model import model_bytes
+from symcontrol.abstraction.sizing import model_bytes
+from symcontrol.core.mapped import on_disk
 from symcontrol.core.resources import memory_budget, parse_bytes
 
 SAME = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
@@ -25,7 +26,7 @@ def budget():
 def test_a_huge_model_is_refused_before_any_allocation():
     """growth_bound(eta=1e-4) on [0, 10]^2 needs ~480 GiB: refused at once, naming estimate, budget and a fitting eta."""
     with pytest.raises(sc.ModelSizeError) as info:
-        sc.SymbolicModel.growth_bound(PLANE, SAME, sc.Box([0, 0], [10, 10]), 1e-4, np.array([[0.0, 1.0]]), 0.3)
+        sc.SymbolicModel.growth_bound(PLANE, SAME, sc.Box([0, 0], [10, 10]), eta=1e-4, inputs=np.array([[0.0, 1.0]]), tau=0.3)
     message = str(info.value)
     assert "10,000,200,001 cells x 1 inputs" in message and "GiB" in message
     assert "above the memory budget of" in message and "(now eta=0.0001)" in message
@@ -40,23 +41,23 @@ def test_the_suggested_eta_fits_and_builds(budget, storage):
     domain = sc.Box([0, 0], [10, 10])
     inputs = sc.lattice_points(sc.Box([-1, -1], [1, 1]), 1.0)
     with pytest.raises(sc.ModelSizeError, match=r"eta=([0-9.e-]+) or coarser would fit") as info:
-        sc.SymbolicModel.growth_bound(PLANE, SAME, domain, 0.02, inputs, 0.3, storage=storage)
+        sc.SymbolicModel.growth_bound(PLANE, SAME, domain, eta=0.02, inputs=inputs, tau=0.3, storage=storage)
     assert ("even with its post boxes on disk" in str(info.value)) == (storage is None)
     fit = float(re.search(r"eta=([0-9.e-]+) or coarser", str(info.value)).group(1))
     assert fit > 0.02
-    model = sc.SymbolicModel.growth_bound(PLANE, SAME, domain, fit, inputs, 0.3, storage=storage)
+    model = sc.SymbolicModel.growth_bound(PLANE, SAME, domain, eta=fit, inputs=inputs, tau=0.3, storage=storage)
     if storage == "memory":
-        assert not sc.poststore.on_disk(model.post)
+        assert not on_disk(model.post)
         assert model_bytes(model.grid, len(inputs)) <= memory_budget()
         # the estimate is not below what is really stored
         assert model.post.nbytes <= model_bytes(model.grid, len(inputs))
     else:
-        assert sc.poststore.on_disk(model.post)
+        assert on_disk(model.post)
         assert model_bytes(model.grid, len(inputs)) > memory_budget()        # it would not fit in memory
         assert sc.synthesize(model, sc.Reach(sc.Box([4, 4], [6, 6]))).n_winning > 0
     # the suggestion is the finest that fits, within its 5 % steps: 15 % finer is refused again
     with pytest.raises(sc.ModelSizeError, match="or coarser would fit"):
-        sc.SymbolicModel.growth_bound(PLANE, SAME, domain, fit / 1.15, inputs, 0.3, storage=storage)
+        sc.SymbolicModel.growth_bound(PLANE, SAME, domain, eta=fit / 1.15, inputs=inputs, tau=0.3, storage=storage)
 
 
 def test_lattice_points_are_sized_first():
@@ -98,7 +99,7 @@ def test_widening_the_offsets_is_checked_against_the_budget(budget):
     estimate = model_bytes(sc.Grid(domain, 1.0), len(inputs))
     budget(int(estimate * 1.05))                                      # passes the up-front estimate
     with pytest.raises(sc.ModelSizeError, match="offsets need 2-byte integers"):
-        sc.SymbolicModel.growth_bound(system, SAME, domain, 1.0, inputs, 1.0)
+        sc.SymbolicModel.growth_bound(system, SAME, domain, eta=1.0, inputs=inputs, tau=1.0)
     budget(None)
-    model = sc.SymbolicModel.growth_bound(system, SAME, domain, 1.0, inputs, 1.0)
+    model = sc.SymbolicModel.growth_bound(system, SAME, domain, eta=1.0, inputs=inputs, tau=1.0)
     assert model.post.dtype == np.int16

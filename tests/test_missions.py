@@ -9,7 +9,7 @@ import pytest
 
 import symcontrol as sc
 from symcontrol.specs.automata import Acceptance, Automaton, patrol, sequence
-from symcontrol.specs.missions import Mission
+from symcontrol.specs.mission import Mission
 
 
 MOVES = np.array([[1, 0], [-1, 0], [0, 1], [0, -1], [0, 0]])
@@ -194,7 +194,7 @@ def test_the_mission_controller_carries_the_automaton_state():
     """Visit A (cell 6) then B (cell 0) from x0 = 3: right three times, then left six times."""
     mission = Mission(sequence("A", "B"), {"A": sc.Box([5.5], [6.5]), "B": sc.Box([-0.5], [0.5])})
     res = sc.synthesize(line_model(), mission, x0=[3.0], semantics="epsilon-close")
-    ctrl = res.concrete_controller()
+    ctrl = sc.ConcreteController(res)
     x, visited, inputs = 3.0, [], []
     for _ in range(20):
         decision = ctrl.decide([x])
@@ -285,7 +285,7 @@ def test_any_admissible_choice_keeps_the_missions_promise(pattern):
         if not starts:
             continue
         sizes = []
-        ctrl = res.concrete_controller(choose=lambda x, inputs: (sizes.append(len(inputs)),
+        ctrl = sc.ConcreteController(res, choose=lambda x, inputs: (sizes.append(len(inputs)),
                                                                   rng.integers(len(inputs)))[1])
         bound = int(res.value[res.winning].max()) + 1
         for start in rng.choice(starts, size=min(5, len(starts)), replace=False):

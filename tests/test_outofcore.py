@@ -16,7 +16,9 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
-from symcontrol.abstraction.poststore import PostChunks, PostWriter, on_disk
+from symcontrol.abstraction import poststore
+from symcontrol.abstraction.poststore import PostChunks, PostWriter
+from symcontrol.core.mapped import on_disk
 from symcontrol.systems import vehicle
 
 SPECS = {
@@ -35,8 +37,8 @@ def budget():
 @pytest.fixture(scope="module")
 def disk_model(tmp_path_factory, vehicle_inputs):
     folder = tmp_path_factory.mktemp("posts")
-    return sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2,
-                                         vehicle_inputs, 0.3, storage=folder)
+    return sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2,
+                                         inputs=vehicle_inputs, tau=0.3, storage=folder)
 
 
 def same_result(a, b, arrays=("winning", "value", "control", "stay")) -> bool:
@@ -56,7 +58,7 @@ def test_a_model_on_disk_is_the_same_model(disk_model, exact_model):
 @pytest.mark.parametrize("name", sorted(SPECS))
 def test_solving_out_of_core_chunk_by_chunk_gives_the_in_memory_result(disk_model, exact_model, monkeypatch, name):
     # 64 KiB chunks: the vehicle's 4.4 MB of boxes are read in about 70 mappings per pass
-    monkeypatch.setattr(sc.poststore, "CHUNK_BYTES", 1 << 16)
+    monkeypatch.setattr(poststore, "CHUNK_BYTES", 1 << 16)
     spec = SPECS[name]
     on = sc.synthesize(disk_model, spec)
     assert on.statistics["post_storage"] == "disk" and on.statistics["synthesis_kernel"] == "frontier"
@@ -67,7 +69,7 @@ def test_solving_out_of_core_chunk_by_chunk_gives_the_in_memory_result(disk_mode
 
 
 def test_missions_solve_out_of_core(disk_model, exact_model, monkeypatch):
-    monkeypatch.setattr(sc.poststore, "CHUNK_BYTES", 1 << 16)
+    monkeypatch.setattr(poststore, "CHUNK_BYTES", 1 << 16)
     mission = sc.Mission(sc.sequence("A", "W"), {"A": sc.Box([1.0, 8.0], [2.0, 9.0], dims=(0, 1)),
                                                  "W": vehicle.TARGET}, obstacles=vehicle.OBSTACLES)
     on, off = sc.synthesize(disk_model, mission), sc.synthesize(exact_model, mission)
@@ -91,9 +93,10 @@ def test_offsets_that_need_wider_integers_are_widened_on_disk(tmp_path):
     """A jump of 300 cells does not fit int8: the file is rewritten as int16, the same as in memory."""
     line = sc.ControlSystem(lambda x, u: (u[0],), 1, 1, flow=lambda x, u, t: x + u * t)
     same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
-    args = (line, same, sc.Box([0], [1000]), 1.0, np.array([[-300.0], [0.0], [300.0]]), 1.0)
-    memory = sc.SymbolicModel.growth_bound(*args)
-    disk = sc.SymbolicModel.growth_bound(*args, storage=tmp_path)
+    args = dict(system=line, growth_bound=same, domain=sc.Box([0], [1000]), eta=1.0,
+                inputs=np.array([[-300.0], [0.0], [300.0]]), tau=1.0)
+    memory = sc.SymbolicModel.growth_bound(**args)
+    disk = sc.SymbolicModel.growth_bound(**args, storage=tmp_path)
     assert memory.post.dtype == np.int16 and disk.post.dtype == np.int16 and on_disk(disk.post)
     assert np.array_equal(np.asarray(disk.post), memory.post)
     assert len(list(tmp_path.iterdir())) == 1          # the int8 file was replaced, not kept
@@ -120,15 +123,15 @@ def test_a_failed_build_leaves_no_file(tmp_path):
     system = sc.ControlSystem(f, 1, 1)
     with pytest.raises(sc.DynamicsError):
         sc.SymbolicModel.growth_bound(system, sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1))),
-                                      sc.Box([0], [10]), 0.5, np.array([[0.0], [1.0]]), 0.5, storage=tmp_path)
+                                      sc.Box([0], [10]), eta=0.5, inputs=np.array([[0.0], [1.0]]), tau=0.5, storage=tmp_path)
     assert list(tmp_path.iterdir()) == []
 
 
 def test_a_model_over_budget_goes_to_a_temporary_file_deleted_with_it(budget, tmp_path, monkeypatch, vehicle_inputs):
     monkeypatch.setenv("SYMCONTROL_SCRATCH", str(tmp_path))
     budget("20MB")      # the vehicle needs about 60 MB in memory, about 6.9 MB with its boxes on disk
-    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2,
-                                          vehicle_inputs, 0.3)
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2,
+                                          inputs=vehicle_inputs, tau=0.3)
     assert on_disk(model.post) and [p.parent for p in tmp_path.iterdir()] == [tmp_path]
     result = sc.synthesize(model, SPECS["reach-avoid"])
     assert result.statistics["post_storage"] == "disk"
@@ -138,23 +141,24 @@ def test_a_model_over_budget_goes_to_a_temporary_file_deleted_with_it(budget, tm
 
 
 def test_storage_arguments_are_checked(tmp_path, vehicle_inputs):
-    args = (vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2, vehicle_inputs, 0.3)
+    args = dict(eta=0.2, inputs=vehicle_inputs, tau=0.3)
+    system, bound, domain = vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN
     with pytest.raises(sc.ArgumentTypeError, match="is not an existing directory"):
-        sc.SymbolicModel.growth_bound(*args, storage=tmp_path / "missing")
+        sc.SymbolicModel.growth_bound(system, bound, domain, **args, storage=tmp_path / "missing")
     with pytest.raises(sc.ArgumentTypeError, match="storage must be None, 'memory' or a directory, got 42"):
-        sc.SymbolicModel.growth_bound(*args, storage=42)
+        sc.SymbolicModel.growth_bound(system, bound, domain, **args, storage=42)
 
 
 def test_chunks_come_from_the_arrays_own_mapping_not_the_file_name(exact_model, tmp_path, monkeypatch):
     """A file replaced after loading (os.replace: the mapping keeps the old inode) and a view of a
     mapping (its ``offset`` attribute is the parent's) are still read as the data they map."""
-    monkeypatch.setattr(sc.poststore, "CHUNK_BYTES", 1 << 16)
+    monkeypatch.setattr(poststore, "CHUNK_BYTES", 1 << 16)
     spec = SPECS["safety"]
     path = tmp_path / "model.scz"
     exact_model.save(path)
     loaded = sc.SymbolicModel.load(path, mmap=True)
-    other = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, 0.2,
-                                          exact_model.inputs, 0.6)     # same shape, other boxes
+    other = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2,
+                                          inputs=exact_model.inputs, tau=0.6)     # same shape, other boxes
     other.save(path)
     expected = sc.synthesize(exact_model, spec, solver="frontier")
     assert same_result(sc.synthesize(loaded, spec), expected)

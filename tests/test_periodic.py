@@ -16,10 +16,13 @@ import pytest
 
 import bruteforce as bf
 import symcontrol as sc
+from symcontrol.space.region import Reading
+from symcontrol.space.sets import as_region
 from symcontrol.core.errors import DynamicsError, InvalidSetError
-from symcontrol.space.regions import UNKNOWN, Inequality, cell_truth
+from symcontrol.space.region import Truth
+from symcontrol.space.regions import Inequality
 from symcontrol.specs.spec import ReachAndStay, ReachAvoid, Safety
-from symcontrol.synthesis.solve import SynthesisKernel
+from symcontrol.synthesis.kernel import SynthesisKernel
 from symcontrol.systems import vehicle
 from test_missions import brute_buchi, possible_moves, random_regions
 from test_synthesis import SOLVERS, cells_as_set, random_cells, solver  # noqa: F401 (fixture)
@@ -102,12 +105,12 @@ def test_set_masks_wrap_as_the_unwrapped_grid_says(relation):
         a = rng.uniform(-2 * PI, 2 * PI)
         width = rng.choice([0.1, 0.7, 2.0, 5.0])
         box = sc.Box([rng.uniform(0, 1.0), a], [rng.uniform(1.0, 2.0), a + width])
-        got = set(np.flatnonzero(grid.cell_mask(box, relation)).tolist())
+        got = set(np.flatnonzero(as_region(box).cells(grid, Reading(relation))).tolist())
         copies = sc.BoxUnion([sc.Box([box.lower[0], a + m * 2 * PI], [box.upper[0], a + width + m * 2 * PI])
                               for m in range(-3, 4)])
-        expected = fold(grid, wide, np.flatnonzero(wide.cell_mask(copies, relation)))
+        expected = fold(grid, wide, np.flatnonzero(as_region(copies).cells(wide, Reading(relation))))
         assert got == expected, (box, relation)
-    everything = grid.cell_mask(sc.Box([-1.0, 0.0], [3.0, 2 * PI]), "inside")
+    everything = as_region(sc.Box([-1.0, 0.0], [3.0, 2 * PI])).cells(grid, Reading.INNER)
     assert everything.all()      # a set a turn wide holds every cell of the turn
 
 
@@ -115,11 +118,11 @@ def test_inequality_regions_read_the_seam_from_both_ends():
     """g = theta - 3 (theta <= 3) in the turn [-pi, pi): the first cell, [-pi - eta/2, -pi + eta/2],
     holds headings just below pi too (outside), so it is undecided, not inside."""
     grid = sc.Grid(sc.Box([-PI], [PI]), 0.2, periodic=[0])
-    truth = cell_truth(Inequality(lambda x: x[0] - 3.0, 1), grid)
-    assert truth[0] == UNKNOWN
+    truth = Inequality(lambda x: x[0] - 3.0, 1).cell_truth(grid)
+    assert truth[0] == Truth.BORDER
     assert np.all(truth[1:28] == 1)          # cell 27 reaches -pi + 27.5 eta = 2.26 < 3
-    below = cell_truth(Inequality(lambda x: -x[0] - 3.0, 1), grid)   # theta >= -3
-    assert below[grid.shape[0] - 1] == 1 and below[0] == UNKNOWN
+    below = Inequality(lambda x: -x[0] - 3.0, 1).cell_truth(grid)   # theta >= -3
+    assert below[grid.shape[0] - 1] == 1 and below[0] == Truth.BORDER
 
 
 def wrapped_model(rng, shape, periodic, n_inputs, p_disabled=0.1, p_whole=0.05):
@@ -210,7 +213,7 @@ def moving_model(rng, shape, periodic, spread=0.3):
 
 def test_buchi_products_on_a_periodic_grid_match_brute_force():
     from symcontrol.specs.automata import patrol
-    from symcontrol.specs.missions import Mission
+    from symcontrol.specs.mission import Mission
 
     checked = 0
     for seed in range(12):
@@ -231,8 +234,8 @@ def test_buchi_products_on_a_periodic_grid_match_brute_force():
 @pytest.fixture(scope="module")
 def periodic_vehicle(vehicle_inputs):
     """The vehicle on the paper's D = [0, 10]^2 x [-pi, pi] with the heading periodic (exact cover)."""
-    return sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, 0.2,
-                                         vehicle_inputs, 0.3, periodic=[2])
+    return sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, eta=0.2,
+                                         inputs=vehicle_inputs, tau=0.3, periodic=[2])
 
 
 def test_post_boxes_are_the_unwrapped_ones_read_modulo_the_turn(periodic_vehicle, vehicle_inputs):
@@ -242,7 +245,7 @@ def test_post_boxes_are_the_unwrapped_ones_read_modulo_the_turn(periodic_vehicle
     lo, hi = grid.domain.bounding_box(3)
     wide_domain = sc.Box([lo[0], lo[1], -2 * PI - grid.eta[2]], [hi[0], hi[1], 2 * PI])
     wide = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), wide_domain,
-                                         grid.eta.copy(), vehicle_inputs, 0.3)
+                                         eta=grid.eta.copy(), inputs=vehicle_inputs, tau=0.3)
     shift = grid.first_index[2] - wide.grid.first_index[2]
     multi = grid.multi_index(np.arange(grid.n_cells))
     wide_multi = multi.copy()
@@ -264,7 +267,7 @@ def test_the_periodic_vehicle_wins_the_papers_specification_from_x0(periodic_veh
     spec = ReachAndStay(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
     res = sc.synthesize(periodic_vehicle, spec, x0=vehicle.X0)
     assert res.realizable and res.value_at(vehicle.X0) is not None
-    traj = sc.simulate(vehicle.system(), res.concrete_controller(), vehicle.X0, target=vehicle.TARGET,
+    traj = sc.simulate(vehicle.system(), sc.ConcreteController(res), vehicle.X0, target=vehicle.TARGET,
                        steps_after_arrival=10, max_steps=2000)
     assert traj.status == "stayed-after-arrival"
     assert np.all(traj.states[:, 2] >= -PI) and np.all(traj.states[:, 2] < PI)
@@ -300,7 +303,7 @@ def test_a_non_periodic_f_declared_periodic_is_refused():
     system = sc.ControlSystem(lambda x, u: (x[0] * u[0],), 1, 1, input_set=sc.Box([-1], [1]))
     same = sc.GrowthBound(lambda r0, u, t: np.tile(r0 * 3, (len(u), 1)))
     with pytest.raises(DynamicsError, match="declared periodic"):
-        sc.SymbolicModel.growth_bound(system, same, sc.Box([0.0], [1.0]), 0.1, np.array([[0.5]]), 0.5,
+        sc.SymbolicModel.growth_bound(system, same, sc.Box([0.0], [1.0]), eta=0.1, inputs=np.array([[0.5]]), tau=0.5,
                                       periodic=[0])
 
 
@@ -358,8 +361,8 @@ def test_unions_across_the_seam_are_inside_only_where_they_cover(vehicle_inputs)
     short = sc.BoxUnion([sc.Box([-1, -PI], [3, -PI + eta]), sc.Box([-1, PI - eta], [3, PI - 0.01])])
     full = sc.BoxUnion([sc.Box([-1, -PI], [3, -PI + eta]), sc.Box([-1, PI - eta], [3, PI])])
     first_heading = grid.multi_index(np.arange(grid.n_cells))[:, 1] == 0
-    assert not grid.cell_mask(short, "inside").reshape(-1)[first_heading].any()
-    assert grid.cell_mask(full, "inside").reshape(-1)[first_heading].all()
+    assert not as_region(short).cells(grid, Reading.INNER).reshape(-1)[first_heading].any()
+    assert as_region(full).cells(grid, Reading.INNER).reshape(-1)[first_heading].all()
     rng = np.random.default_rng(8)
     for _ in range(40):
         boxes = []
@@ -369,33 +372,32 @@ def test_unions_across_the_seam_are_inside_only_where_they_cover(vehicle_inputs)
         union = sc.BoxUnion(boxes)
         copies = sc.BoxUnion([sc.Box([b.lower[0], b.lower[1] + m * 2 * PI], [b.upper[0], b.upper[1] + m * 2 * PI])
                               for b in boxes for m in range(-3, 4)])
-        expected = fold(grid, wide, np.flatnonzero(wide.cell_mask(copies, "inside")))
-        assert set(np.flatnonzero(grid.cell_mask(union, "inside")).tolist()) == expected
+        expected = fold(grid, wide, np.flatnonzero(as_region(copies).cells(wide, Reading.INNER)))
+        assert set(np.flatnonzero(as_region(union).cells(grid, Reading.INNER)).tolist()) == expected
 
 
 def test_inequalities_across_two_seams_are_read_from_every_corner():
     """g = 5 - (t1 + t2) on a torus: a cell's truth must agree with g sampled in the cell, read in
     the turn, whichever seams it crosses."""
     grid = sc.Grid(sc.Box([-PI, -PI], [PI, PI]), 0.4, periodic=[0, 1])
-    truth = cell_truth(Inequality(lambda x: 5.0 - (x[0] + x[1]), 2), grid)
+    truth = Inequality(lambda x: 5.0 - (x[0] + x[1]), 2).cell_truth(grid)
     rng = np.random.default_rng(9)
     lattice = grid.first_index + grid.multi_index(np.arange(grid.n_cells))
     for _ in range(20):
         points = (lattice + rng.uniform(-0.5, 0.5, lattice.shape)) * grid.eta
         inside = 5.0 - grid.wrap(points).sum(axis=1) <= 0
         assert not np.any((truth == 1) & ~inside) and not np.any((truth == 0) & inside)
-    assert truth[0] == UNKNOWN                   # the corner cell holds (pi, pi)-ish and (-pi, -pi)-ish points
+    assert truth[0] == Truth.BORDER                   # the corner cell holds (pi, pi)-ish and (-pi, -pi)-ish points
 
 
 def test_labels_and_sets_are_read_modulo_the_turn_at_run_time():
     """A 1-D angle x' = u: a target written past +pi is reached and recorded, an audit of a safe set
     written as [0, 2 pi] finds no false violation, and a mission reads its label as the cells do."""
-    from symcontrol.specs.missions import _point_labels
 
     system = sc.ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t, input_set=sc.Box([-1], [1]))
     same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
-    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([-PI], [PI]), 0.2, np.array([[-1.0], [0.0], [1.0]]),
-                                          0.25, periodic=[0])
+    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([-PI], [PI]), eta=0.2, inputs=np.array([[-1.0], [0.0], [1.0]]),
+                                          tau=0.25, periodic=[0])
     target = sc.Box([3.0], [3.6])                        # [3, pi] and [-pi, -2.68]
     result = sc.synthesize(model, sc.ReachAndStay(target), x0=[-1.0])
     traj = sc.simulate(system, result, [-1.0], target=target, steps_after_arrival=5)
@@ -404,7 +406,7 @@ def test_labels_and_sets_are_read_modulo_the_turn_at_run_time():
     assert sc.audit(result, system, n_pairs=500, n_runs=10).run_violations == 0
     safe = sc.synthesize(model, sc.Safety(safe=sc.Box([0.0], [2 * PI])))
     assert sc.audit(safe, system, n_pairs=0, n_runs=10, max_steps=50).run_violations == 0
-    assert _point_labels(sc.Box([2.5], [4.0]), np.array([[-2.3]]), model.grid.period).tolist() == [True]
+    assert sc.Box([2.5], [4.0]).contains(np.array([[-2.3]]), model.grid.period).tolist() == [True]
 
 
 def test_the_papers_construction_on_a_periodic_heading(vehicle_inputs):
@@ -421,16 +423,15 @@ def test_the_papers_construction_on_a_periodic_heading(vehicle_inputs):
 def test_periodicity_checks_accept_nan_in_the_same_places_and_scots_cover_is_refused():
     system = sc.ControlSystem(sc.Vectorized(lambda x, u: u * np.sqrt(np.cos(x))), 1, 1, input_set=sc.Box([-1], [1]))
     same = sc.GrowthBound(lambda r0, u, t: np.tile(2 * r0, (len(u), 1)))
-    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([-PI], [PI]), 0.2, np.array([[0.5]]), 0.1,
+    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([-PI], [PI]), eta=0.2, inputs=np.array([[0.5]]), tau=0.1,
                                           periodic=[0], nonfinite="unsafe")
     assert model.parameters["n_nonfinite_pairs"] > 0
-    from symcontrol.abstraction.builder import build_symbolic_model
     from symcontrol.abstraction.constructions import Cover, GrowthBoundConstruction
 
     grid = sc.Grid(sc.Box([-PI], [PI]), 0.2, periodic=[0])
     with pytest.raises(InvalidSetError, match="does not wrap"):
-        build_symbolic_model(system.sampled(0.1), grid, np.array([[0.5]]), GrowthBoundConstruction(same, Cover.SCOTS),
-                             nonfinite="unsafe")
+        sc.SymbolicModel.build(system.sampled(0.1), grid, np.array([[0.5]]), GrowthBoundConstruction(same, Cover.SCOTS),
+                               nonfinite="unsafe")
 
 
 def test_boxes_given_turns_away_keep_their_cells():

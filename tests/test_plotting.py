@@ -92,8 +92,8 @@ def test_losing_x0_is_said_on_both_figures():
 def one_dimensional_run():
     system = sc.ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
     same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
-    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), 1.0, np.array([[-1.0], [0.0], [1.0]]),
-                                          1.5)
+    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), eta=1.0, inputs=np.array([[-1.0], [0.0], [1.0]]),
+                                          tau=1.5)
     result = synthesize(model, Reach(sc.Box([2.5], [5.5])))
     return result, sc.simulate(system, result, [0.1])
 

@@ -117,8 +117,8 @@ def test_vehicle_file_builds_the_demo_model_bit_for_bit(solved, vehicle_inputs):
     from symcontrol.app.demo import VehicleDemoConfig, _spec, build_model
 
     problem = load_problem(EXAMPLES / "vehicle.toml")
-    demo = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, 0.2,
-                                         vehicle_inputs, 0.3, periodic=[2])
+    demo = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, eta=0.2,
+                                         inputs=vehicle_inputs, tau=0.3, periodic=[2])
     assert np.array_equal(build_model(VehicleDemoConfig()).post, demo.post)
     model = problem.build(avoid=False)
     assert np.array_equal(model.grid.eta, demo.grid.eta) and model.grid.shape == demo.grid.shape

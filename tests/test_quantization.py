@@ -25,7 +25,7 @@ def test_defaults_epsilon_eta_theta_epsilon():
     [
         (dict(tau=0.3, eta=0.3, mu=0.3, theta=0.3, epsilon=0.2), r"eta <= epsilon, got eta=0.3 > epsilon=0.2"),
         (dict(tau=0.3, eta=0.1, mu=0.3, theta=0.1, epsilon=0.2), r"epsilon <= theta, got epsilon=0.2 > theta=0.1"),
-        (dict(tau=0.0, eta=0.1, mu=0.3), r"tau must be a positive number, got 0.0"),
+        (dict(tau=0.0, eta=0.1, mu=0.3), r"the sampling time tau must be a finite positive number, got 0.0"),
         (dict(tau=0.3, eta=-0.1, mu=0.3, epsilon=0.1), r"eta must be a positive number"),
         (dict(tau=0.3, eta=0.1, mu=float("nan")), r"mu must be a positive number"),
     ],

@@ -281,7 +281,7 @@ def small_model() -> sc.SymbolicModel:
     system = sc.ControlSystem(lambda x, u: u, 2, 2, flow=lambda x, u, t: x + u * t)
     same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
     inputs = sc.lattice_points(sc.Box([-1, -1], [1, 1]), 0.5)
-    return sc.SymbolicModel.growth_bound(system, same, sc.Box([0, 0], [4, 3]), 0.25, inputs, 0.3)
+    return sc.SymbolicModel.growth_bound(system, same, sc.Box([0, 0], [4, 3]), eta=0.25, inputs=inputs, tau=0.3)
 
 
 SMALL_SPECS = [

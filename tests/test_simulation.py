@@ -21,7 +21,7 @@ def test_trajectory_csv_has_one_row_per_instant(tmp_path):
     idx = np.arange(5)[:, None, None]
     res = synthesize(sc.SymbolicModel.from_boxes(grid, np.array([[1.0]]), idx + 1, idx + 1, tau=1.0),
                      Reach(sc.Box([4], [4])), semantics="epsilon-close")
-    traj = simulate(system, res.concrete_controller(), [0.0], max_steps=100)
+    traj = simulate(system, sc.ConcreteController(res), [0.0], max_steps=100)
     assert traj.status == "target-reached"
     path = tmp_path / "t.csv"
     traj.write_csv(path, ["x"], ["u"])
@@ -39,7 +39,7 @@ def test_dense_path_and_sampling_instants_agree():
     idx = np.arange(5)[:, None, None]
     res = synthesize(sc.SymbolicModel.from_boxes(grid, np.array([[1.0]]), idx + 1, idx + 1, tau=1.0),
                      Reach(sc.Box([4], [4])), semantics="epsilon-close")
-    traj = simulate(system, res.concrete_controller(), [0.0], dense_points=4)
+    traj = simulate(system, sc.ConcreteController(res), [0.0], dense_points=4)
     np.testing.assert_allclose(traj.states[:, 0], [0, 1, 2, 3, 4], atol=1e-9)
     assert len(traj.dense_times) == 1 + 4 * 4
     np.testing.assert_allclose(traj.dense_states[::4, 0], traj.states[:, 0], atol=1e-9)
@@ -57,8 +57,8 @@ def line_result(system=None):
     grid points (never exactly on a cell face) and each move covers two cells."""
     system = system or line_system()
     same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
-    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), 1.0, np.array([[-1.0], [0.0], [1.0]]),
-                                          1.5)
+    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), eta=1.0, inputs=np.array([[-1.0], [0.0], [1.0]]),
+                                          tau=1.5)
     return system, synthesize(model, Reach(sc.Box([2.5], [5.5])))
 
 
@@ -76,7 +76,7 @@ def test_statuses_and_recorded_decisions():
 
 def test_simulation_checks_its_arguments():
     system, res = line_result()
-    ctrl = res.concrete_controller()
+    ctrl = sc.ConcreteController(res)
     with pytest.raises(TypeError, match="tau"):
         simulate(system, ctrl, [0.1], tau=0.5)             # tau belongs to the model, not to the run
     grid = res.model.grid
@@ -88,9 +88,9 @@ def test_simulation_checks_its_arguments():
         simulate(system, ctrl, [np.nan])
     with pytest.raises(sc.InvalidSetError, match="x0 must be 1 finite numbers, got 'abc'"):
         simulate(system, ctrl, "abc")
-    with pytest.raises(sc.InvalidSetError, match="target must be a set of states"):
+    with pytest.raises(sc.InvalidSetError, match="target must be a region of the 1-dimensional state space"):
         simulate(system, ctrl, [0.1], target="a")
-    with pytest.raises(sc.InvalidSetError, match="target must be a set of states.*dimension index 1"):
+    with pytest.raises(sc.InvalidSetError, match="target must be a region of the .*dimension index 1"):
         simulate(system, ctrl, [0.1], target=sc.Box([0, 0], [1, 1]))
     with pytest.raises(sc.InvalidSetError, match="dense_points must be an integer >= 1"):
         simulate(system, ctrl, [0.1], dense_points=0)
@@ -174,7 +174,7 @@ def clipping_vehicle_run(integrator=None):
     x0 = np.array([5.7, 5.9, 0.09999999999999964])
     u = np.array([[0.9, 0.9]])
     model = sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), sc.Box([5.0, 5.0, -1.0], [7.0, 7.0, 1.6]),
-                                          0.2, u, 0.3)
+                                          eta=0.2, inputs=u, tau=0.3)
     target = sc.Box([5.5, 5.5, 0.1], [6.5, 6.5, 1.0])
     res = synthesize(model, Reach(target), x0=x0)
     traj = simulate(system, res, x0, target=target, integrator=integrator)

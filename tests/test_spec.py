@@ -42,8 +42,8 @@ def test_synthesis_uses_the_models_measurement_error():
     stay = sc.GrowthBound(lambda r0, u, t: np.broadcast_to(r0, (u.shape[0], 1)))
     inputs = np.array([[-1.0], [0.0], [1.0]])
     spec = Safety(obstacles=sc.Box([6.6], [7.0]))
-    exact = sc.SymbolicModel.growth_bound(system, stay, sc.Box([0], [10]), 1.0, inputs, 1.0)
-    noisy = sc.SymbolicModel.growth_bound(system, stay, sc.Box([0], [10]), 1.0, inputs, 1.0, measurement_error=0.4)
+    exact = sc.SymbolicModel.growth_bound(system, stay, sc.Box([0], [10]), eta=1.0, inputs=inputs, tau=1.0)
+    noisy = sc.SymbolicModel.growth_bound(system, stay, sc.Box([0], [10]), eta=1.0, inputs=inputs, tau=1.0, measurement_error=0.4)
     assert synthesize(exact, spec).winning[6]
     assert not synthesize(noisy, spec).winning[6]
 
@@ -108,12 +108,13 @@ def test_an_intersection_decides_its_inequalities_only_where_its_boxes_leave_the
     """Deciding the inequality only inside the box part gives the Kleene conjunction of the full
     readings, cell for cell."""
     import symcontrol as sc
-    from symcontrol.space.regions import UNKNOWN, Intersection, cell_truth
+    from symcontrol.space.region import Truth
+    from symcontrol.space.regions import Intersection
 
     grid = sc.Grid(sc.Box([-2, -2], [2, 2]), 0.2)
     box = sc.Box([-1.05, -0.3], [1.3, 1.5])
     disc = sc.Inequality.from_expression("x * x + y * y - 1", ["x", "y"])
-    got = cell_truth(Intersection(disc, box), grid)
-    a, b = cell_truth(box, grid), cell_truth(disc, grid)
-    expected = np.where((a == 0) | (b == 0), 0, np.where((a == 1) & (b == 1), 1, UNKNOWN))
-    assert np.array_equal(got, expected) and (got == 1).sum() > 10 and (got == UNKNOWN).sum() > 10
+    got = Intersection(disc, box).cell_truth(grid)
+    a, b = box.cell_truth(grid), disc.cell_truth(grid)
+    expected = np.where((a == 0) | (b == 0), 0, np.where((a == 1) & (b == 1), 1, Truth.BORDER))
+    assert np.array_equal(got, expected) and (got == 1).sum() > 10 and (got == Truth.BORDER).sum() > 10

@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 import symcontrol as sc
 from symcontrol.core.errors import ControllerDomainError, FileFormatError, SpecificationError
-from symcontrol.io.storage import FORMAT_VERSION, read_manifest
+from symcontrol.core.archive import FORMAT_VERSION, read_manifest
 from symcontrol.systems import vehicle
 
 
@@ -21,7 +21,7 @@ def line_problem():
     """x' = u on [0, 6] with three inputs (small: its files are a few kB)."""
     system = sc.ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
     same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
-    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), 0.5, np.array([[-1.0], [0.0], [1.0]]), 0.75)
+    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), eta=0.5, inputs=np.array([[-1.0], [0.0], [1.0]]), tau=0.75)
     return system, model
 
 
@@ -70,8 +70,8 @@ def test_a_model_round_trips_and_solves_the_same(tmp_path, mmap, exact_model):
 
 
 def test_a_periodic_model_round_trips(tmp_path, vehicle_inputs):
-    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, 0.4,
-                                          vehicle_inputs, 0.3, periodic=[2])
+    model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, eta=0.4,
+                                          inputs=vehicle_inputs, tau=0.3, periodic=[2])
     loaded = sc.SymbolicModel.load(model.save(tmp_path / "periodic.scz"))
     same_model(model, loaded)
 
@@ -84,13 +84,13 @@ def test_a_loaded_controller_decides_as_the_original_on_many_states(tmp_path, ex
     grid = exact_model.grid
     states = rng.uniform(grid.first - grid.eta, grid.last + grid.eta, size=(100_000, 3))
     states[:2000] = (np.round(states[:2000] / grid.eta) + 0.5) * grid.eta            # on cell faces
-    controller = result.concrete_controller()
+    controller = sc.ConcreteController(result)
     loaded = sc.ConcreteController.load(controller.save(tmp_path / "controller.scz"))
     same_result(result, loaded.result)
     ours, theirs = controller.decide_many(states), loaded.decide_many(states)
     assert np.array_equal(ours[0], theirs[0]) and np.array_equal(ours[1], theirs[1])
     assert (ours[0] >= 0).sum() > 20_000
-    smooth = result.concrete_controller(choose="smooth")
+    smooth = sc.ConcreteController(result, choose="smooth")
     reloaded = sc.ConcreteController.load(smooth.save(tmp_path / "smooth.scz"))
     assert reloaded.choose == smooth.choose
     assert decisions(smooth, states[:3000]) == decisions(reloaded, states[:3000])
@@ -106,7 +106,7 @@ def test_a_mission_result_and_its_controller_round_trip(tmp_path, exact_model):
     assert [(s, str(g), t) for s, g, t in loaded.automaton.transitions] == \
         [(s, str(g), t) for s, g, t in result.automaton.transitions]
     assert all(np.array_equal(result.truth[k], loaded.truth[k]) for k in result.truth)
-    runs = [sc.simulate(vehicle.system(), r.concrete_controller(), vehicle.X0, max_steps=400) for r in (result, loaded)]
+    runs = [sc.simulate(vehicle.system(), sc.ConcreteController(r), vehicle.X0, max_steps=400) for r in (result, loaded)]
     assert np.array_equal(runs[0].states, runs[1].states)
     assert np.array_equal(runs[0].automaton_states, runs[1].automaton_states)
 
@@ -153,7 +153,7 @@ def test_what_cannot_be_saved_is_refused_and_nothing_is_left_behind(tmp_path):
     target = tmp_path / "controller.scz"
     target.write_bytes(b"an earlier file")
     with pytest.raises(SpecificationError, match="Python function"):
-        result.concrete_controller(choose=lambda x, inputs: 0).save(target)
+        sc.ConcreteController(result, choose=lambda x, inputs: 0).save(target)
     assert target.read_bytes() == b"an earlier file" and sorted(p.name for p in tmp_path.iterdir()) == [target.name]
     region = sc.Inequality(lambda x: x[0] - 3.0, 1)
     mission = sc.Mission(sc.sequence("A"), {"A": region})
@@ -168,7 +168,7 @@ def _flip_fixture(tmp_path_factory):
     if not _FLIP_FILE:
         system, model = line_problem()
         result = sc.synthesize(model, sc.ReachAndStay(sc.Box([2.5], [4.5])))
-        controller = result.concrete_controller()
+        controller = sc.ConcreteController(result)
         path = controller.save(tmp_path_factory.mktemp("flip") / "controller.scz")
         states = np.linspace(-0.5, 6.5, 301)[:, None]
         _FLIP_FILE.update(data=path.read_bytes(), expected=decisions(controller, states), states=states,

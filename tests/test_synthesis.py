@@ -7,10 +7,11 @@ import pytest
 
 import bruteforce as bf
 import symcontrol as sc
-from symcontrol.synthesis import solvers
+from symcontrol.synthesis import auto, counters
 from symcontrol.core.errors import ArgumentTypeError
 from symcontrol.specs.spec import Reach, ReachAndStay, ReachAvoid, Safety
-from symcontrol.synthesis.solve import SynthesisKernel, synthesize
+from symcontrol.synthesis.kernel import SynthesisKernel
+from symcontrol.synthesis.solve import synthesize
 from symcontrol.systems import vehicle
 
 #: Every way to run the fixed points: the two kernels, the counters with each way of finding
@@ -23,12 +24,12 @@ def solver(request, monkeypatch):
     """``(name, solver= argument)`` for a name of SOLVERS, with the module's cost rules bent to force it."""
     name = request.param
     if name == "counters-csr":
-        monkeypatch.setitem(solvers._COST, "scan_pair", 1e30)
+        monkeypatch.setitem(counters.COST, "scan_pair", 1e30)
     if name == "counters-scan":
-        monkeypatch.setattr(solvers, "CSR_BUDGET_BYTES", 0)
+        monkeypatch.setattr(counters, "CSR_BUDGET_BYTES", 0)
     if name == "auto-hand-over":
-        monkeypatch.setattr(solvers, "_HAND_OVER_MARGIN", 0.0)
-        monkeypatch.setattr(solvers, "_COST", dict.fromkeys(solvers._COST, 0.0))
+        monkeypatch.setattr(auto, "HAND_OVER_MARGIN", 0.0)
+        monkeypatch.setattr(counters, "COST", dict.fromkeys(counters.COST, 0.0))
     kernel = SynthesisKernel.FRONTIER if name == "frontier" else (
         SynthesisKernel.AUTO if name.startswith("auto") else SynthesisKernel.COUNTERS)
     return name, kernel
@@ -218,7 +219,7 @@ def test_reach_and_stay_is_the_nested_fixed_point_not_reach_an_invariant_set():
 def test_scots_parity_winning_set_and_value(scots_model, solver):
     """SCOTS v0.2: 48,018 winning states outside the 140 target cells; value 462 at the cell of (0.6, 0.6, 0)."""
     spec = ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
-    res = synthesize(scots_model, spec, semantics="scots", solver=solver)
+    res = synthesize(scots_model, spec, solver=solver)          # the profile brings SCOTS's reading
     assert res.statistics["n_target_cells"] == 140
     assert res.n_winning == 48_018
     cell = scots_model.grid.containing_cells([0.6, 0.6, 0.0])
@@ -238,8 +239,15 @@ def test_exact_cover_wins_at_least_as_much_and_can_stay(exact_model, scots_model
     assert reach.n_winning >= 48_018
     # every target cell can stay put (v0 = 0 is exact), so reach-and-stay wins as much as reach-avoid
     assert np.array_equal(exact.winning, reach.winning)
-    scots_stay = synthesize(scots_model, spec, semantics="scots")
+    scots_stay = synthesize(scots_model, spec)
     assert scots_stay.status == "unrealizable" and scots_stay.n_winning == 0
+
+
+def test_naming_scots_semantics_is_deprecated_and_reads_the_same(scots_model):
+    spec = ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
+    with pytest.warns(DeprecationWarning, match="comes with profile=sc.SCOTS"):
+        named = synthesize(scots_model, spec, semantics="scots")
+    assert np.array_equal(named.winning, synthesize(scots_model, spec).winning) and named.n_winning == 48_018
 
 
 def test_paper_construction_at_eta_02_says_nothing_reaches_w():
@@ -293,7 +301,7 @@ def large_models():
     paper = sc.SymbolicModel.paper(system, sc.DeltaFCBound.lipschitz(0.0), q, D, avoid=avoid)
     inputs = sc.lattice_points(sc.Box([-1, -1], [1, 1]), 1.0)
     cells = sc.SymbolicModel.growth_bound(system, sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1))),
-                                          D, 0.25, inputs, 0.6, avoid=avoid)
+                                          D, eta=0.25, inputs=inputs, tau=0.6, avoid=avoid)
     return {"paper": paper, "exact-cover": cells}
 
 
@@ -374,11 +382,11 @@ def test_a_model_may_only_skip_cells_the_specification_forbids():
     same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
     inputs = np.array([[-1.0], [0.0], [1.0]])
     obstacle = sc.Box([2.0], [2.0])
-    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), 1.0, inputs, 1.5, avoid=obstacle)
+    model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), eta=1.0, inputs=inputs, tau=1.5, avoid=obstacle)
     with pytest.raises(sc.SpecificationError, match=r"skips 1 cells .* e.g. the cell at \[2.0\]"):
         synthesize(model, ReachAvoid(sc.Box([4.5], [6.5])))
     res = synthesize(model, ReachAvoid(sc.Box([4.5], [6.5]), obstacles=obstacle))
     assert res.winning.tolist() == [False, False, False, True, True, True, True]
     spec = ReachAvoid(sc.Box([4.5], [6.5]), obstacles=obstacle)
-    same_model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), 1.0, inputs, 1.5, avoid=spec)
+    same_model = sc.SymbolicModel.growth_bound(system, same, sc.Box([0], [6]), eta=1.0, inputs=inputs, tau=1.5, avoid=spec)
     assert np.array_equal(synthesize(same_model, spec).winning, res.winning)

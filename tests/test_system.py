@@ -130,7 +130,7 @@ def test_sampled_system_post_is_the_flow_at_tau():
     x = np.array([[1.0, 1.0, 0.5]])
     u = np.array([[0.9, -0.3]])
     assert np.array_equal(S.post(x, u), vehicle.flow(x, u, 0.3))
-    with pytest.raises(sc.InvalidSetError, match="tau must be a finite positive number"):
+    with pytest.raises(sc.QuantizationError, match="tau must be a finite positive number"):
         vehicle.system().sampled(0.0)
 
 

@@ -14,7 +14,6 @@ import pytest
 from scipy.integrate import solve_ivp
 
 import symcontrol as sc
-from symcontrol.abstraction.builder import build_symbolic_model
 from symcontrol.abstraction.constructions import Cover, GrowthBoundConstruction
 from symcontrol.core.errors import DynamicsError
 from symcontrol.control.simulation import simulate
@@ -98,7 +97,7 @@ def test_a_successor_that_is_not_finite_in_part_of_the_domain_is_an_error(path):
     # The first grid point where f is undefined is 0.5, the first input -0.5.
     with pytest.raises(DynamicsError, match=r"not finite at the state x = \[0\.5\] with the input u = \[-0\.5\]: "
                                             r".* gives \[nan\].*nonfinite='unsafe'"):
-        sc.SymbolicModel.growth_bound(system, SAME, LINE, ETA, LEFT, TAU, integrator=integrator)
+        sc.SymbolicModel.growth_bound(system, SAME, LINE, eta=ETA, inputs=LEFT, tau=TAU, integrator=integrator)
 
 
 def test_f_that_is_nan_everywhere_is_an_error_in_the_paper_construction():
@@ -116,14 +115,14 @@ def test_a_hole_in_a_translation_invariant_system_is_an_error():
                               2, 1, translation_invariant=(0,))
     with pytest.raises(DynamicsError, match=r"not finite at the state x = \[0\.0, 0\.5\] with the input u = "
                                             r"\[-0\.5\]: .* gives \[nan, nan\]"):
-        sc.SymbolicModel.growth_bound(system, SAME, sc.Box([0, 0], [1, 1]), ETA, LEFT, TAU)
+        sc.SymbolicModel.growth_bound(system, SAME, sc.Box([0, 0], [1, 1]), eta=ETA, inputs=LEFT, tau=TAU)
 
 
 def build(system, nonfinite, integrator=None):
     grid = sc.Grid(LINE, ETA)
     construction = GrowthBoundConstruction(SAME, Cover.EXACT, None, None)
-    return build_symbolic_model(system.sampled(TAU, integrator=integrator), grid, LEFT, construction,
-                                nonfinite=nonfinite)
+    return sc.SymbolicModel.build(system.sampled(TAU, integrator=integrator), grid, LEFT, construction,
+                                  nonfinite=nonfinite)
 
 
 @pytest.mark.parametrize("path", PATHS)
@@ -156,7 +155,7 @@ def test_an_infinite_growth_bound_radius_disables_its_pairs_silently():
     system = sc.ControlSystem(square, 1, 1)
     domain = sc.Box([0.0], [100.0])
     bound = sc.GrowthBound.automatic(system, domain, local=True)
-    model = sc.SymbolicModel.growth_bound(system, bound, domain, 1.0, np.array([[0.0]]), 0.1,
+    model = sc.SymbolicModel.growth_bound(system, bound, domain, eta=1.0, inputs=np.array([[0.0]]), tau=0.1,
                                           integrator=sc.RK4(10), avoid=sc.Box([9.5], [100.0]))
     xi = [rk4_scalar(lambda x, u: [x[0] ** 2 + u[0]], x0, 0.0, 0.1, 10) for x0 in (8.0, 9.0)]
     assert all(math.isfinite(v) and v < 100.0 for v in xi)
@@ -267,7 +266,7 @@ def test_a_pointwise_f_with_math_functions_runs_from_abstraction_to_simulation()
     # |d/dx 0.2 sin x| <= 0.2: cells grow by at most e^(0.2 tau).
     grow = sc.GrowthBound(lambda r0, u, t: np.tile(r0 * math.exp(0.2 * t), (len(u), 1)))
     target = sc.Box([3.0], [4.0])
-    model = sc.SymbolicModel.growth_bound(system, grow, sc.Box([0], [4]), 0.2, np.array([[-1.0], [0.0], [1.0]]), 0.5)
+    model = sc.SymbolicModel.growth_bound(system, grow, sc.Box([0], [4]), eta=0.2, inputs=np.array([[-1.0], [0.0], [1.0]]), tau=0.5)
     assert model.provenance["build_path"].startswith("compiled")
     result = synthesize(model, Reach(target))
     run = simulate(system, result, [0.5], target=target)
@@ -315,10 +314,11 @@ def test_solve_ivp_gives_nan_successors_where_f_is_not_finite_instead_of_hanging
     """scipy's solve_ivp never returns when f is NaN at the start; symcontrol's SolveIVP marks the pair."""
     system = sc.ControlSystem(sc.Vectorized(lambda x, u: u * np.sqrt(3.0 - x)), 1, 1, input_set=sc.Box([-1], [1]))
     same = sc.GrowthBound(lambda r0, u, t: np.tile(r0 * np.exp(t), (len(u), 1)))
-    args = (system, same, sc.Box([0], [5]), 0.5, np.array([[-1.0], [1.0]]), 0.5)
+    args = dict(system=system, growth_bound=same, domain=sc.Box([0], [5]), eta=0.5, inputs=np.array([[-1.0], [1.0]]),
+                tau=0.5)
     with pytest.raises(sc.DynamicsError, match=r"not finite at the state x = \[3.5\]"):
-        sc.SymbolicModel.growth_bound(*args, integrator=sc.SolveIVP())
-    model = sc.SymbolicModel.growth_bound(*args, integrator=sc.SolveIVP(), nonfinite="unsafe")
+        sc.SymbolicModel.growth_bound(**args, integrator=sc.SolveIVP())
+    model = sc.SymbolicModel.growth_bound(**args, integrator=sc.SolveIVP(), nonfinite="unsafe")
     assert model.parameters["n_nonfinite_pairs"] == 8          # the 4 cells above x = 3, both inputs
     with pytest.raises(sc.ArgumentTypeError, match="one of solve_ivp's methods"):
         sc.SolveIVP(method="Foo")

@@ -94,7 +94,7 @@ def test_jet_engine_equilibrium_cell_is_its_own_successor():
     """For u = 0 the origin is an equilibrium, so its cell's successors include it."""
     inputs = sc.lattice_points(jet_engine.INPUT_SET, 0.5)
     model = sc.SymbolicModel.growth_bound(jet_engine.system(), jet_engine.growth_bound(),
-                                          sc.Box([-0.5, -0.5], [0.5, 0.5]), 0.05, inputs, 0.2)
+                                          sc.Box([-0.5, -0.5], [0.5, 0.5]), eta=0.05, inputs=inputs, tau=0.2)
     origin = int(model.grid.containing_cells([0.0, 0.0])[0])
     zero = int(np.flatnonzero(inputs[:, 0] == 0.0)[0])
     assert origin in model.successors(origin, zero)

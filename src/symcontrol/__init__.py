@@ -6,154 +6,187 @@ nonlinear control systems without stability assumptions" (IEEE TAC 2012):
     ControlSystem -> DeltaFCBound / GrowthBound -> Grid + Quantization
         -> SymbolicModel -> specification -> synthesize() -> ConcreteController
         -> simulate() -> plotting
+
+This module is the package's face: it names the public API and imports the layers
+below lazily (PEP 562), so ``import symcontrol`` loads nothing heavy. Nothing in the
+package imports it. The layers are described in ``docs/design.md``; what each former
+name became is in ``docs/api.md``.
 """
 
 import importlib
+import warnings
 from typing import TYPE_CHECKING, Any
 
+from symcontrol.core.version import __version__
+
 # Names resolve on first use (PEP 562), so `import symcontrol` and the CLI's `--help` stay fast:
-# numpy, numba and scipy load only when something needs them.
+# numpy, numba and scipy load only when something needs them. Name -> module (below symcontrol).
 _EXPORTS = {
-    "AbsoluteMargin": "dynamics.growth",
-    "Acceptance": "specs.automata",
-    "Automaton": "specs.automata",
-    "Inequality": "space.regions",
-    "Intersection": "space.regions",
-    "Mission": "specs.missions",
-    "audit": "control.auditing",
-    "AuditReport": "control.auditing",
-    "ltlf_automaton": "specs.ltl",
-    "ltl_buchi_automaton": "specs.ltl",
-    "MissionResult": "specs.missions",
-    "patrol": "specs.automata",
-    "recurrence": "specs.automata",
-    "sequence": "specs.automata",
+    # errors
+    "SymcontrolError": "core.errors",
     "ArgumentTypeError": "core.errors",
     "BoundError": "core.errors",
-    "Box": "space.sets",
-    "BoxUnion": "space.sets",
-    "ClosedForm": "dynamics.system",
-    "CompiledFlow": "dynamics.system",
-    "ControlSystem": "dynamics.system",
     "ControllerDomainError": "core.errors",
     "DynamicsError": "core.errors",
     "FileFormatError": "core.errors",
-    "MissionController": "specs.missions",
-    "load": "io.storage",
-    "save": "io.storage",
-    "Cover": "abstraction.constructions",
-    "DeltaFCBound": "dynamics.bounds",
-    "FalsificationReport": "dynamics.bounds",
-    "Grid": "space.grid",
-    "GrowthBound": "dynamics.growth",
-    "GrowthBoundConstruction": "abstraction.constructions",
     "InvalidSetError": "core.errors",
     "ModelSizeError": "core.errors",
-    "NoMargin": "dynamics.growth",
-    "PaperConstruction": "abstraction.constructions",
-    "PointwiseGrowthBound": "dynamics.growth",
-    "Quantization": "space.quantization",
     "QuantizationError": "core.errors",
-    "RK4": "dynamics.system",
-    "SCOTS": "abstraction.constructions",
-    "SampledSystem": "dynamics.system",
-    "ScotsProfile": "abstraction.constructions",
-    "SolveIVP": "dynamics.system",
     "SpecificationError": "core.errors",
-    "StepDoublingMargin": "dynamics.growth",
-    "SymbolicModel": "abstraction.model",
+    # resources
+    "memory_budget": "core.resources",
+    "set_memory_budget": "core.resources",
+    # sets, grids, regions
+    "Box": "space.sets",
+    "BoxUnion": "space.sets",
+    "lattice_points": "space.sets",
+    "min_width": "space.sets",
+    "Grid": "space.grid",
+    "Inequality": "space.regions",
+    "Intersection": "space.regions",
+    "Quantization": "space.quantization",
+    # systems and bounds
+    "ControlSystem": "dynamics.system",
+    "SampledSystem": "dynamics.system",
+    "Vectorized": "dynamics.system",
+    "RK4": "dynamics.integrators",
+    "ClosedForm": "dynamics.integrators",
+    "SolveIVP": "dynamics.integrators",
+    "CompiledFlow": "dynamics.integrators",
+    "DeltaFCBound": "dynamics.deltafc",
+    "GrowthBound": "dynamics.growth",
+    "PointwiseGrowthBound": "dynamics.growth",
+    "NoMargin": "dynamics.margins",
+    "AbsoluteMargin": "dynamics.margins",
+    "StepDoublingMargin": "dynamics.margins",
+    "ToleranceMargin": "dynamics.margins",
+    "falsify": "dynamics.falsification",
+    "FalsificationReport": "dynamics.falsification",
+    # specifications
+    "Semantics": "specs.semantics",
     "Safety": "specs.spec",
     "Reach": "specs.spec",
     "ReachAvoid": "specs.spec",
     "ReachAndStay": "specs.spec",
-    "Semantics": "specs.spec",
-    "Status": "synthesis.solve",
-    "memory_budget": "core.resources",
-    "set_memory_budget": "core.resources",
-    "SynthesisResult": "synthesis.solve",
+    "Mission": "specs.mission",
+    "Automaton": "specs.automata",
+    "Acceptance": "specs.automata",
+    "sequence": "specs.automata",
+    "patrol": "specs.automata",
+    "recurrence": "specs.automata",
+    "ltlf_automaton": "specs.ltl",
+    "ltl_buchi_automaton": "specs.ltl",
+    # models
+    "SymbolicModel": "abstraction.model",
+    "SCOTS": "abstraction.constructions",
+    # synthesis
     "synthesize": "synthesis.solve",
+    "SynthesisKernel": "synthesis.kernel",
+    "Status": "synthesis.results",
+    "SynthesisResult": "synthesis.results",
+    "MissionResult": "synthesis.results",
+    # control
     "ConcreteController": "control.controller",
     "Choice": "control.controller",
+    "simulate": "control.simulation",
     "Trajectory": "control.simulation",
     "Contact": "control.simulation",
-    "simulate": "control.simulation",
-    "plotting": "io.plotting",
-    "scots": "io.scs",
-    "export": "io.export",
-    "distributed": "scale.dask",
-    "poststore": "abstraction.poststore",
-    "SynthesisKernel": "synthesis.solvers",
-    "SymcontrolError": "core.errors",
-    "ToleranceMargin": "dynamics.growth",
-    "Vectorized": "dynamics.system",
-    "build_symbolic_model": "abstraction.model",
-    "falsify": "dynamics.bounds",
-    "lattice_points": "space.sets",
-    "min_width": "space.sets"
+    "audit": "control.auditing",
+    "AuditReport": "control.auditing",
+    # files
+    "load": "io.files",
 }
 
-_SUBMODULES = {"plotting", "scots", "export", "distributed", "poststore"}
+# Submodules offered as attributes: sc.plotting, sc.export, sc.io, sc.distributed (Dask).
+_SUBMODULES = {
+    "plotting": "io.plotting",
+    "export": "io.export",
+    "io": "io",
+    "distributed": "scale",
+}
+
+# Former names, for one release: each warns and gives what replaces it (see docs/api.md).
+_DEPRECATED = {
+    "ScotsProfile": ("abstraction.constructions", "ScotsProfile", "sc.SCOTS, or sc.SCOTS(substeps=k)"),
+    "Cover": ("abstraction.constructions", "Cover", "profile=sc.SCOTS (SCOTS's cover) or no profile (the exact cover)"),
+    "GrowthBoundConstruction": ("abstraction.constructions", "GrowthBoundConstruction",
+                                "sc.SymbolicModel.growth_bound(...), or SymbolicModel.build with "
+                                "symcontrol.abstraction.constructions.GrowthBoundConstruction"),
+    "PaperConstruction": ("abstraction.constructions", "PaperConstruction",
+                          "sc.SymbolicModel.paper(...), or SymbolicModel.build with "
+                          "symcontrol.abstraction.constructions.PaperConstruction"),
+    "build_symbolic_model": ("abstraction.model", "SymbolicModel.build",
+                             "sc.SymbolicModel.build(sampled, grid, inputs, construction, ...)"),
+    "MissionController": ("control.mission", "MissionController",
+                          "sc.ConcreteController(mission_result) (it gives the mission's controller)"),
+    "save": ("io.files", "save", "obj.save(path)"),
+    "scots": ("io.scs", None, "symcontrol.io.scs (SCOTS v0.2's .scs files)"),
+    "poststore": ("abstraction.poststore", None, "symcontrol.abstraction.poststore (internal)"),
+}
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
-    from symcontrol.scale import dask as distributed
-    from symcontrol.io import plotting
-    from symcontrol.abstraction import poststore
-    from symcontrol.abstraction.model import SymbolicModel, build_symbolic_model
+    from symcontrol import io, scale as distributed
+    from symcontrol.abstraction.constructions import SCOTS
+    from symcontrol.abstraction.model import SymbolicModel
+    from symcontrol.control.auditing import AuditReport, audit
     from symcontrol.control.controller import Choice, ConcreteController
     from symcontrol.control.simulation import Contact, Trajectory, simulate
-    from symcontrol.specs.spec import Reach, ReachAndStay, ReachAvoid, Safety, Semantics
-    from symcontrol.synthesis.solve import Status, SynthesisResult, synthesize
-    from symcontrol.synthesis.solvers import SynthesisKernel
-    from symcontrol.specs.automata import Acceptance, Automaton, patrol, recurrence, sequence
-    from symcontrol.control.auditing import AuditReport, audit
-    from symcontrol.specs.ltl import ltl_buchi_automaton, ltlf_automaton
-    from symcontrol.specs.missions import Mission, MissionController, MissionResult
-    from symcontrol.io.storage import load, save
-    from symcontrol.space.regions import Inequality, Intersection
-    from symcontrol.core.resources import memory_budget, set_memory_budget
-    from symcontrol.abstraction.constructions import SCOTS, Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile
-    from symcontrol.dynamics.bounds import DeltaFCBound, FalsificationReport, falsify
     from symcontrol.core.errors import (
         ArgumentTypeError,
         BoundError,
         ControllerDomainError,
         DynamicsError,
+        FileFormatError,
         InvalidSetError,
         ModelSizeError,
         QuantizationError,
         SpecificationError,
         SymcontrolError,
     )
+    from symcontrol.core.resources import memory_budget, set_memory_budget
+    from symcontrol.dynamics.deltafc import DeltaFCBound
+    from symcontrol.dynamics.falsification import FalsificationReport, falsify
+    from symcontrol.dynamics.growth import GrowthBound, PointwiseGrowthBound
+    from symcontrol.dynamics.integrators import RK4, ClosedForm, CompiledFlow, SolveIVP
+    from symcontrol.dynamics.margins import AbsoluteMargin, NoMargin, StepDoublingMargin, ToleranceMargin
+    from symcontrol.dynamics.system import ControlSystem, SampledSystem, Vectorized
+    from symcontrol.io import export, plotting
+    from symcontrol.io.files import load
     from symcontrol.space.grid import Grid
-    from symcontrol.dynamics.growth import (
-        AbsoluteMargin,
-        GrowthBound,
-        NoMargin,
-        PointwiseGrowthBound,
-        StepDoublingMargin,
-        ToleranceMargin,
-    )
     from symcontrol.space.quantization import Quantization
+    from symcontrol.space.regions import Inequality, Intersection
     from symcontrol.space.sets import Box, BoxUnion, lattice_points, min_width
-    from symcontrol.dynamics.system import RK4, ClosedForm, CompiledFlow, ControlSystem, SampledSystem, SolveIVP, Vectorized
+    from symcontrol.specs.automata import Acceptance, Automaton, patrol, recurrence, sequence
+    from symcontrol.specs.ltl import ltl_buchi_automaton, ltlf_automaton
+    from symcontrol.specs.mission import Mission
+    from symcontrol.specs.semantics import Semantics
+    from symcontrol.specs.spec import Reach, ReachAndStay, ReachAvoid, Safety
+    from symcontrol.synthesis.kernel import SynthesisKernel
+    from symcontrol.synthesis.results import MissionResult, Status, SynthesisResult
+    from symcontrol.synthesis.solve import synthesize
 
 
 def __getattr__(name: str) -> Any:
-    if name not in _EXPORTS:
-        raise AttributeError(f"module 'symcontrol' has no attribute {name!r}")
-    module = _EXPORTS[name]
-    if module.rsplit(".", 1)[-1] == name or name in _SUBMODULES:  # a submodule itself (matplotlib loads only then)
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module("." + _EXPORTS[name], __name__), name)
+    elif name in _SUBMODULES:    # a submodule itself (matplotlib loads only when a figure is drawn)
+        value = importlib.import_module("." + _SUBMODULES[name], __name__)
+    elif name in _DEPRECATED:
+        module, attribute, replacement = _DEPRECATED[name]
+        warnings.warn(f"symcontrol.{name} is deprecated and will be removed: use {replacement}",
+                      DeprecationWarning, stacklevel=2)
         value = importlib.import_module("." + module, __name__)
+        for part in (attribute or "").split(".") if attribute else ():
+            value = getattr(value, part)
+        return value             # not cached: every use warns
     else:
-        value = getattr(importlib.import_module("." + module, __name__), name)
+        raise AttributeError(f"module 'symcontrol' has no attribute {name!r}")
     globals()[name] = value
     return value
 
 
 def __dir__() -> list[str]:
-    return sorted(list(globals()) + list(_EXPORTS))
+    return sorted(list(globals()) + list(_EXPORTS) + list(_SUBMODULES))
 
 
-from symcontrol.core.version import __version__  # noqa: E402
-
-__all__ = sorted(_EXPORTS)
+__all__ = sorted(_EXPORTS) + sorted(_SUBMODULES)

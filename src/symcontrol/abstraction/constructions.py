@@ -4,6 +4,15 @@ A construction turns a nominal successor ``xi_{x,u}(tau)`` into a box of grid
 indices. :class:`PaperConstruction` is the transition relation of S_qD
 (Section 4); :class:`GrowthBoundConstruction` covers the growth-bound box of a
 cell (Remark 4.3). :func:`covering` gives the kernel's rule, radii and padding.
+
+A new construction is one class here with ``name``, ``covering(grid, inputs, tau)``,
+``measurement(eta)``, ``margin_for(sampled)`` and ``parameters()``: the builder asks
+nothing else of it (:mod:`symcontrol.abstraction.builder`), and
+:class:`~symcontrol.abstraction.model.SymbolicModel` offers it to users as one factory.
+
+:data:`SCOTS` is the one word users say for SCOTS v0.2's conventions (``profile=sc.SCOTS``,
+``sc.SCOTS(substeps=5)`` for its examples with 5 RK4 steps); :class:`Cover` and
+:class:`ScotsProfile` are what it sets, internally.
 """
 
 from __future__ import annotations
@@ -15,14 +24,14 @@ from typing import Sequence
 
 import numpy as np
 
-from symcontrol.dynamics.bounds import DeltaFCBound
 from symcontrol.core.checks import show
 from symcontrol.core.errors import ArgumentTypeError, BoundError, InvalidSetError
-from symcontrol.space.grid import Grid
-from symcontrol.dynamics.growth import IntegrationMargin, NoMargin, default_margin
-from symcontrol.kernels import rules as _posts
-from symcontrol.space.quantization import Quantization
+from symcontrol.dynamics.deltafc import DeltaFCBound
+from symcontrol.dynamics.margins import IntegrationMargin, NoMargin, default_margin
 from symcontrol.dynamics.system import SampledSystem
+from symcontrol.kernels import rules as _posts
+from symcontrol.space.grid import Grid
+from symcontrol.space.quantization import Quantization
 
 __all__ = ["Cover", "Covering", "PaperConstruction", "GrowthBoundConstruction", "Construction", "ScotsProfile",
            "SCOTS", "covering"]
@@ -162,7 +171,7 @@ class GrowthBoundConstruction:
     cover
         :attr:`Cover.EXACT` (``"exact"``): the fewest closed cells covering the box
         (see :mod:`symcontrol.kernels.posts`); :attr:`Cover.SCOTS` (``"scots"``):
-        SCOTS v0.2's rule.
+        SCOTS v0.2's rule (what ``profile=sc.SCOTS`` sets).
     measurement_error
         Bound ``z`` on the state measurement error, added to the cell radius
         before the growth bound and to the box after it (as SCOTS does).
@@ -274,6 +283,13 @@ class ScotsProfile:
     def __post_init__(self) -> None:
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)) or self.substeps < 1:
             raise InvalidSetError(f"the SCOTS profile needs an integer number of RK4 substeps >= 1, got {self.substeps!r}")
+
+    def __call__(self, *, substeps: int) -> "ScotsProfile":
+        """The same conventions with another number of RK4 substeps: ``sc.SCOTS(substeps=5)``."""
+        return ScotsProfile(substeps)
+
+    def __repr__(self) -> str:
+        return "SCOTS" if self.substeps == 10 else f"SCOTS(substeps={self.substeps})"
 
 
 #: SCOTS v0.2's conventions with its vehicle example's 10 RK4 substeps.

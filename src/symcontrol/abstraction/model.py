@@ -19,9 +19,11 @@ Two constructions fill the boxes:
     The default exact cover uses the fewest closed cells (a stationary input keeps
     a cell to itself); ``profile=SCOTS`` reproduces SCOTS v0.2 exactly.
 
-The model is computed in chunks of the state space. A system declared
-translation invariant in some coordinates is integrated once per value of
-the remaining coordinates; see :mod:`symcontrol.dynamics.system`.
+The model is computed in chunks of the state space by :mod:`symcontrol.abstraction.builder`;
+:meth:`SymbolicModel.build` takes any construction, and :meth:`SymbolicModel.paper` and
+:meth:`SymbolicModel.growth_bound` assemble the two above. A model is a value: arrays,
+numbers and strings, so it can be saved (:meth:`~symcontrol.core.archive.Stored.save`),
+sent to a worker and compared.
 
 Examples
 --------
@@ -39,39 +41,44 @@ Examples
 from __future__ import annotations
 
 import logging
-from typing import Callable, Sequence
+import warnings
+from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
-from symcontrol.dynamics.bounds import DeltaFCBound
-from symcontrol.abstraction.builder import NonFinite, build_symbolic_model, narrow
+from symcontrol.abstraction.builder import build_symbolic_model
 from symcontrol.abstraction.constructions import Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile
-from symcontrol.core.checks import float_array, show
+from symcontrol.abstraction.offsets import narrow
+from symcontrol.abstraction.plan import NonFinite
+from symcontrol.core.archive import Record, Stored, plain
+from symcontrol.core.checks import float_array, sampling_time, show
 from symcontrol.core.errors import ArgumentTypeError, InvalidSetError
-from symcontrol.space.grid import CellRelation, Grid
-from symcontrol.dynamics.growth import IntegrationMargin
+from symcontrol.core.mapped import on_disk
+from symcontrol.core.progress import Progress
+from symcontrol.dynamics.deltafc import DeltaFCBound
+from symcontrol.dynamics.integrators import RK4, Integrator
+from symcontrol.dynamics.margins import IntegrationMargin
+from symcontrol.dynamics.system import ControlSystem, SampledSystem
+from symcontrol.space.grid import Grid
 from symcontrol.space.quantization import Quantization
 from symcontrol.space.sets import SetLike, lattice_points
-from symcontrol.dynamics.system import RK4, ControlSystem, Integrator, check_sampling_time
-from symcontrol.io.storage import Stored
+from symcontrol.specs.semantics import Role, Semantics, read
+from symcontrol.specs.spec import Specification
 
-__all__ = [
-    "PaperConstruction",
-    "GrowthBoundConstruction",
-    "SymbolicModel",
-    "build_symbolic_model",
-]
+if TYPE_CHECKING:
+    from symcontrol.abstraction.boxtests import BoxTests
+
+__all__ = ["SymbolicModel"]
 
 log = logging.getLogger(__name__)
-
-Progress = Callable[[str, float, float], None]
 
 
 class SymbolicModel(Stored):
     """A finite symbolic model with box-shaped posts: a value (arrays, numbers and strings).
 
     It holds no user callables, so it can be saved, sent to a worker and compared;
-    :mod:`symcontrol.abstraction.builder` makes it from a system and a construction.
+    :meth:`build` (and the factories :meth:`paper` and :meth:`growth_bound`) make it from a
+    system and a construction.
 
     Parameters
     ----------
@@ -119,11 +126,11 @@ class SymbolicModel(Stored):
         statistics: tuple | None = None,
         seconds: float = 0.0,
     ) -> None:
-        from symcontrol.kernels import posts as _posts
+        from symcontrol.kernels import posts as _posts  # lazy: numba loads only when boxes are counted
 
         inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
         if tau is not None:
-            tau = check_sampling_time(tau)
+            tau = sampling_time(tau)
         self.grid = grid
         self.inputs = inputs
         self._set_post(post)
@@ -227,8 +234,72 @@ class SymbolicModel(Stored):
             f"n_enabled_pairs={self.n_enabled_pairs}, n_transitions={self.n_transitions})"
         )
 
+    # -- where the post boxes are ------------------------------------------------------------------
+    @property
+    def post_storage(self) -> str:
+        """Where the post boxes are: ``"memory"``, ``"disk"`` (a memory-mapped file, read a chunk at
+        a time) or ``"workers"`` (a cluster's, for a model that keeps them there)."""
+        return "disk" if on_disk(self.post) else "memory"
+
+    def box_tests(self) -> "BoxTests":
+        """A fresh box test for one solve (:mod:`symcontrol.abstraction.boxtests`), run where the post
+        boxes are; a model that keeps them elsewhere gives its own."""
+        from symcontrol.abstraction.boxtests import LocalBoxTests  # lazy: the kernels load numba
+
+        return LocalBoxTests(self)
+
+    # -- files ------------------------------------------------------------------------------------
+    def record(self, prefix: str = "model/") -> Record:
+        """``("model", {"model": info}, arrays)``: the grid, tau, the construction and its numbers
+        in the manifest, the post boxes and per-cell arrays as arrays (a result's file holds its
+        model's record too)."""
+        arrays = {f"{prefix}inputs": self.inputs, f"{prefix}post": self.post, f"{prefix}active": self.active,
+                  f"{prefix}measurement_error": self.measurement_error,
+                  f"{prefix}reach_lower": self.reach_lower, f"{prefix}reach_upper": self.reach_upper}
+        info = {"grid": self.grid.record(), "tau": self.tau, "construction": self.construction,
+                "parameters": plain(self.parameters), "provenance": plain(self.provenance),
+                "n_enabled_pairs": self.n_enabled_pairs, "n_transitions": self.n_transitions,
+                "seconds": self.seconds}
+        return "model", {"model": info}, arrays
+
+    @classmethod
+    def from_record(cls, kind: str, info: dict, arrays: dict, prefix: str = "model/") -> "SymbolicModel":
+        info = info["model"]
+        grid = Grid.from_record(info["grid"])
+        statistics = (info["n_enabled_pairs"], info["n_transitions"], arrays[f"{prefix}reach_lower"],
+                      arrays[f"{prefix}reach_upper"])
+        return cls(grid, arrays[f"{prefix}inputs"], arrays[f"{prefix}post"], arrays[f"{prefix}active"],
+                   tau=info["tau"], measurement_error=arrays[f"{prefix}measurement_error"],
+                   construction=info["construction"], parameters=info["parameters"],
+                   provenance=info["provenance"], statistics=statistics, seconds=info["seconds"])
 
     # -- factories -------------------------------------------------------------------------------
+    @classmethod
+    def build(
+        cls,
+        sampled: SampledSystem,
+        grid: Grid,
+        inputs: np.ndarray,
+        construction,
+        *,
+        avoid_mask: np.ndarray | None = None,
+        progress: Progress | None = None,
+        chunk_pairs: int = 1 << 20,
+        nonfinite: NonFinite = "error",
+        storage=None,
+        executor=None,
+    ) -> "SymbolicModel":
+        """The model of any construction: ``S_tau`` (``system.sampled(tau)``), the grid and inputs,
+        and a construction that turns nominal successors into boxes
+        (:mod:`symcontrol.abstraction.constructions`). :meth:`paper` and :meth:`growth_bound`
+        assemble their constructions and call this; a construction of your own comes here.
+        ``avoid_mask`` (boolean over the grid): cells given no transitions and never integrated;
+        the other arguments as for :meth:`growth_bound` (:func:`~symcontrol.abstraction.builder.build_symbolic_model`).
+        """
+        return build_symbolic_model(sampled, grid, inputs, construction, model_class=cls, avoid_mask=avoid_mask,
+                                    progress=progress, chunk_pairs=chunk_pairs, nonfinite=nonfinite,
+                                    storage=storage, executor=executor)
+
     @classmethod
     def from_boxes(cls, grid: Grid, inputs: np.ndarray, lower: np.ndarray, upper: np.ndarray,
                    enabled: np.ndarray | None = None, *, tau: float | None = None) -> "SymbolicModel":
@@ -281,8 +352,7 @@ class SymbolicModel(Stored):
         finite_inputs: bool = True,
         integrator: Integrator | None = None,
         integration_margin: IntegrationMargin | None = None,
-        avoid: SetLike | None = None,
-        avoid_relation: CellRelation = "touching",
+        avoid=None,
         periodic: Sequence[int] = (),
         progress: Progress | None = None,
         nonfinite: NonFinite = "error",
@@ -295,9 +365,9 @@ class SymbolicModel(Stored):
         Parameters
         ----------
         avoid
-            Optional set (or a specification, whose obstacles are taken) whose cells get
-            no outgoing transitions and are never integrated (``avoid_relation`` picks
-            which cells: ``touching`` by default, as for guaranteed obstacles).
+            A specification (its obstacles are taken) or a region: the cells its obstacles make
+            unsafe under guaranteed semantics get no outgoing transitions and are never
+            integrated (:meth:`~symcontrol.specs.spec.Specification.avoided`).
         periodic
             Dimensions that are angles: D's extent there is one turn, read modulo its
             length (see :class:`~symcontrol.space.grid.Grid`); ``f`` is checked to be periodic.
@@ -311,9 +381,10 @@ class SymbolicModel(Stored):
             memory budget, else out of core in a temporary file; ``"memory"``; or a
             directory to write them to (see :mod:`symcontrol.abstraction.poststore`). Same model either way.
         executor
-            Computes the chunks elsewhere: any ``concurrent.futures``-style executor, or a
-            ``dask.distributed.Client``, whose workers then keep them (see
-            :mod:`symcontrol.scale.dask`). Same model either way.
+            Computes the chunks elsewhere: any ``concurrent.futures``-style executor (a
+            ``dask.distributed.Client`` too), or :class:`symcontrol.distributed.DaskExecutor`
+            whose workers then keep them (:mod:`symcontrol.abstraction.executors`). Same model
+            either way.
 
         Examples
         --------
@@ -336,10 +407,8 @@ class SymbolicModel(Stored):
         inputs = lattice_points(U, quantization.mu, ndim=system.input_dim)
         sampled = system.sampled(quantization.tau, integrator=integrator)
         construction = PaperConstruction(bound, quantization, finite_inputs, integration_margin)
-        avoid_set = avoid if _is_set(avoid) else getattr(avoid, "obstacles", avoid)
-        avoid_mask = None if avoid_set is None else grid.cell_mask(avoid_set, avoid_relation)
-        return build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress,
-                                     nonfinite=nonfinite, storage=storage, executor=executor)
+        return cls.build(sampled, grid, inputs, construction, avoid_mask=_avoided(avoid, grid, Semantics.GUARANTEED),
+                         progress=progress, nonfinite=nonfinite, storage=storage, executor=executor)
 
     @classmethod
     def growth_bound(
@@ -347,16 +416,16 @@ class SymbolicModel(Stored):
         system: ControlSystem,
         growth_bound,
         domain: SetLike,
-        eta: float | Sequence[float],
-        inputs: np.ndarray,
-        tau: float,
-        *,
+        *deprecated_positional,
+        eta: float | Sequence[float] | None = None,
+        inputs: np.ndarray | None = None,
+        tau: float | None = None,
         profile: ScotsProfile | None = None,
         measurement_error: float | Sequence[float] | None = None,
         integration_margin: IntegrationMargin | None = None,
         integrator: Integrator | None = None,
         avoid=None,
-        avoid_relation: CellRelation | None = None,
+        avoid_relation=None,
         periodic: Sequence[int] = (),
         progress: Progress | None = None,
         nonfinite: NonFinite = "error",
@@ -367,6 +436,10 @@ class SymbolicModel(Stored):
 
         Parameters
         ----------
+        eta, inputs, tau
+            The state quantization (a number or one per dimension), the abstract inputs (shape
+            ``(M, m)``, e.g. :func:`~symcontrol.space.sets.lattice_points` of ``U``) and the sampling
+            time, by keyword (they read like the paper and cannot be confused).
         growth_bound
             A :class:`~symcontrol.dynamics.growth.GrowthBound` (radii per input, e.g.
             ``GrowthBound.metzler`` or ``GrowthBound.automatic``), a
@@ -375,12 +448,13 @@ class SymbolicModel(Stored):
         profile
             ``None``: the exact cover (the fewest closed cells; a stationary input
             keeps a cell to itself) with an integration margin for RK4.
-            :data:`~symcontrol.abstraction.constructions.SCOTS` (or ``ScotsProfile(substeps=k)``):
-            SCOTS v0.2's grid rounding, cover, padding, RK4 and obstacle rule, for
-            bit-exact parity; synthesis then reads the specification as SCOTS does.
+            ``sc.SCOTS`` (or ``sc.SCOTS(substeps=k)``): SCOTS v0.2's grid rounding, cover,
+            padding, RK4 and obstacle rule, for bit-exact parity; synthesis then reads the
+            specification as SCOTS does.
         avoid
-            A set, or a specification whose obstacles are taken: those cells get no
-            transitions and are never integrated.
+            A specification (its obstacles are taken) or a region: the cells its obstacles make
+            unsafe, read as synthesis will read them (SCOTS's rule under the SCOTS profile), get
+            no transitions and are never integrated.
         periodic
             Dimensions that are angles (the vehicle's heading): D's extent there is one
             turn, ``eta`` is refined to divide it, post boxes wrap around (see
@@ -398,131 +472,35 @@ class SymbolicModel(Stored):
         >>> from symcontrol import Box, ControlSystem, GrowthBound
         >>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
         >>> same = GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
-        >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [4]), 1.0, np.array([[0.0], [0.5]]), 1.0)
+        >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [4]), eta=1.0, inputs=np.array([[0.0], [0.5]]), tau=1.0)
         >>> model.successors(1, 0).tolist(), model.successors(1, 1).tolist()   # stay exactly; half a cell
         ([1], [1, 2])
         """
         _check_types(system=(system, ControlSystem))
+        eta, inputs, tau = _keywords("SymbolicModel.growth_bound", deprecated_positional, eta=eta, inputs=inputs,
+                                     tau=tau)
+        if avoid_relation is not None:
+            raise ArgumentTypeError(
+                f"avoid_relation={avoid_relation!r} was removed: avoid= is read as synthesis reads the "
+                "specification's obstacles (guaranteed semantics, or SCOTS's rule with profile=sc.SCOTS)")
         inputs = _as_inputs(inputs, system.input_dim)
         if profile is not None and not isinstance(profile, ScotsProfile):
-            raise ArgumentTypeError(f"profile must be symcontrol.SCOTS (a ScotsProfile) or None, got {profile!r}")
+            raise ArgumentTypeError(f"profile must be symcontrol.SCOTS (or SCOTS(substeps=k)) or None, got {profile!r}")
         scots = profile is not None
         if scots and integrator is not None:
-            raise InvalidSetError("the SCOTS profile integrates with RK4: set ScotsProfile(substeps=...) instead "
+            raise InvalidSetError("the SCOTS profile integrates with RK4: set sc.SCOTS(substeps=...) instead "
                                   f"of integrator={integrator!r}")
         grid = Grid(domain, eta, scots_rounding=scots, periodic=periodic)
         sampled = system.sampled(tau, integrator=RK4(profile.substeps) if scots else integrator)
         construction = GrowthBoundConstruction(growth_bound, Cover.SCOTS if scots else Cover.EXACT,
                                                measurement_error, integration_margin)
-        relation = avoid_relation or ("scots-touching" if scots else "touching")
-        avoid_set = avoid if _is_set(avoid) else getattr(avoid, "obstacles", avoid)
-        avoid_mask = None if avoid_set is None else grid.cell_mask(avoid_set, relation)
-        model = build_symbolic_model(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress,
-                                     nonfinite=nonfinite, storage=storage, executor=executor)
+        avoid_mask = _avoided(avoid, grid, Semantics.SCOTS if scots else Semantics.GUARANTEED)
+        model = cls.build(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress,
+                          nonfinite=nonfinite, storage=storage, executor=executor)
         if scots:
             model.parameters["profile"] = profile.name
             model.parameters["substeps"] = profile.substeps
         return model
-
-
-def model_bytes(grid: Grid, n_inputs: int) -> int:
-    """Estimated peak bytes of building and solving a model on ``grid``: one byte per box corner
-    coordinate (the narrowest storage; a model whose offsets need wider integers is checked again
-    before it widens), a byte per pair for the counter solver, the chunk's scratch and float
-    arrays, and about 48 bytes of per-cell arrays."""
-    return _model_bytes(grid.n_cells, grid.ndim, n_inputs)
-
-
-def _chunk_bytes(n: int, chunk_pairs: int) -> int:
-    # per chunk pair: the int32 scratch box and about six float64 arrays of n values (states,
-    # successors, increments, margins) on the numpy path
-    return chunk_pairs * (2 * n * 4 + 6 * n * 8)
-
-
-def _default_chunk_pairs(n_cells: int, M: int) -> int:
-    return min(n_cells, max(1, (1 << 20) // M)) * M
-
-
-def _model_bytes(n_cells: int, n: int, n_inputs: int) -> int:
-    M = max(1, n_inputs)
-    # posts (1 byte per corner coordinate), counters of the counter solver (1 byte per pair at least)
-    return n_cells * M * (2 * n + 1) + _chunk_bytes(n, _default_chunk_pairs(n_cells, M)) + 48 * n_cells
-
-
-def _out_of_core_bytes(n_cells: int, n: int, n_inputs: int, budget: int) -> int:
-    """Peak bytes with the post boxes on disk: per-cell arrays, plus the build's chunk and one
-    mapped chunk of post boxes (the frontier solver; counters are not used out of core), each
-    at most a sixteenth of the budget."""
-    return 48 * n_cells + budget // 8
-
-
-def storage_for(grid: Grid, n_inputs: int, storage, chunk_pairs: int = 1 << 20):
-    """Where a model's post boxes go (:func:`symcontrol.abstraction.poststore.resolve_storage`) and the
-    build's chunk size (smaller out of core, so the chunk takes at most a sixteenth of the
-    budget): ``(directory or None, chunk_pairs)``.
-
-    Raises :class:`~symcontrol.core.errors.ModelSizeError` (naming the estimate, the budget and an
-    eta that would fit) when the model fits neither in memory nor, with its post boxes on
-    disk, in the budget; ``storage="memory"`` never goes to disk.
-    """
-    from symcontrol.abstraction.poststore import resolve_storage
-    from symcontrol.core.resources import memory_budget
-
-    n, M, N = grid.ndim, max(1, n_inputs), grid.n_cells
-    budget = memory_budget()
-    if storage == "memory" or (storage is None and _model_bytes(N, n, M) <= budget):
-        check_model_size(grid, M)
-        return None, chunk_pairs
-    check_cells_fit(grid, M, f"a model of {N:,} cells x {M:,} inputs, even with its post boxes on disk,")
-    chunk_pairs = max(M, min(chunk_pairs, budget // (16 * _chunk_bytes(n, 1))))
-    directory = resolve_storage(storage, post_bytes=N * M * 2 * n, describe=f"a model of {N:,} cells x {M:,} inputs")
-    return directory, chunk_pairs
-
-
-def check_cells_fit(grid: Grid, n_inputs: int, what: str) -> None:
-    """Refuse a model whose per-cell arrays (and one chunk of its post boxes) exceed the budget in
-    this process (the post boxes on disk or on workers), naming an eta that fits."""
-    from symcontrol.core.resources import check_memory, memory_budget
-    from symcontrol.space.sets import lattice_range
-
-    n, M, budget = grid.ndim, max(1, n_inputs), memory_budget()
-    lo, hi = grid.domain.bounding_box(n)
-
-    def at(spacing: list[float]) -> float:
-        cells = 1
-        for d, eta in enumerate(spacing):
-            k_lo, k_hi = lattice_range(lo[d], hi[d], eta)
-            cells *= max(1, k_hi - k_lo + 1)
-        return _out_of_core_bytes(cells, n, M, budget)
-
-    check_memory(what, _out_of_core_bytes(grid.n_cells, n, M, budget), spacing_name="eta",
-                 spacing=grid.eta.tolist(), estimate=at)
-
-
-def check_model_size(grid: Grid, n_inputs: int, *, widened_bytes: int = 0) -> None:
-    """Refuse, before allocating, a model whose estimate exceeds the memory budget (:mod:`symcontrol.core.resources`).
-
-    ``widened_bytes`` > 0: the build found offsets that need integers of that size and is about
-    to copy its storage into them (held beside the rest while it is made).
-    """
-    from symcontrol.core.resources import check_memory
-    from symcontrol.space.sets import lattice_range
-
-    lo, hi = grid.domain.bounding_box(grid.ndim)
-    n = grid.ndim
-
-    def at(spacing: list[float]) -> float:
-        cells = 1
-        for d, eta in enumerate(spacing):
-            k_lo, k_hi = lattice_range(lo[d], hi[d], eta)
-            cells *= max(1, k_hi - k_lo + 1)
-        return _model_bytes(cells, n, n_inputs) + cells * n_inputs * 2 * n * widened_bytes
-
-    what = f"a model of {grid.n_cells:,} cells x {n_inputs:,} inputs"
-    if widened_bytes:
-        what += f" whose offsets need {widened_bytes}-byte integers"
-    nbytes = model_bytes(grid, n_inputs) + grid.n_cells * n_inputs * 2 * n * widened_bytes
-    check_memory(what, nbytes, spacing_name="eta", spacing=grid.eta.tolist(), estimate=at)
 
 
 def _check_types(**arguments) -> None:
@@ -544,7 +522,37 @@ def _as_inputs(inputs, m: int) -> np.ndarray:
     return array
 
 
-def _is_set(value) -> bool:
-    from symcontrol.space.sets import Box, BoxUnion
+def _keywords(call: str, positional: tuple, **values):
+    """``eta``, ``inputs``, ``tau`` by keyword; the old positional form still works for one release,
+    with a :class:`DeprecationWarning`."""
+    names = list(values)
+    if positional:
+        if len(positional) > len(names):
+            raise ArgumentTypeError(f"{call} takes the system, the growth bound and the domain positionally, "
+                                    f"then {', '.join(n + '=' for n in names)} by keyword; got {3 + len(positional)} "
+                                    "positional arguments")
+        warnings.warn(f"{call}(system, bound, domain, eta, inputs, tau) with eta, inputs and tau positional is "
+                      f"deprecated: pass {', '.join(n + '=' for n in names)} by keyword", DeprecationWarning,
+                      stacklevel=3)
+        for name, value in zip(names, positional):
+            if values[name] is not None:
+                raise ArgumentTypeError(f"{call} got {name} both positionally and as {name}=")
+            values[name] = value
+    missing = [name for name, value in values.items() if value is None]
+    if missing:
+        raise ArgumentTypeError(f"{call} needs {', '.join(n + '=' for n in missing)} (keyword arguments)")
+    return tuple(values[name] for name in names)
 
-    return value is None or isinstance(value, (Box, BoxUnion, list, tuple))
+
+def _avoided(avoid, grid: Grid, semantics: Semantics) -> np.ndarray | None:
+    """The cells ``avoid=`` skips: what a specification's obstacles (or a region, as obstacles) make
+    unsafe under ``semantics`` (:meth:`~symcontrol.specs.spec.Specification.avoided`)."""
+    if avoid is None:
+        return None
+    if isinstance(avoid, Specification):
+        return avoid.avoided(grid, semantics)
+    try:
+        return read(avoid, grid, semantics, Role.AVOID)
+    except InvalidSetError as error:
+        raise ArgumentTypeError(f"avoid= must be a specification (its obstacles are skipped) or a region, got "
+                                f"{show(avoid)}: {error}") from None

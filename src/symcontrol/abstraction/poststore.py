@@ -32,7 +32,6 @@ from __future__ import annotations
 
 import logging
 import math
-import mmap
 import os
 import shutil
 import tempfile
@@ -43,32 +42,16 @@ from typing import Iterator
 
 import numpy as np
 
-__all__ = ["CHUNK_BYTES", "PostWriter", "PostSink", "PostChunks", "byte_chunks", "on_disk", "resolve_storage", "scratch_directory"]
+from symcontrol.core.errors import ArgumentTypeError, ModelSizeError
+from symcontrol.core.mapped import on_disk, release
+from symcontrol.core.resources import format_bytes, memory_budget
+
+__all__ = ["CHUNK_BYTES", "PostWriter", "PostSink", "PostChunks", "resolve_storage", "scratch_directory"]
 
 log = logging.getLogger(__name__)
 
 #: Bytes of post boxes a solver maps at once when they live on disk (at most a sixteenth of the budget).
 CHUNK_BYTES = 32 << 20
-
-
-def on_disk(post: np.ndarray) -> bool:
-    """Whether ``post`` is a C-contiguous array of a memory-mapped file (read in chunks by the solvers)."""
-    return isinstance(post, np.memmap) and isinstance(getattr(post, "_mmap", None), mmap.mmap) \
-        and post.flags.c_contiguous and post.size > 0
-
-
-def release(array: np.ndarray, begin_byte: int, end_byte: int) -> None:
-    """Drop the resident pages of bytes ``begin_byte .. end_byte - 1`` of a memory-mapped ``array``
-    (they are read again from the page cache or the file when touched; the data never changes)."""
-    mapping = array._mmap
-    if mapping.closed or not hasattr(mapping, "madvise") or not hasattr(mmap, "MADV_DONTNEED"):
-        return                           # elsewhere than Linux the pages simply stay resident
-    base = np.frombuffer(mapping, dtype=np.uint8).ctypes.data
-    start = array.ctypes.data - base + int(begin_byte)
-    stop = min(array.ctypes.data - base + int(end_byte), len(mapping))
-    start -= start % mmap.PAGESIZE
-    if stop > start:
-        mapping.madvise(mmap.MADV_DONTNEED, start, stop - start)
 
 
 def scratch_directory() -> Path:
@@ -79,9 +62,6 @@ def scratch_directory() -> Path:
 def resolve_storage(storage, *, post_bytes: int, describe: str) -> Path:
     """The directory the post boxes go to: ``storage``, or the scratch directory for ``None``;
     :class:`~symcontrol.core.errors.ModelSizeError` when the disk lacks room for them."""
-    from symcontrol.core.errors import ArgumentTypeError, ModelSizeError
-    from symcontrol.core.resources import format_bytes
-
     if storage is not None and not isinstance(storage, (str, os.PathLike)):
         raise ArgumentTypeError(f"storage must be None, 'memory' or a directory, got {storage!r}")
     directory = scratch_directory() if storage is None else Path(storage)
@@ -125,9 +105,6 @@ class PostWriter:
 
     def widen(self, dtype) -> None:
         """Rewrite what was written in a wider integer type (chunk by chunk, into a new file)."""
-        from symcontrol.core.errors import ModelSizeError
-        from symcontrol.core.resources import format_bytes
-
         dtype = np.dtype(dtype)
         need = self.shape[0] * math.prod(self.shape[1:]) * dtype.itemsize
         free = shutil.disk_usage(self.path.parent).free
@@ -204,17 +181,6 @@ def _unlink(path: str) -> None:
         pass
 
 
-def byte_chunks(array: np.ndarray, size: int) -> Iterator[np.ndarray]:
-    """The bytes of ``array`` in C order, in pieces of ``size`` (uint8 arrays); the pages of a
-    memory-mapped file are dropped after each piece, so reading it all keeps one piece resident."""
-    disk = on_disk(array)
-    flat = (array if disk else np.ascontiguousarray(array)).reshape(-1).view(np.uint8)
-    for begin in range(0, flat.size, size):
-        yield flat[begin:begin + size]
-        if disk:
-            release(array, begin, begin + size)
-
-
 class PostChunks:
     """The post boxes of a model as chunks of states, for kernels that take ``(post, post_base)``.
 
@@ -224,8 +190,6 @@ class PostChunks:
     """
 
     def __init__(self, post: np.ndarray, chunk_bytes: int | None = None, *, base: int = 0) -> None:
-        from symcontrol.core.resources import memory_budget
-
         if chunk_bytes is None:
             chunk_bytes = min(CHUNK_BYTES, memory_budget() // 16)
         self.post = post

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import importlib
 import json
 import os
 from contextlib import contextmanager
@@ -16,7 +17,8 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, SpinnerColumn
 from rich.table import Table
 from typer.core import TyperCommand, TyperGroup
 
-from symcontrol.core.errors import SymcontrolError
+from symcontrol.core.errors import ArgumentTypeError, SymcontrolError
+from symcontrol.core.version import __version__
 
 
 class _UntypedFlags:
@@ -49,8 +51,6 @@ console = Console()
 
 def _print_version(value: bool) -> None:
     if value:
-        from symcontrol.core.version import __version__
-
         typer.echo(f"symcontrol {__version__}")
         raise typer.Exit()
 
@@ -130,6 +130,7 @@ def demo_vehicle(
     Exits with 0 when the demo ran and wrote its files, whether or not x0 wins
     (summary.json says); with 2 on invalid options, checked before any computation.
     """
+    # lazy: `symcontrol --help` loads none of numpy, numba and the library
     from symcontrol.app.demo import VehicleDemoConfig, run_vehicle_demo
 
     out_dir = None
@@ -148,7 +149,7 @@ def demo_vehicle(
     except (SymcontrolError, _OutputError) as exc:
         if out_dir is not None and not existed and not any(out_dir.iterdir()):
             out_dir.rmdir()  # created for this run, which wrote nothing: leave no trace
-        console.print(f"[red]error:[/] {escape(str(exc))}")
+        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
         raise typer.Exit(2) from None
     _print_summary(result.summary, out_dir)
 
@@ -245,12 +246,13 @@ def info(
 ) -> None:
     """Versions and the number of threads the kernels use; with a file, what the file holds."""
     if file is not None:
-        from symcontrol.io.storage import read_manifest
+        # lazy: `symcontrol --help` loads none of numpy, numba and the library
+        from symcontrol.core.archive import read_manifest
 
         try:
             manifest = read_manifest(file)
         except SymcontrolError as exc:
-            console.print(f"[red]error:[/] {escape(str(exc))}")
+            console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
             raise typer.Exit(2) from None
         model = manifest["model"]
         grid = model["grid"]
@@ -265,10 +267,8 @@ def info(
             "arrays": {k: f"{v['dtype']} {v['shape']}" for k, v in manifest["arrays"].items()},
         }, indent=2))
         return
-    import numba
+    import numba  # lazy: `symcontrol --help` loads neither numba nor numpy
     import numpy
-
-    from symcontrol.core.version import __version__
 
     console.print(json.dumps({"symcontrol": __version__, "numpy": numpy.__version__, "numba": numba.__version__,
                               "threads": numba.config.NUMBA_NUM_THREADS}, indent=2))
@@ -291,8 +291,9 @@ def verify(
     Exits with 0 when nothing was violated, 1 when something was (reproducers are printed),
     2 on invalid input.
     """
+    # lazy: `symcontrol --help` loads none of numpy, numba and the library
     from symcontrol.control.auditing import audit
-    from symcontrol.io.storage import load
+    from symcontrol.io.files import load
 
     try:
         true_system = _import_system(system) if not system.endswith(".toml") else _problem_system(system)
@@ -301,7 +302,7 @@ def verify(
         with console.status("auditing"):
             report = audit(result, true_system, n_pairs=pairs, n_runs=runs, max_steps=max_steps, seed=seed)
     except SymcontrolError as exc:
-        console.print(f"[red]error:[/] {escape(str(exc))}")
+        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
         raise typer.Exit(2) from None
     table = Table(title=f"symcontrol verify {escape(str(file))}", show_header=False)
     table.add_row("integrator", escape(report.integrator))
@@ -342,6 +343,7 @@ def solve_command(
 
     Exits with 0 when it ran (summary.json says whether x0 wins), 2 on an invalid file.
     """
+    # lazy: `symcontrol --help` loads none of numpy, numba and the library
     from symcontrol.app.problems import load_problem, solve
     from symcontrol.core.resources import set_memory_budget
 
@@ -352,7 +354,8 @@ def solve_command(
         problem = load_problem(problem_file)
         out_dir = _output_directory(out)
         if scheduler is not None:
-            from symcontrol.scale.dask import connect, workers_info
+            # lazy: `symcontrol --help` loads none of numpy, numba and the library
+            from symcontrol.scale import DaskExecutor, connect, workers_info
 
             client = connect(scheduler)
             console.print(f"Dask cluster {escape(str(client.scheduler.address))}: "
@@ -360,12 +363,13 @@ def solve_command(
         console.print(f"[bold]symcontrol solve[/] {escape(str(problem_file))}: {escape(problem.name)}, "
                       f"{problem.spec.kind}")
         with _progress_bars(quiet) as bars:
-            solution = solve(problem, out_dir, progress=bars, executor=client, storage=storage)
+            solution = solve(problem, out_dir, progress=bars, executor=None if client is None else DaskExecutor(client),
+                             storage=storage)
     except (SymcontrolError, _OutputError) as exc:
-        console.print(f"[red]error:[/] {escape(str(exc))}")
+        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
         raise typer.Exit(2) from None
     except (ImportError, OSError) as exc:   # no dask, or a scheduler that does not answer
-        console.print(f"[red]error:[/] {escape(str(exc))}")
+        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
         raise typer.Exit(2) from None
     finally:
         if budget is not None:
@@ -401,11 +405,14 @@ def simulate_command(
     out: str = typer.Option("symcontrol-sim", "--out", metavar="DIR", help="Directory for trajectory.csv, figures."),
 ) -> None:
     """Run a saved controller in closed loop with a problem's true dynamics; write the run and figures."""
+    # lazy: `symcontrol --help` loads none of numpy, numba and the library
     import numpy as np
 
-    from symcontrol.app.problems import _write, load_problem
+    from symcontrol.app.problems import load_problem
+    from symcontrol.app.problems.runner import write_outputs
+    from symcontrol.control.controller import ConcreteController
     from symcontrol.control.simulation import simulate
-    from symcontrol.io.storage import load
+    from symcontrol.io.files import load
 
     try:
         problem = load_problem(problem_file)
@@ -417,15 +424,15 @@ def simulate_command(
         problem.x0 = start
         target = getattr(problem.spec, "target_set", None)
         after = problem.steps_after_arrival if result.spec.kind == "reach-and-stay" else None
-        trajectory = simulate(problem.system, result.concrete_controller(choose=problem.choose), start,
+        trajectory = simulate(problem.system, ConcreteController(result, choose=problem.choose), start,
                               max_steps=max_steps or problem.max_steps, target=target, steps_after_arrival=after)
         out_dir = _output_directory(out)
         summary = {"problem": problem.name, "x0": start.tolist(), "closed_loop_status": trajectory.status,
                    "steps_simulated": trajectory.n_steps, "arrival_step": trajectory.arrival_index}
-        _write(out_dir, problem, result.model, result, trajectory, summary)
+        write_outputs(out_dir, problem, result.model, result, trajectory, summary)
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     except (SymcontrolError, _OutputError, ValueError) as exc:
-        console.print(f"[red]error:[/] {escape(str(exc))}")
+        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
         raise typer.Exit(2) from None
     console.print(f"{escape(trajectory.status)} after {trajectory.n_steps} sampling periods; wrote "
                   f"{', '.join(summary['files'])} to {escape(str(out_dir))}/")
@@ -438,8 +445,9 @@ def plot_command(
     out: str = typer.Option("symcontrol-plot", "--out", metavar="DIR", help="Directory for the figure."),
 ) -> None:
     """The winning set of a saved result, projected on two state dimensions (share of winning cells)."""
+    # lazy: `symcontrol --help` loads none of numpy, numba and the library
     from symcontrol.io.plotting import plot_winning_set, save_figure
-    from symcontrol.io.storage import load
+    from symcontrol.io.files import load
 
     try:
         saved = load(file, expect=("result", "controller"))
@@ -451,7 +459,7 @@ def plot_command(
                                   title=f"winning set of {file.name} ({result.spec.kind})")
         files = save_figure(figure, out_dir / "winning_set")
     except (SymcontrolError, _OutputError, ValueError) as exc:
-        console.print(f"[red]error:[/] {escape(str(exc))}")
+        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
         raise typer.Exit(2) from None
     console.print(f"wrote {', '.join(p.name for p in files)} to {escape(str(out_dir))}/")
 
@@ -466,8 +474,10 @@ def export(
                                                 "default: the saved controller's."),
 ) -> None:
     """Export a saved controller: C99 (--c DIR). Prints the table's size, raw against compressed."""
+    # lazy: `symcontrol --help` loads none of numpy, numba and the library
+    from symcontrol.control.controller import ConcreteController
     from symcontrol.io.export import export_c
-    from symcontrol.io.storage import load
+    from symcontrol.io.files import load
 
     if c is None:
         console.print("[red]error:[/] say what to export: --c DIR (C99 source)")
@@ -476,15 +486,16 @@ def export(
         saved = load(file, expect=("result", "controller"))
         result = getattr(saved, "result", saved)
         choice = choose.value if choose is not None else getattr(saved, "choose", None) or "least-value"
-        report = export_c(result.concrete_controller(choose=choice), c, prefix=prefix)
+        report = export_c(ConcreteController(result, choose=choice), c, prefix=prefix)
     except SymcontrolError as exc:
-        console.print(f"[red]error:[/] {escape(str(exc))}")
+        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
         raise typer.Exit(2) from None
     console.print(json.dumps(report.summary(), indent=2))
 
 
 def _problem_system(path: str):
     """The true dynamics of a problem file (its f, compiled as `symcontrol solve` does)."""
+    # lazy: `symcontrol --help` loads none of numpy, numba and the library
     from symcontrol.app.problems import load_problem
 
     return load_problem(path).system
@@ -492,10 +503,7 @@ def _problem_system(path: str):
 
 def _import_system(reference: str):
     """The ControlSystem named ``module:name`` (a ControlSystem, or a function of no arguments returning one)."""
-    import importlib
-
-    from symcontrol.core.errors import ArgumentTypeError
-    from symcontrol.dynamics.system import ControlSystem
+    from symcontrol.dynamics.system import ControlSystem  # lazy: numpy
 
     module_name, _, attribute = reference.partition(":")
     if not module_name or not attribute:

@@ -32,26 +32,31 @@ from __future__ import annotations
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable
 
 import numpy as np
 
+from importlib import resources
+
 from symcontrol.abstraction.model import SymbolicModel
+from symcontrol.app.problems import Problem
 from symcontrol.control.auditing import audit
-from symcontrol.specs.automata import patrol, sequence
-from symcontrol.core.errors import SpecificationError
-from symcontrol.space.quantization import Quantization
-from symcontrol.core.resources import Stopwatch, peak_memory_mb
-from symcontrol.space.sets import Box, lattice_points
-from symcontrol.specs.missions import Mission, MissionResult, _point_labels
+from symcontrol.control.controller import ConcreteController
 from symcontrol.control.simulation import CONTACT_SAMPLES, Contact, Trajectory, simulate
-from symcontrol.specs.spec import ReachAndStay, ReachAvoid, as_semantics
-from symcontrol.synthesis.solve import SynthesisResult, synthesize
+from symcontrol.core.errors import SpecificationError
+from symcontrol.core.progress import Progress
+from symcontrol.core.resources import Stopwatch, peak_memory_mb
+from symcontrol.io.plotting import plot_inputs, plot_winning_set, plot_workspace, save_figure
+from symcontrol.space.quantization import Quantization
+from symcontrol.space.sets import Box, lattice_points
+from symcontrol.specs.automata import patrol, sequence
+from symcontrol.specs.mission import Mission
+from symcontrol.specs.semantics import as_semantics
+from symcontrol.specs.spec import ReachAndStay, ReachAvoid
+from symcontrol.synthesis.results import MissionResult, SynthesisResult
+from symcontrol.synthesis.solve import synthesize
 from symcontrol.systems import vehicle
 
 __all__ = ["VehicleDemoConfig", "VehicleDemoResult", "run_vehicle_demo", "DEFAULT_ETA"]
-
-Progress = Callable[[str, float, float | None], None]
 
 #: The demo's specifications: the paper's (reach-and-stay), its reach-avoid part, and two missions.
 SPECS = ("reach-and-stay", "reach-avoid", "sequence", "patrol")
@@ -146,10 +151,6 @@ EXAMPLE = "vehicle.toml"
 
 def example_problem(name: str = EXAMPLE):
     """A problem file shipped with symcontrol (``symcontrol/examples/``), read."""
-    from importlib import resources
-
-    from symcontrol.app.problems import Problem
-
     path = resources.files("symcontrol") / "examples" / name
     return Problem.from_text(path.read_text(), f"symcontrol/examples/{name}")
 
@@ -200,7 +201,7 @@ def run_vehicle_demo(
         )
     system = vehicle.system()
     # Every controller picks among its admissible inputs; a mission's also carries its automaton state.
-    controller = simulated.concrete_controller(choose=config.choose)
+    controller = ConcreteController(simulated, choose=config.choose)
     after = config.steps_after_arrival if simulated.spec.kind == "reach-and-stay" else None
     trajectory = simulate(
         system, controller, x0, max_steps=min(config.max_steps, PATROL_STEPS) if config.spec == "patrol"
@@ -257,7 +258,7 @@ def _mission_summary(result: MissionResult, trajectory: Trajectory, tau: float) 
     (the sampling instants at which the run entered its region)."""
     first, times = {}, {}
     for name, region in result.spec.labels.items():
-        inside = _point_labels(region, trajectory.states, trajectory.period)
+        inside = region.contains(trajectory.states, trajectory.period)
         entries = np.flatnonzero(inside & ~np.concatenate([[False], inside[:-1]]))
         first[name] = None if entries.size == 0 else {"step": int(entries[0]),
                                                       "time_s": time_of_step(int(entries[0]), tau)}
@@ -387,9 +388,8 @@ def _write_outputs(out: Path, config, model, simulated, trajectory, contacts, su
     files = [out / "trajectory.csv", out / "summary.json", out / "controller.scz"]
     trajectory.write_csv(files[0], ("x", "y", "theta"), ("v0", "delta"))
     # the controller as a file: `symcontrol verify`, `symcontrol info` and the exports read it
-    simulated.concrete_controller(choose=config.choose).save(files[2])
+    ConcreteController(simulated, choose=config.choose).save(files[2])
     if figures:
-        from symcontrol.io.plotting import plot_inputs, plot_winning_set, plot_workspace, save_figure
 
         label = f"{config.construction} construction, eta = {config.eta:g}, {simulated.spec.kind}"
         x0 = ", ".join(f"{v:g}" for v in config.x0)

@@ -31,7 +31,8 @@ Examples
 >>> import symcontrol as sc
 >>> sys = sc.ControlSystem(lambda x, u: (u[0],), 1, 1, flow=lambda x, u, t: x + u * t)
 >>> same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
->>> model = sc.SymbolicModel.growth_bound(sys, same, sc.Box([0], [6]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.5)
+>>> model = sc.SymbolicModel.growth_bound(sys, same, sc.Box([0], [6]), eta=1.0, inputs=np.array([[-1.0], [0.0], [1.0]]),
+...                                       tau=1.5)
 >>> report = audit(sc.synthesize(model, sc.Reach(sc.Box([3.5], [5.5]))), sys, n_pairs=200, n_runs=20)
 >>> report.post_violations, report.run_violations
 (0, 0)
@@ -43,9 +44,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from symcontrol.control.controller import ConcreteController
+from symcontrol.control.simulation import simulate
 from symcontrol.core.checks import integer
 from symcontrol.core.errors import ArgumentTypeError, ControllerDomainError
-from symcontrol.dynamics.system import ClosedForm, ControlSystem, SolveIVP
+from symcontrol.dynamics.integrators import ClosedForm, SolveIVP
+from symcontrol.dynamics.system import ControlSystem
+from symcontrol.specs.automata import Acceptance
+from symcontrol.synthesis.results import MissionResult, SynthesisResult
 
 __all__ = ["AuditReport", "audit"]
 
@@ -76,9 +82,6 @@ class AuditReport:
 def audit(result, system: ControlSystem, *, n_pairs: int = 10_000, n_runs: int = 100, max_steps: int = 2000,
           seed: int = 0) -> AuditReport:
     """Check ``result``'s model and controller against ``system``'s true dynamics (module docstring)."""
-    from symcontrol.specs.missions import MissionResult
-    from symcontrol.synthesis.solve import SynthesisResult
-
     if not isinstance(result, (SynthesisResult, MissionResult)):
         raise ArgumentTypeError(f"audit needs a SynthesisResult or a MissionResult, got {type(result).__name__}")
     if not isinstance(system, ControlSystem):
@@ -151,8 +154,6 @@ def _audit_posts(model, system, integ, n_pairs, rng, reproducers) -> tuple[int, 
 
 
 def _audit_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[int, int, float]:
-    from symcontrol.control.simulation import simulate
-
     winning = np.flatnonzero(result.winning & result.model.active)
     if n_runs == 0 or winning.size == 0:
         return 0, 0, 0.0
@@ -162,7 +163,7 @@ def _audit_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[in
     obstacles, safe, target = spec.obstacles, spec.safe, spec.target_set
     tally = _RunTally(obstacles, max_steps, reproducers)
     for x0 in starts:
-        controller = result.concrete_controller()
+        controller = ConcreteController(result)
         steps_after = 20 if spec.kind == "reach-and-stay" else None
         try:
             traj = simulate(system, controller, x0, max_steps=max_steps, target=target, steps_after_arrival=steps_after)
@@ -174,9 +175,6 @@ def _audit_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[in
 
 
 def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[int, int, float]:
-    from symcontrol.specs.automata import Acceptance
-    from symcontrol.control.simulation import simulate
-
     model, automaton = result.model, result.automaton
     cells = np.flatnonzero(result.winning.any(axis=0) & model.active)
     if n_runs == 0 or cells.size == 0:
@@ -199,7 +197,7 @@ def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers) -> 
         try:
             # a Büchi run: its first accepting visit within its value, then a whole round at most
             horizon = max_steps if finite else min(max_steps, promised + bound + 1)
-            traj = simulate(system, result.concrete_controller(), x0, max_steps=horizon)
+            traj = simulate(system, ConcreteController(result), x0, max_steps=horizon)
         except ControllerDomainError:
             traj = None
         reason = _violation(result, traj, obstacles, safe, None)
@@ -228,7 +226,7 @@ class _RunTally:
         if reason is not None:
             self.bad_runs += 1
             if len(self.reproducers) < 10:
-                snippet = (f"# {reason}\ntrajectory = sc.simulate(system, result.concrete_controller(), "
+                snippet = (f"# {reason}\ntrajectory = sc.simulate(system, sc.ConcreteController(result), "
                            f"{x0.tolist()}, max_steps={self.max_steps})")
                 self.reproducers.append({"kind": "run", "x0": x0.tolist(), "violation": reason, "snippet": snippet})
         if traj is not None and self.obstacles is not None and traj.n_steps:

@@ -25,17 +25,20 @@ Why this is sound, for both constructions:
   therefore keeps the value decreasing (reach) or the state in the winning set
   (stay), whichever cell is chosen.
 
+The controller takes the result: ``ConcreteController(result, choose=...)`` (a mission's
+result gives a :class:`~symcontrol.control.mission.MissionController`, which carries the
+automaton state).
+
 Examples
 --------
 >>> import numpy as np
->>> from symcontrol import Box, Grid, SymbolicModel
+>>> from symcontrol import Box, Grid, SymbolicModel, synthesize
 >>> from symcontrol.specs.spec import Reach
->>> from symcontrol.synthesis.solve import synthesize
 >>> g = Grid(Box([0], [4]), 1.0)
 >>> idx = np.arange(5)[:, None, None]
 >>> res = synthesize(SymbolicModel.from_boxes(g, np.array([[1.0]]), idx + 1, idx + 1), Reach(Box([4], [4])),
 ...                  semantics="epsilon-close")
->>> ctrl = res.concrete_controller()
+>>> ctrl = ConcreteController(res)
 >>> ctrl(np.array([2.2])).tolist()
 [1.0]
 >>> ctrl(np.array([4.1])) is None            # in the target: the reach specification is met
@@ -50,10 +53,12 @@ from typing import Callable
 
 import numpy as np
 
-from symcontrol.core.errors import ArgumentTypeError, ControllerDomainError
-from symcontrol.io.storage import Stored
+from symcontrol.core.archive import Record, Stored
+from symcontrol.core.checks import sampling_time
+from symcontrol.core.errors import ArgumentTypeError, ControllerDomainError, ModelSizeError, SpecificationError
+from symcontrol.synthesis.results import SynthesisResult, result_from_record
 
-__all__ = ["Choice", "Decision", "ConcreteController", "TableController", "determinize", "permissive_table"]
+__all__ = ["Choice", "Decision", "ConcreteController", "TableController", "determinize", "permissive_table", "as_choice"]
 
 
 class Choice(str, enum.Enum):
@@ -70,7 +75,7 @@ class Choice(str, enum.Enum):
     USER = "user"
 
 
-def _as_choice(choose):
+def as_choice(choose):
     if callable(choose) and not isinstance(choose, (str, Choice)):
         return _UserChoice(choose)
     try:
@@ -172,18 +177,15 @@ def permissive_table(result) -> tuple[np.ndarray, np.ndarray]:
     >>> [entries[offsets[c]:offsets[c + 1]].tolist() for c in range(5)]   # cell 2 is the target
     [[1], [1], [], [0], [0]]
     """
-    from symcontrol.kernels.tables import admissible_pairs
+    from symcontrol.kernels.tables import admissible_pairs  # lazy: numba loads only when the table is built
     from symcontrol.kernels.threads import run_split
-    from symcontrol.synthesis.solve import SynthesisResult
 
     if not isinstance(result, SynthesisResult):
         raise ArgumentTypeError(f"permissive_table needs a SynthesisResult, got {type(result).__name__}")
     model = result.model
-    if not isinstance(model.post, np.ndarray):
-        from symcontrol.core.errors import ModelSizeError
-
+    if model.post_storage == "workers":
         raise ModelSizeError("the permissive table reads every winning state's post boxes, which stay on the "
-                             "workers of this DistributedModel: synthesize on model.gather() for it, or choose "
+                             "workers of this model: synthesize on model.gather() for it, or choose "
                              "'least-value' (no post boxes needed)")
     grid = model.grid
     winning = np.ascontiguousarray(result.winning, dtype=np.bool_)
@@ -212,12 +214,12 @@ class ConcreteController(Stored):
     Examples
     --------
     >>> import numpy as np
-    >>> from symcontrol import Box, ControlSystem, GrowthBound, SymbolicModel
+    >>> from symcontrol import Box, ControlSystem, GrowthBound, SymbolicModel, synthesize
     >>> from symcontrol.specs.spec import ReachAndStay
-    >>> from symcontrol.synthesis.solve import synthesize
     >>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
     >>> same = GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
-    >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [6]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.5)
+    >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [6]), eta=1.0, inputs=np.array([[-1.0], [0.0], [1.0]]),
+    ...                                    tau=1.5)
     >>> ctrl = ConcreteController(synthesize(model, ReachAndStay(Box([3.5], [5.5]))))
     >>> ctrl(np.array([1.3])).tolist(), ctrl(np.array([4.1])).tolist(), ctrl(np.array([6.2])).tolist()
     ([1.0], [0.0], [-1.0])
@@ -225,13 +227,30 @@ class ConcreteController(Stored):
 
     _stored_kinds = ("controller",)
 
+    #: The controller class of each kind of result that needs its own (a mission's carries the
+    #: automaton state): a subclass names its result type, ``class C(ConcreteController, result_type=R)``.
+    _by_result: dict[type, type] = {}
+
+    def __init_subclass__(cls, result_type: type | None = None, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if result_type is not None:
+            ConcreteController._by_result[result_type] = cls
+
+    def __new__(cls, result=None, *args, **kwargs):
+        # One way to get a controller: ConcreteController(result), and the result decides which one.
+        if cls is ConcreteController:
+            cls = ConcreteController._by_result.get(type(result), cls)
+        return super().__new__(cls)
+
     def __init__(self, result, *, choose: "Choice | str | Callable" = "least-value") -> None:
+        if not isinstance(result, SynthesisResult):
+            raise ArgumentTypeError(f"ConcreteController needs the result of synthesize, got {type(result).__name__}")
         self.result = result
         self.model = result.model
         self.grid = result.model.grid
         target = result.cells.target
         self._target = np.zeros(self.grid.n_cells, dtype=bool) if target is None else target
-        self.choose = _as_choice(choose)
+        self.choose = as_choice(choose)
         self.previous_input: np.ndarray | None = None
         self._table: tuple[np.ndarray, np.ndarray] | None = None
 
@@ -332,6 +351,20 @@ class ConcreteController(Stored):
         row = entries[offsets[abstract_state]:offsets[abstract_state + 1]]
         return bool(np.any(row == j))
 
+    # -- files ------------------------------------------------------------------------------------
+    def record(self) -> Record:
+        """The result's record and the input choice (a choice by a Python function cannot be saved)."""
+        if self.choose == Choice.USER:
+            raise SpecificationError("a controller that chooses its inputs with a Python function cannot be saved: "
+                                     "save its result, and give the function again after loading")
+        _, info, arrays = self.result.record()
+        info["choose"] = self.choose.value
+        return "controller", info, arrays
+
+    @classmethod
+    def from_record(cls, kind: str, info: dict, arrays: dict) -> "ConcreteController":
+        return ConcreteController(result_from_record(info, arrays), choose=info["choose"])
+
 
 class TableController:
     """A static controller given as a table: per winning cell of ``grid``, the admissible input
@@ -360,8 +393,6 @@ class TableController:
 
     def __init__(self, grid, inputs, offsets, entries, *, tau: float | None = None,
                  choose: "Choice | str | Callable" = "least-value") -> None:
-        from symcontrol.dynamics.system import check_sampling_time
-
         self.grid = grid
         self.inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
         self.offsets = np.asarray(offsets, dtype=np.int64)
@@ -372,8 +403,8 @@ class TableController:
                                     f"entries from 0 to len(entries) = {self.entries.size}")
         if self.entries.size and (self.entries.min() < 0 or self.entries.max() >= self.inputs.shape[0]):
             raise ArgumentTypeError(f"entries must index the {self.inputs.shape[0]} inputs")
-        self.tau = None if tau is None else check_sampling_time(tau)
-        self.choose = _as_choice(choose)
+        self.tau = None if tau is None else sampling_time(tau)
+        self.choose = as_choice(choose)
         self.model = None
         self.winning = np.diff(self.offsets) > 0
         self.previous_input: np.ndarray | None = None

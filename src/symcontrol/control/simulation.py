@@ -29,10 +29,14 @@ from typing import Callable, Sequence
 import numpy as np
 
 from symcontrol.control.controller import ConcreteController, TableController
-from symcontrol.space.regions import contains
-from symcontrol.core.errors import ArgumentTypeError, BoundError, ControllerDomainError, DynamicsError, InvalidSetError
-from symcontrol.space.sets import Box, SetLike, as_union
-from symcontrol.dynamics.system import ClosedForm, ControlSystem, Integrator, SolveIVP
+from symcontrol.core.errors import (
+    ArgumentTypeError, BoundError, ControllerDomainError, DynamicsError, InvalidSetError, ModelSizeError,
+)
+from symcontrol.core.resources import format_bytes, memory_budget
+from symcontrol.dynamics.integrators import ClosedForm, Integrator, SolveIVP
+from symcontrol.dynamics.system import ControlSystem
+from symcontrol.space.sets import Box, SetLike, as_region, as_union
+from symcontrol.synthesis.results import MissionResult, SynthesisResult
 
 __all__ = ["Contact", "Trajectory", "simulate", "SYSTEM_PROBE_PAIRS", "CONTACT_SAMPLES"]
 
@@ -115,7 +119,7 @@ class Trajectory:
     def inside(self, region: SetLike) -> np.ndarray:
         """Which sampling instants lie in ``region`` (periodic coordinates, per :attr:`period`, read
         modulo their period, as the controller's grid reads them)."""
-        return contains(region, self.states, self.period)
+        return as_region(region).contains(np.atleast_2d(self.states), self.period)
 
     def steps_in(self, region: SetLike, after: int) -> int:
         """Number of sampling instants after index ``after`` that lie in ``region``."""
@@ -275,13 +279,14 @@ def simulate(
     Examples
     --------
     >>> import numpy as np
-    >>> from symcontrol import Box, ControlSystem, GrowthBound, SymbolicModel
+    >>> from symcontrol import Box, ConcreteController, ControlSystem, GrowthBound, SymbolicModel
     >>> from symcontrol.specs.spec import ReachAndStay
     >>> from symcontrol.synthesis.solve import synthesize
     >>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
     >>> same = GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
-    >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [6]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.5)
-    >>> ctrl = synthesize(model, ReachAndStay(Box([2.5], [5.5]))).concrete_controller()
+    >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [6]), eta=1.0, inputs=np.array([[-1.0], [0.0], [1.0]]),
+    ...                                    tau=1.5)
+    >>> ctrl = ConcreteController(synthesize(model, ReachAndStay(Box([2.5], [5.5]))))
     >>> traj = simulate(sys, ctrl, [0.2], target=Box([2.5], [5.5]), steps_after_arrival=3)
     >>> traj.states[:, 0].round(6).tolist(), traj.arrival_index, traj.status
     ([0.2, 1.7, 3.2, 3.2, 3.2, 3.2], 2, 'stayed-after-arrival')
@@ -319,7 +324,7 @@ def simulate(
     fractions = np.linspace(0.0, 1.0, dense_points + 1)[1:]
     k = 0
     while True:
-        if target_union is not None and arrival is None and bool(contains(target_union, x, period)[0]):
+        if target_union is not None and arrival is None and bool(target_union.contains(x[None, :], period)[0]):
             arrival = k
         try:
             decision = controller.decide(x)
@@ -386,7 +391,7 @@ class _Segment:
         self.x, self.u = x, u                # the run's own arrays, never written to afterwards
         self._dense = None
         if isinstance(integ, SolveIVP):
-            from scipy.integrate import solve_ivp
+            from scipy.integrate import solve_ivp  # lazy: scipy loads only for dense paths
 
             def rhs(_t, y):
                 return np.asarray(system.rhs(y[None, :], self.u[None, :]), dtype=float)[0]
@@ -457,7 +462,7 @@ def _period_contacts(segment: _Segment, tau: float, lower: np.ndarray, upper: np
 
 def _box_contacts(g, s: np.ndarray, dist: np.ndarray, bridge: np.ndarray):
     """Contacts with one box: runs of inside samples, and dips between two outside samples."""
-    from scipy.optimize import brentq, minimize_scalar
+    from scipy.optimize import brentq, minimize_scalar  # lazy: scipy loads only to locate contacts
 
     last = len(s) - 1
     xtol = 1e-12 * max(float(s[-1]), 1.0)
@@ -499,7 +504,7 @@ def _crossing(g, a: float, b: float, g_inside: float, deepest, xtol: float, *, e
     """Where ``g`` crosses 0 between an outside and an inside sample (``a < b``; the inside one is
     ``b`` when ``entering``, else ``a``). An inside sample exactly on a face (``g == 0``) may be where
     the path only touches: then the crossing lies beyond it if ``g`` goes below 0 in between."""
-    from scipy.optimize import brentq
+    from scipy.optimize import brentq  # lazy: scipy
 
     if g_inside < 0:
         return float(brentq(g, a, b, xtol=xtol))
@@ -510,12 +515,10 @@ def _crossing(g, a: float, b: float, g_inside: float, deepest, xtol: float, *, e
 
 
 def _as_controller(controller) -> ConcreteController:
-    from symcontrol.specs.missions import MissionController
-
-    if isinstance(controller, (ConcreteController, MissionController, TableController)):
+    if isinstance(controller, (ConcreteController, TableController)):
         return controller
-    if hasattr(controller, "concrete_controller"):
-        return controller.concrete_controller()
+    if isinstance(controller, (SynthesisResult, MissionResult)):
+        return ConcreteController(controller)
     raise ArgumentTypeError(f"simulate needs a ConcreteController (or a SynthesisResult), got {type(controller).__name__}")
 
 
@@ -540,18 +543,14 @@ def _initial_state(system: ControlSystem, x0: Sequence[float]) -> np.ndarray:
 
 
 def _target(target: SetLike, ndim: int):
-    """``target`` as a region of the state space (a union of boxes, or an inequality region), or an
-    error that names it."""
-    from symcontrol.space.regions import Inequality, Intersection
-
-    if isinstance(target, (Inequality, Intersection)):
-        return target
+    """``target`` as a region of the state space, or an error that names it."""
     try:
-        union = as_union(target)
-        union.contains(np.zeros(ndim))                        # its dimensions fit the state space
+        region = as_region(target)
+        region.check_dimension(ndim)
     except InvalidSetError as exc:
-        raise InvalidSetError(f"target must be a set of states (a Box or a union of boxes): {exc}") from None
-    return union
+        raise InvalidSetError(f"target must be a region of the {ndim}-dimensional state space (a Box, a union of "
+                              f"boxes, an Inequality or an Intersection): {exc}") from None
+    return region
 
 
 #: Bytes a run keeps per sampling period besides its dense points (states, input, decision, path object).
@@ -560,8 +559,6 @@ _BYTES_PER_PERIOD = 1200
 
 def _check_run_size(max_steps: int, dense_points: int, system: ControlSystem) -> None:
     """A run of ``max_steps`` periods must fit the memory budget (see :mod:`symcontrol.core.resources`)."""
-    from symcontrol.core.errors import ModelSizeError
-    from symcontrol.core.resources import format_bytes, memory_budget
 
     per_period = _BYTES_PER_PERIOD + 8 * (dense_points + 1) * (system.state_dim + 1)
     need, budget = max_steps * per_period, memory_budget()          # ints: max_steps may be huge

@@ -11,7 +11,7 @@ Examples
 >>> integer(2.5, "substeps", minimum=1)
 Traceback (most recent call last):
 ...
-symcontrol.core.errors.ArgumentTypeError: substeps must be an integer >= 1, got 2.5
+symcontrol.ArgumentTypeError: substeps must be an integer >= 1, got 2.5
 """
 
 from __future__ import annotations
@@ -21,9 +21,9 @@ import operator
 
 import numpy as np
 
-from symcontrol.core.errors import ArgumentTypeError, SymcontrolError
+from symcontrol.core.errors import ArgumentTypeError, QuantizationError, SymcontrolError
 
-__all__ = ["show", "float_array", "integer", "number"]
+__all__ = ["show", "float_array", "integer", "number", "sampling_time"]
 
 
 def show(value, limit: int = 80) -> str:
@@ -77,3 +77,10 @@ def number(value, name: str, *, positive: bool = False, nonnegative: bool = Fals
     if not np.isfinite(result) or (positive and result <= 0) or (nonnegative and result < 0):
         raise error(f"{name} must be {rule}, got {show(value)}")
     return result
+
+
+def sampling_time(tau, name: str = "tau") -> float:
+    """The sampling time ``tau`` as a float; :class:`~symcontrol.core.errors.QuantizationError` (tau is
+    the first quantization parameter of Section 4) unless it is a finite positive number. Every
+    entry point that takes a sampling time checks it here, with this one error class."""
+    return number(tau, f"the sampling time {name}", positive=True, error=QuantizationError)

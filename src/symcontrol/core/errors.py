@@ -25,6 +25,12 @@ __all__ = [
 class SymcontrolError(Exception):
     """Base class of every error raised by symcontrol."""
 
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        # Shown, caught and pickled as the package exports them: symcontrol.SpecificationError.
+        if cls.__module__ == __name__:
+            cls.__module__ = "symcontrol"
+
 
 class InvalidSetError(SymcontrolError, ValueError):
     """A box or union of boxes is malformed (empty, wrong dimension, NaN bounds)."""
@@ -58,6 +64,9 @@ class DynamicsError(SymcontrolError, ValueError):
     """A system's dynamics cannot be used as given: ``f`` or its flow is not finite where successors
     are computed, a closed-form flow does not solve ``x' = f(x, u)``, or a system is not the one a
     model was built from."""
+
+
+SymcontrolError.__module__ = "symcontrol"
 
 
 class FileFormatError(SymcontrolError, ValueError):

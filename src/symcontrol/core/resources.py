@@ -20,6 +20,8 @@ import time
 from contextlib import contextmanager
 from typing import Callable, Iterator, Sequence
 
+from symcontrol.core.errors import ArgumentTypeError, ModelSizeError
+
 __all__ = ["peak_memory_mb", "Stopwatch", "available_memory", "memory_budget", "set_memory_budget",
            "check_memory", "format_bytes"]
 
@@ -49,8 +51,6 @@ def available_memory() -> int:
 
 def parse_bytes(value: str | int | float, name: str = "memory budget") -> int:
     """``"8GiB"``, ``"500 MB"``, ``"2e9"`` or a number of bytes, as an int; a clear error otherwise."""
-    from symcontrol.core.errors import ArgumentTypeError
-
     if isinstance(value, (int, float)) and not isinstance(value, bool):
         number, unit = float(value), ""
     else:
@@ -94,8 +94,6 @@ def check_memory(what: str, nbytes: float, *, spacing_name: str, spacing: Sequen
     ``estimate(spacing)`` gives the bytes for another spacing; the message names the
     finest spacing (every component scaled by one factor) whose estimate fits.
     """
-    from symcontrol.core.errors import ModelSizeError
-
     budget = memory_budget()
     if nbytes <= budget:
         return

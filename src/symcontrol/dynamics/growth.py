@@ -1,4 +1,4 @@
-"""Componentwise growth bounds and integration margins (cell abstractions).
+"""Componentwise growth bounds (cell abstractions).
 
 A growth bound maps the radius ``r0`` of a cell around ``x_c`` to a radius
 ``r(u)`` such that every trajectory from the cell under the constant input
@@ -13,60 +13,33 @@ of ``Post_u(B_epsilon(x_q))`` in place of the ball of Section 4.
   ``r(tau) = e^{L tau} r0 + int_0^tau e^{L s} w ds``;
 * :meth:`GrowthBound.from_delta_fc` bridges the paper's scalar delta-FC bound:
   ``r_i = beta(max r0, tau) + gamma(mu, tau)`` in every component.
+* :meth:`GrowthBound.automatic` (:func:`automatic_growth_bound`) derives a sound bound
+  from ``f`` alone, by interval Jacobians over a-priori enclosures
+  (:mod:`symcontrol.dynamics.jacobian`);
+* :class:`PointwiseGrowthBound` is SCOTS's ``radius_post``, compiled into the kernel.
 
-The nominal successor ``xi_{x_c,u}(tau)`` is computed by an integrator, and a
-growth-bound abstraction is only as sound as that computation:
-
-* :class:`~symcontrol.dynamics.system.ClosedForm` flows are exact up to rounding, so
-  no margin is needed;
-* :class:`~symcontrol.dynamics.system.RK4` has a truncation error; :class:`StepDoublingMargin`
-  estimates it per pair as ``safety * |RK4_n - RK4_2n|`` (Richardson: the error of
-  RK4_n is about ``16/15`` of that difference), which is an estimate, not a proof;
-* :class:`~symcontrol.dynamics.system.SolveIVP` is as accurate as its tolerances;
-  :class:`AbsoluteMargin` adds a fixed amount.
-
-SCOTS adds no margin; its profile in symcontrol does the same.
+The nominal successor itself is as exact as its integrator: see
+:mod:`symcontrol.dynamics.margins`.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Callable, Protocol
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from symcontrol.dynamics.bounds import DeltaFCBound
 from symcontrol.core.checks import float_array, integer, show
 from symcontrol.core.errors import ArgumentTypeError, BoundError
-from symcontrol.dynamics.system import RK4, SampledSystem
+from symcontrol.dynamics.deltafc import DeltaFCBound
+from symcontrol.dynamics.radii import Radii
+from symcontrol.space.sets import SetLike
 
-__all__ = [
-    "GrowthBound",
-    "PointwiseGrowthBound",
-    "Radii",
-    "IntegrationMargin",
-    "NoMargin",
-    "AbsoluteMargin",
-    "StepDoublingMargin",
-    "ToleranceMargin",
-    "default_margin",
-]
+if TYPE_CHECKING:
+    from symcontrol.dynamics.jacobian import LocalGrowthBound
+
+__all__ = ["GrowthBound", "PointwiseGrowthBound", "automatic_growth_bound"]
 
 RadiusFunction = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
-
-
-@dataclass(frozen=True)
-class Radii:
-    """How a growth bound reaches the post kernel: exactly one field is set.
-
-    ``per_input``: radii ``(M, n)`` shared by every cell; ``per_chunk``: a function
-    of the cell centres of a chunk ``(S, n)`` returning ``(S, M, n)``; ``pointwise``:
-    the user's ``r(x_c, r0, u, tau)``, compiled into the kernel.
-    """
-
-    per_input: np.ndarray | None = None
-    per_chunk: Callable[[np.ndarray], np.ndarray] | None = None
-    pointwise: Callable | None = None
 
 
 class GrowthBound:
@@ -139,8 +112,6 @@ class GrowthBound:
         Raises :class:`~symcontrol.core.errors.BoundError` when ``f`` branches on the state
         (it cannot be traced) or the system is :class:`~symcontrol.dynamics.system.Vectorized`.
         """
-        from symcontrol.dynamics.jacobian import automatic_growth_bound
-
         f = getattr(system, "pointwise", None)
         if f is None:
             raise BoundError(
@@ -179,7 +150,7 @@ class GrowthBound:
             matrices = np.stack([_metzler_matrix(L, u, n) for u in inputs])
             if substeps is not None:
                 return np.stack([_rk4_linear(Lu, ww, r0, tau, int(substeps)) for Lu in matrices])
-            from symcontrol.dynamics.jacobian import metzler_exponential
+            from symcontrol.dynamics.jacobian import metzler_exponential  # lazy: the kernels load numba
 
             # [[L, w], [0, 0]] is Metzler too, and its exponential applied to (r0, 1) gives both terms at once.
             augmented = np.zeros((len(matrices), n + 1, n + 1))
@@ -270,70 +241,42 @@ class PointwiseGrowthBound:
         return f"PointwiseGrowthBound({self.description})"
 
 
-class IntegrationMargin(Protocol):
-    """Extra radius covering the error of the computed nominal successor."""
+def automatic_growth_bound(f: Callable, state_dim: int, domain: SetLike, *,
+                           local: bool = False) -> "GrowthBound | LocalGrowthBound":
+    """A sound growth bound computed from ``f`` alone (see the module docstring).
 
-    def __call__(self, sampled: SampledSystem, x: np.ndarray, u: np.ndarray, xi: np.ndarray) -> np.ndarray:
-        """Margin per pair, shape ``(P, n)`` (or broadcastable to it)."""
-        ...
+    Parameters
+    ----------
+    f
+        Pointwise right-hand side ``f(x, u)`` (one state, one input as a 1-D array),
+        traceable: it must not branch on the state.
+    state_dim
+        ``n``.
+    domain
+        The state domain (a box or anything :func:`symcontrol.space.sets.as_union` takes);
+        the global bound covers every cell of radius ``r0`` centred in its bounding box.
+    local
+        ``False``: one bound per input (a :class:`~symcontrol.dynamics.growth.GrowthBound`), which
+        raises :class:`~symcontrol.core.errors.BoundError` naming the inputs whose enclosure
+        fails. ``True``: a :class:`~symcontrol.dynamics.jacobian.LocalGrowthBound`, per (cell, input).
 
+    Raises
+    ------
+    BoundError
+        When ``f`` cannot be traced at some input (it branches on the state): such a
+        system needs a hand-written growth bound.
 
-@dataclass(frozen=True)
-class NoMargin:
-    """No margin: right for exact (closed-form) flows, and SCOTS's convention."""
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from symcontrol import Box
+    >>> gb = automatic_growth_bound(lambda x, u: (x[1], u[0]), 2, Box([-1, -1], [1, 1]))
+    >>> gb(np.array([0.1, 0.1]), np.array([[0.5]]), 1.0).round(12).tolist()    # e^{[[0,1],[0,0]]} r0
+    [[0.2, 0.1]]
+    """
+    from symcontrol.dynamics import jacobian  # lazy: the interval kernels load numba
 
-    def __call__(self, sampled, x, u, xi):
-        return np.zeros((1, xi.shape[-1]))
-
-
-@dataclass(frozen=True)
-class AbsoluteMargin:
-    """A fixed margin, scalar or per component."""
-
-    value: float | tuple[float, ...]
-
-    def __call__(self, sampled, x, u, xi):
-        value = np.asarray(self.value, dtype=float)
-        if np.any(value < 0):
-            raise BoundError(f"an integration margin must be >= 0, got {self.value}")
-        return np.broadcast_to(value, (1, xi.shape[-1])).copy()
-
-
-@dataclass(frozen=True)
-class StepDoublingMargin:
-    """``safety * |xi_RK4(n) - xi_RK4(2n)|`` per pair and component (an error estimate)."""
-
-    safety: float = 2.0
-
-    def __call__(self, sampled, x, u, xi):
-        integ = sampled.integrator
-        if not isinstance(integ, RK4):
-            raise BoundError(f"StepDoublingMargin needs an RK4 integrator, got {integ!r}")
-        finer = RK4(2 * integ.substeps).flow(sampled.system, x, u, sampled.tau)
-        return self.safety * np.abs(xi - finer)
-
-
-@dataclass(frozen=True)
-class ToleranceMargin:
-    """``factor * (rtol * |xi| + atol)`` from an adaptive integrator's tolerances."""
-
-    factor: float = 10.0
-
-    def __call__(self, sampled, x, u, xi):
-        integ = sampled.integrator
-        rtol = float(integ.rtol)
-        atol = float(integ.atol)
-        return self.factor * (rtol * np.abs(xi) + atol)
-
-
-def default_margin(sampled: SampledSystem) -> IntegrationMargin:
-    """The margin symcontrol adds unless told otherwise: none for exact (closed-form)
-    flows, :class:`StepDoublingMargin` for RK4, :class:`ToleranceMargin` for solve_ivp."""
-    integ = sampled.integrator
-    if getattr(integ, "exact", False):
-        return NoMargin()
-    if isinstance(integ, RK4):
-        return StepDoublingMargin()
-    if hasattr(integ, "rtol") and hasattr(integ, "atol"):
-        return ToleranceMargin()
-    raise BoundError(f"no default integration margin for {integ!r}; pass integration_margin=...")
+    if local:
+        return jacobian.LocalGrowthBound(f, state_dim, domain=domain)
+    return GrowthBound(jacobian.global_radius(f, state_dim, domain),
+                       description="automatic global growth bound (interval Jacobian over the domain's enclosure)")

@@ -44,7 +44,7 @@ columns are zero. A local bound therefore depends on a cell only through its
 read coordinates, and cells that agree there share one computation (for the
 vehicle: one per heading).
 
-Two flavours, from :func:`automatic_growth_bound`:
+Two flavours, from :func:`symcontrol.dynamics.growth.automatic_growth_bound`:
 
 * global -- one ``L(u)`` per input over the enclosure of the domain's bounding
   box grown by ``r0`` (so it covers every cell), as a
@@ -59,14 +59,14 @@ The compiled kernels (:mod:`symcontrol.kernels.enclosures`) share the scalar int
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
 
+from symcontrol.core.checks import sampling_time
 from symcontrol.core.errors import BoundError
-from symcontrol.dynamics.growth import GrowthBound, Radii
+from symcontrol.dynamics.radii import Radii
 from symcontrol.lang.interval import IntervalTape
 from symcontrol.kernels.enclosures import (
     MAX_TRIES,
@@ -78,7 +78,7 @@ from symcontrol.kernels.threads import run_split
 from symcontrol.space.sets import SetLike, as_union
 from symcontrol.lang.tracing import TraceError, trace
 
-__all__ = ["JacobianBound", "LocalGrowthBound", "automatic_growth_bound", "metzler_exponential"]
+__all__ = ["JacobianBound", "LocalGrowthBound", "global_radius", "metzler_exponential"]
 
 @dataclass(frozen=True)
 class _TapeGroup:
@@ -87,13 +87,6 @@ class _TapeGroup:
     tape: IntervalTape
     constants: np.ndarray  # (len(members), n_slots)
     members: np.ndarray  # indices into the inputs
-
-
-def _check_time(tau: float) -> float:
-    tau = float(tau)
-    if not (math.isfinite(tau) and tau > 0):
-        raise BoundError(f"the sampling time tau must be positive and finite, got {tau}")
-    return tau
 
 
 def _check_radius(r0: np.ndarray, n: int) -> np.ndarray:
@@ -201,7 +194,7 @@ class JacobianBound:
         b_lo, b_hi = np.empty((S, M, n)), np.empty((S, M, n))
         L = np.empty((S, M, n, n))
         ok = np.zeros((S, M), dtype=np.bool_)
-        self._run(_metzler_kernel, lower, upper, inputs, _check_time(tau), self.max_tries, b_lo, b_hi, L, ok)
+        self._run(_metzler_kernel, lower, upper, inputs, sampling_time(tau), self.max_tries, b_lo, b_hi, L, ok)
         return b_lo, b_hi, L, ok
 
     def radii(self, lower: np.ndarray, upper: np.ndarray, r0: np.ndarray, inputs: np.ndarray,
@@ -211,7 +204,7 @@ class JacobianBound:
         inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
         r0 = _check_radius(r0, self.state_dim)
         out = np.empty((lower.shape[0], inputs.shape[0], self.state_dim))
-        self._run(_radii_kernel, lower, upper, inputs, r0, _check_time(tau), self.max_tries, out)
+        self._run(_radii_kernel, lower, upper, inputs, r0, sampling_time(tau), self.max_tries, out)
         return out
 
 
@@ -237,7 +230,7 @@ def metzler_exponential(L: np.ndarray, r0: np.ndarray, tau: float) -> np.ndarray
         raise BoundError("every L must be Metzler (off-diagonal entries >= 0)")
     r0 = _check_radius(r0, L.shape[1])
     out = np.empty(L.shape[:2])
-    run_split(_exponential_kernel, L.shape[0], L, r0, _check_time(tau), out)
+    run_split(_exponential_kernel, L.shape[0], L, r0, sampling_time(tau), out)
     return out
 
 
@@ -255,7 +248,7 @@ class LocalGrowthBound:
     must give such a pair no transitions.
 
     With a ``domain``, cells inside its bounding box also get the global bound of
-    the domain (:func:`automatic_growth_bound`) where that is smaller: both hold for
+    the domain (:func:`global_radius`) where that is smaller: both hold for
     such a cell, so their componentwise minimum does, and the local bound is never
     worse than the global one.
 
@@ -324,41 +317,11 @@ def _grown(box: tuple[np.ndarray, np.ndarray], r0: np.ndarray) -> tuple[np.ndarr
     return np.nextafter(box[0] - r0, -np.inf), np.nextafter(box[1] + r0, np.inf)
 
 
-def automatic_growth_bound(f: Callable, state_dim: int, domain: SetLike, *,
-                           local: bool = False) -> GrowthBound | LocalGrowthBound:
-    """A sound growth bound computed from ``f`` alone (see the module docstring).
-
-    Parameters
-    ----------
-    f
-        Pointwise right-hand side ``f(x, u)`` (one state, one input as a 1-D array),
-        traceable: it must not branch on the state.
-    state_dim
-        ``n``.
-    domain
-        The state domain (a box or anything :func:`symcontrol.space.sets.as_union` takes);
-        the global bound covers every cell of radius ``r0`` centred in its bounding box.
-    local
-        ``False``: one bound per input (a :class:`~symcontrol.dynamics.growth.GrowthBound`), which
-        raises :class:`~symcontrol.core.errors.BoundError` naming the inputs whose enclosure
-        fails. ``True``: a :class:`LocalGrowthBound`, per (cell, input).
-
-    Raises
-    ------
-    BoundError
-        When ``f`` cannot be traced at some input (it branches on the state): such a
-        system needs a hand-written growth bound.
-
-    Examples
-    --------
-    >>> import numpy as np
-    >>> from symcontrol import Box
-    >>> gb = automatic_growth_bound(lambda x, u: (x[1], u[0]), 2, Box([-1, -1], [1, 1]))
-    >>> gb(np.array([0.1, 0.1]), np.array([[0.5]]), 1.0).round(12).tolist()    # e^{[[0,1],[0,0]]} r0
-    [[0.2, 0.1]]
-    """
-    if local:
-        return LocalGrowthBound(f, state_dim, domain=domain)
+def global_radius(f: Callable, state_dim: int, domain: SetLike) -> Callable[[np.ndarray, np.ndarray, float], np.ndarray]:
+    """``r(r0, inputs, tau)``: one bound per input over the enclosure of the domain's bounding box
+    grown by ``r0`` (so it covers every cell of radius ``r0`` centred in it), for
+    :func:`symcontrol.dynamics.growth.automatic_growth_bound`; a :class:`BoundError` naming the
+    inputs whose enclosure fails."""
     bound = JacobianBound(f, state_dim)
     n = bound.state_dim
     domain_box = _bounding_box(domain, n)
@@ -376,6 +339,4 @@ def automatic_growth_bound(f: Callable, state_dim: int, domain: SetLike, *,
             )
         return radii
 
-    return GrowthBound(
-        radius, description="automatic global growth bound (interval Jacobian over the domain's enclosure)"
-    )
+    return radius

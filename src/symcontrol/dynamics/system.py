@@ -17,18 +17,8 @@ pointwise ``f``), which simulation and the reference integrators use.
 
 :meth:`ControlSystem.sampled` gives the sampled-data system ``S_tau`` whose
 transitions are ``x -> xi_{x,u}(tau)`` for inputs held constant over ``tau``.
-How ``xi`` is computed is chosen by an integrator object:
-
-* :class:`RK4` -- fixed-step classical Runge-Kutta with ``substeps`` steps, in
-  exactly the arithmetic order of SCOTS v0.2's ``runge_kutta_fixed4``. An
-  approximation with error ``O(h^4)``; nothing is guaranteed about its error
-  unless a margin is added (see :mod:`symcontrol.dynamics.growth`).
-* :class:`ClosedForm` -- the user's exact flow ``phi(x, u, t)``; exact up to
-  floating-point rounding.
-* :class:`SolveIVP` -- scipy's adaptive ``solve_ivp`` for accurate reference
-  runs; its error is controlled by ``rtol``/``atol`` but not bounded rigorously.
-* :class:`CompiledFlow` -- the user's own ``post(x, u, tau)`` for one state, SCOTS's
-  ``system_post``; compiled into the abstraction kernel and taken as exact.
+How ``xi`` is computed is chosen by an integrator object (:mod:`symcontrol.dynamics.integrators`:
+RK4, a closed-form flow, ``solve_ivp``, a compiled flow).
 
 Translation invariance: if ``f`` does not depend on some coordinates
 (``translation_invariant=(0, 1)`` for a vehicle's position), then
@@ -54,23 +44,17 @@ from __future__ import annotations
 import logging
 import types
 from dataclasses import dataclass
-from typing import Callable, Protocol, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
+from symcontrol.core.checks import sampling_time
 from symcontrol.core.errors import ArgumentTypeError, BoundError, DynamicsError, InvalidSetError
+from symcontrol.dynamics.compiled import CompiledBatch
+from symcontrol.dynamics.integrators import RK4, ClosedForm, Integrator, rk4
 from symcontrol.space.sets import SetLike, as_union, sample_points
 
-__all__ = [
-    "ControlSystem",
-    "Vectorized",
-    "CompiledFlow",
-    "SampledSystem",
-    "Integrator",
-    "RK4",
-    "ClosedForm",
-    "SolveIVP",
-]
+__all__ = ["ControlSystem", "Vectorized", "SampledSystem"]
 
 log = logging.getLogger(__name__)
 
@@ -100,53 +84,6 @@ class Vectorized:
     def __post_init__(self) -> None:
         if not callable(self.rhs):
             raise ArgumentTypeError(f"Vectorized needs a function rhs(x, u), got {type(self.rhs).__name__}")
-
-
-class _CompiledBatch:
-    """The vectorized view of a pointwise function, compiled on first use (and cached on disk)."""
-
-    def __init__(self, func: Callable, state_dim: int, input_dim: int = 1) -> None:
-        self.func = func
-        self.state_dim = state_dim
-        self._input_dim = input_dim
-        self._kernel = None
-
-    def __call__(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
-        x = np.ascontiguousarray(np.atleast_2d(x), dtype=float)
-        u = np.ascontiguousarray(np.atleast_2d(u), dtype=float)
-        if x.shape[0] != u.shape[0]:
-            if min(x.shape[0], u.shape[0]) != 1:
-                raise InvalidSetError(f"x and u must have as many rows (or one), got {x.shape[0]} and {u.shape[0]}")
-            rows = max(x.shape[0], u.shape[0])
-            x = np.ascontiguousarray(np.broadcast_to(x, (rows, x.shape[1])))
-            u = np.ascontiguousarray(np.broadcast_to(u, (rows, u.shape[1])))
-        out = np.empty((x.shape[0], self.state_dim))
-        self._compiled()(x, u, out)
-        return out
-
-    def _compiled(self) -> Callable:
-        if self._kernel is None:
-            from numba import njit
-            from numba.core.errors import NumbaError
-
-            from symcontrol.kernels.generated import load_module
-            from symcontrol.kernels.templates import BATCH_SOURCE, HEADER
-
-            module = load_module(HEADER + BATCH_SOURCE, {"f": njit(self.func)})
-            probe = np.zeros((1, self.state_dim))
-            try:
-                module.rhs_batch(probe, np.zeros((1, max(1, self._input_dim))), np.empty((1, self.state_dim)))
-                self._kernel = module.rhs_batch
-            except NumbaError as exc:
-                # f calls plain Python numba cannot compile: evaluate it in Python (slow, but right).
-                log.warning("f cannot be compiled by numba as written (%s); it is evaluated in Python",
-                            str(exc).splitlines()[0])
-                self._kernel = self._python_batch
-        return self._kernel
-
-    def _python_batch(self, x: np.ndarray, u: np.ndarray, out: np.ndarray) -> None:
-        for p in range(x.shape[0]):
-            out[p] = np.asarray(self.func(x[p], u[p]), dtype=float).reshape(-1)
 
 
 class ControlSystem:
@@ -211,7 +148,7 @@ class ControlSystem:
         elif isinstance(getattr(rhs, "py_func", rhs), types.FunctionType):
             #: The user's function for one state and one input (``None`` for a vectorized system).
             self.pointwise = getattr(rhs, "py_func", rhs)
-            self.rhs = _CompiledBatch(self.pointwise, int(state_dim), int(input_dim))
+            self.rhs = CompiledBatch(self.pointwise, int(state_dim), int(input_dim))
         else:
             raise ArgumentTypeError(
                 f"rhs must be a function f(x, u) (a def or lambda, compiled by numba) or Vectorized(rhs), got "
@@ -376,9 +313,9 @@ class ControlSystem:
     def _converged_reference(rhs, x, u, t):
         """RK4 of ``f`` with ``k`` and ``2 k`` substeps, doubling ``k`` (up to 2^12) until they agree."""
         substeps = FLOW_CHECK_SUBSTEPS
-        coarse = _rk4(rhs, x, u, t, substeps)[0]
+        coarse = rk4(rhs, x, u, t, substeps)[0]
         while True:
-            fine = _rk4(rhs, x, u, t, 2 * substeps)[0]
+            fine = rk4(rhs, x, u, t, 2 * substeps)[0]
             converged = np.abs(fine - coarse) <= FLOW_CHECK_RTOL * 1e-2 * (1.0 + np.abs(fine))
             if converged.all() or 2 * substeps >= 4096:
                 return fine, coarse
@@ -417,52 +354,6 @@ class ControlSystem:
         return f"ControlSystem({self.name!r}, n={self.state_dim}, m={self.input_dim})"
 
 
-class Integrator(Protocol):
-    """How ``xi_{x,u}(t)`` is computed for inputs constant on ``[0, t]``."""
-
-    #: ``True`` when the result is exact up to floating-point rounding.
-    exact: bool
-
-    def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray: ...
-
-    def increments(
-        self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float, dims: Sequence[int]
-    ) -> tuple[np.ndarray, np.ndarray]:
-        """Final states and the increments of the translation-invariant ``dims``.
-
-        Returns ``(final, inc)`` with ``inc`` of shape ``(P, K, len(dims))`` such that
-        starting from ``x[:, dims]`` and adding ``inc[:, 0], ..., inc[:, K-1]`` in order
-        reproduces the integrator's arithmetic for any translate of ``x``.
-        """
-        ...
-
-
-@dataclass(frozen=True)
-class RK4:
-    """Fixed-step classical Runge-Kutta, SCOTS v0.2's ``runge_kutta_fixed4``.
-
-    Not exact: the error is ``O((tau/substeps)^4)``. Use a margin
-    (:class:`symcontrol.dynamics.growth.StepDoublingMargin`) for a growth-bound
-    abstraction that must contain the true successors.
-    """
-
-    substeps: int = 10
-    exact = False
-
-    def __post_init__(self) -> None:
-        if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)) or self.substeps < 1:
-            raise InvalidSetError(f"RK4 needs an integer number of substeps >= 1, got {self.substeps!r}")
-
-    def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
-        return self._run(system, x, u, t, None)[0]
-
-    def increments(self, system, x, u, t, dims):
-        return self._run(system, x, u, t, list(dims))
-
-    def _run(self, system, x, u, t, dims):
-        return _rk4(system.rhs, x, u, t, self.substeps, dims)
-
-
 def _invariant_dimensions(value, state_dim: int) -> tuple[int, ...]:
     """``translation_invariant`` as sorted dimensions, or :class:`InvalidSetError`."""
     problem = InvalidSetError(
@@ -488,183 +379,6 @@ def _listed(values: np.ndarray, most: int = 12) -> str:
     return str(values[:most])[:-1] + f", ... ({len(values)} values)]"
 
 
-def _rk4(f: RightHandSide, x: np.ndarray, u: np.ndarray, t: float, substeps: int,
-         dims: list[int] | None = None) -> tuple[np.ndarray, np.ndarray | None]:
-    """``substeps`` classical RK4 steps of ``x' = f(x, u)`` over ``[0, t]``, and the increments of ``dims``."""
-    x = np.array(x, dtype=float, copy=True)
-    u = np.asarray(u, dtype=float)
-    h = float(t) / substeps
-    inc = None if dims is None else np.empty((x.shape[0], substeps, len(dims)))
-    # Same operation order as SCOTS's runge_kutta_fixed4, so results agree bitwise.
-    for s in range(substeps):
-        k0 = f(x, u)
-        k1 = f(x + h / 2 * k0, u)
-        k2 = f(x + h / 2 * k1, u)
-        k3 = f(x + h * k2, u)
-        step = (h / 6) * (k0 + 2 * k1 + 2 * k2 + k3)
-        if inc is not None:
-            inc[:, s, :] = step[:, dims]
-        x = x + step
-    return x, inc
-
-
-@dataclass(frozen=True)
-class ClosedForm:
-    """The system's closed-form flow ``phi(x, u, t)``: exact up to rounding."""
-
-    exact = True
-
-    def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
-        if system.closed_form is None:
-            raise BoundError(f"{system.name!r} has no closed-form flow; pass flow=... to ControlSystem")
-        x = np.asarray(x, dtype=float)
-        out = np.asarray(system.closed_form(x, np.asarray(u, dtype=float), float(t)))
-        if out.shape != x.shape:
-            raise InvalidSetError(
-                f"the flow of {system.name!r} must map x of shape (P, {system.state_dim}) to shape "
-                f"(P, {system.state_dim}); for x of shape {x.shape} it returned shape {out.shape}"
-            )
-        return out
-
-    def increments(self, system, x, u, t, dims):
-        # A closed-form flow of an invariant coordinate has the shape x_d + g(other coords, u, t);
-        # evaluating at x_d = 0 gives g exactly, and x_d + g is then the flow's own arithmetic.
-        x0 = np.array(x, dtype=float, copy=True)
-        x0[:, list(dims)] = 0.0
-        final = self.flow(system, x0, u, t)
-        inc = final[:, list(dims)][:, None, :].copy()
-        final[:, list(dims)] = x[:, list(dims)] + inc[:, 0, :]
-        return final, inc
-
-
-@dataclass(frozen=True)
-class SolveIVP:
-    """scipy's ``solve_ivp`` (adaptive), for accurate reference trajectories.
-
-    Pairs are integrated together as one stacked ODE, in batches of ``batch``.
-    """
-
-    method: str = "DOP853"
-    rtol: float = 1e-11
-    atol: float = 1e-12
-    batch: int = 2048
-    exact = False
-
-    def __post_init__(self) -> None:
-        from symcontrol.core.checks import integer, number
-
-        methods = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
-        if self.method not in methods:
-            raise ArgumentTypeError(f"SolveIVP method must be one of solve_ivp's methods {list(methods)}, "
-                                    f"got {self.method!r}")
-        object.__setattr__(self, "rtol", number(self.rtol, "SolveIVP rtol", positive=True))
-        object.__setattr__(self, "atol", number(self.atol, "SolveIVP atol", positive=True))
-        object.__setattr__(self, "batch", integer(self.batch, "SolveIVP batch", minimum=1))
-
-    def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
-        return self.trajectory(system, x, u, np.array([float(t)]))[:, -1, :]
-
-    def increments(self, system, x, u, t, dims):
-        final = self.flow(system, x, u, t)
-        inc = (final[:, list(dims)] - np.asarray(x)[:, list(dims)])[:, None, :]
-        return final, inc
-
-    def trajectory(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, times: np.ndarray) -> np.ndarray:
-        """States at ``times`` (increasing, >= 0) for each pair: shape ``(P, len(times), n)``."""
-        from scipy.integrate import solve_ivp
-
-        x = np.atleast_2d(np.asarray(x, dtype=float))
-        u = np.atleast_2d(np.asarray(u, dtype=float))
-        times = np.asarray(times, dtype=float)
-        n = x.shape[1]
-        out = np.empty((x.shape[0], len(times), n))
-        for start in range(0, x.shape[0], self.batch):
-            xb = x[start : start + self.batch]
-            ub = u[start : start + self.batch]
-            p = xb.shape[0]
-            # A pair whose f is not finite somewhere on its way gets a NaN successor; meanwhile its
-            # derivative is 0, so that scipy's step control (which never returns on NaN) goes on.
-            poisoned = np.zeros(p, dtype=bool)
-
-            def rhs(_t, y, ub=ub, p=p, poisoned=poisoned):
-                with np.errstate(all="ignore"):
-                    values = np.array(system.rhs(y.reshape(p, n), ub), dtype=float).reshape(p, n)
-                bad = ~np.all(np.isfinite(values), axis=1) | ~np.all(np.isfinite(y.reshape(p, n)), axis=1)
-                poisoned |= bad
-                values[poisoned] = 0.0
-                return values.ravel()
-
-            t_end = float(times[-1])
-            if t_end == 0.0:
-                out[start : start + p] = xb[:, None, :]
-                continue
-            sol = solve_ivp(
-                rhs, (0.0, t_end), xb.ravel(), method=self.method, t_eval=times,
-                rtol=self.rtol, atol=self.atol,
-            )
-            if not sol.success:
-                raise BoundError(f"solve_ivp failed on {system.name!r}: {sol.message}")
-            out[start : start + p] = sol.y.reshape(p, n, len(times)).transpose(0, 2, 1)
-            out[start : start + p][poisoned] = np.nan
-        return out
-
-
-class CompiledFlow:
-    """The user's own flow ``post(x, u, tau)`` for one state and one input (SCOTS's ``system_post``).
-
-    ``post`` is plain Python returning ``n`` numbers; it is compiled by numba into
-    the abstraction kernel. symcontrol takes it as exact (no integration margin):
-    pass ``integration_margin=`` to the construction when it is not.
-    """
-
-    exact = True
-
-    def __init__(self, post: Callable) -> None:
-        if not callable(post):
-            raise ArgumentTypeError(f"CompiledFlow needs a function post(x, u, tau), got {type(post).__name__}")
-        self.post = getattr(post, "py_func", post)
-        self._batch: dict[float, _CompiledBatch] = {}
-
-    def flow(self, system: ControlSystem, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
-        t = float(t)
-        if t not in self._batch:
-            post = self.post
-            self._batch[t] = _CompiledBatch(_bind_time(post, t), system.state_dim, system.input_dim)
-        return self._batch[t](x, u)
-
-    def increments(self, system, x, u, t, dims):
-        final = self.flow(system, x, u, t)
-        inc = (final[:, list(dims)] - np.asarray(x)[:, list(dims)])[:, None, :]
-        return final, inc
-
-    def __repr__(self) -> str:
-        return f"CompiledFlow({getattr(self.post, '__name__', 'post')})"
-
-
-def _bind_time(post: Callable, t: float) -> Callable:
-    from numba import njit
-
-    compiled = njit(post)
-
-    def at_time(x, u):
-        return compiled(x, u, t)
-
-    return at_time
-
-
-def check_sampling_time(tau) -> float:
-    """tau as a float, or :class:`InvalidSetError` unless it is a finite positive number."""
-    if isinstance(tau, bool):
-        raise InvalidSetError(f"the sampling time tau must be a finite positive number, got {tau!r}")
-    try:
-        value = float(tau)
-    except (TypeError, ValueError, OverflowError):
-        raise InvalidSetError(f"the sampling time tau must be a finite positive number, got {tau!r}") from None
-    if not (0 < value < float("inf")):
-        raise InvalidSetError(f"the sampling time tau must be a finite positive number, got {tau!r}")
-    return value
-
-
 class SampledSystem:
     """The sampled-data system ``S_tau(Sigma)`` of Section 4.
 
@@ -674,7 +388,7 @@ class SampledSystem:
 
     def __init__(self, system: ControlSystem, tau: float, integrator: Integrator) -> None:
         self.system = system
-        self.tau = check_sampling_time(tau)
+        self.tau = sampling_time(tau)
         self.integrator = integrator
 
     def post(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:

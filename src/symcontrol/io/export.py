@@ -33,8 +33,9 @@ Examples
 >>> import symcontrol as sc
 >>> sys = sc.ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
 >>> same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
->>> model = sc.SymbolicModel.growth_bound(sys, same, sc.Box([0], [6]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.5)
->>> ctrl = sc.synthesize(model, sc.ReachAndStay(sc.Box([2.5], [5.5]))).concrete_controller()
+>>> model = sc.SymbolicModel.growth_bound(sys, same, sc.Box([0], [6]), eta=1.0, inputs=np.array([[-1.0], [0.0], [1.0]]),
+...                                       tau=1.5)
+>>> ctrl = sc.ConcreteController(sc.synthesize(model, sc.ReachAndStay(sc.Box([2.5], [5.5]))))
 >>> report = export_c(ctrl, tempfile.mkdtemp())
 >>> sorted(p.name for p in report.files), report.n_winning
 (['symcontrol_controller.c', 'symcontrol_controller.h'], 7)
@@ -49,6 +50,8 @@ from pathlib import Path
 
 import numpy as np
 
+from symcontrol.control.controller import Choice, ConcreteController, TableController
+from symcontrol.control.mission import MissionController
 from symcontrol.core.errors import ArgumentTypeError, SpecificationError
 
 __all__ = ["ExportReport", "export_c", "controller_table"]
@@ -78,9 +81,6 @@ def controller_table(controller) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``(winning, input_index, value)`` over the grid's cells (flat) for a controller whose choice
     does not depend on the run: the input each winning cell applies (-1 at a target cell that
     needs none) and the value that ranks cells sharing a face."""
-    from symcontrol.control.controller import Choice, ConcreteController, TableController
-    from symcontrol.specs.missions import MissionController
-
     if isinstance(controller, MissionController):
         raise SpecificationError("a mission controller carries its automaton state (memory): it has no table of one "
                                  "input per cell to export")

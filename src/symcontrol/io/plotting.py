@@ -24,7 +24,7 @@ _LOSING_TEXT = "x0 is losing: no controller from x0,\nso no closed loop was run"
 
 
 def _figure(size=(6.4, 6.0)):
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # lazy: matplotlib loads only when a figure is drawn
 
     return Figure(figsize=size, layout="constrained")
 
@@ -48,7 +48,7 @@ def _check_dims(function: str, ndim: int, dims, what: str) -> tuple[int, int]:
 
 
 def _draw_boxes(ax, region: SetLike | None, dims: tuple[int, int], color: str, label: str, alpha: float) -> None:
-    from matplotlib.patches import Rectangle
+    from matplotlib.patches import Rectangle  # lazy: matplotlib
 
     if region is None:
         return
@@ -83,7 +83,7 @@ def _draw_by_automaton_state(ax, trajectory, dims, memory, names) -> None:
 
 def matplotlib_colours(count: int) -> list:
     """``count`` distinct colours of matplotlib's qualitative map."""
-    import matplotlib
+    import matplotlib  # lazy: matplotlib loads only when a figure is drawn
 
     cmap = matplotlib.colormaps["tab10"]
     return [cmap(k % 10) for k in range(count)]

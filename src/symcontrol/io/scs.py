@@ -85,9 +85,12 @@ from typing import Literal, Sequence
 
 import numpy as np
 
+from symcontrol.control.controller import ConcreteController, TableController, permissive_table
+from symcontrol.control.mission import MissionController
 from symcontrol.core.errors import ArgumentTypeError, FileFormatError, InvalidSetError, SpecificationError
 from symcontrol.space.grid import Grid
 from symcontrol.space.sets import Box
+from symcontrol.synthesis.results import MissionResult, SynthesisResult
 
 __all__ = ["SCOTS_VERSION", "write_scs", "write_grid", "read_scs", "read_grid"]
 
@@ -350,9 +353,9 @@ def write_grid(grid: Grid, path: str | os.PathLike, *, fma: bool = False) -> Pat
 
 def _grids_of(controller) -> tuple[Grid, np.ndarray]:
     """The state grid and the inputs of what :func:`write_scs` writes."""
-    from symcontrol.control.controller import ConcreteController, TableController
-    from symcontrol.synthesis.solve import SynthesisResult
-
+    if isinstance(controller, (MissionController, MissionResult)):
+        raise SpecificationError("SCOTS's StaticController has no automaton state: a mission's controller cannot be "
+                                 "written as a .scs file")
     if isinstance(controller, (ConcreteController, SynthesisResult)):
         model = controller.model
         return model.grid, model.inputs
@@ -365,8 +368,6 @@ def _grids_of(controller) -> tuple[Grid, np.ndarray]:
 def _table_of(controller) -> tuple[np.ndarray, np.ndarray]:
     """The CSR table (symcontrol's orders) written for ``controller``: a table controller's own, or
     the permissive table of a result."""
-    from symcontrol.control.controller import ConcreteController, TableController, permissive_table
-
     if isinstance(controller, TableController):
         return controller.offsets, controller.entries
     if isinstance(controller, ConcreteController):
@@ -590,8 +591,6 @@ def read_scs(path: str | os.PathLike, *, tau: float | None = None, choose="least
     >>> bool(np.array_equal(again.inputs, inputs)), again.grid.shape
     (True, (3, 2))
     """
-    from symcontrol.control.controller import TableController
-
     source = _Lines(path)
     first_line = source.peek()
     if first_line == "#TYPE:WINNINGDOMAIN":

@@ -20,7 +20,7 @@ _JIT = dict(cache=True, nogil=True, error_model="numpy")
 
 def _without_refcounts(options: dict) -> dict:
     """``options`` plus numba's private ``_nrt=False`` where this numba knows the option."""
-    from numba.core.cpu import CPUTargetOptions
+    from numba.core.cpu import CPUTargetOptions  # lazy: numba's private options, read once at import
 
     return dict(options, _nrt=False) if hasattr(CPUTargetOptions, "_nrt") else options
 

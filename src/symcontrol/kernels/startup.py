@@ -45,6 +45,7 @@ def load_registries() -> None:
     finder = _Skip()
     sys.meta_path.insert(0, finder)
     try:
+        # lazy: numba's registries load here, once the hook that skips the BLAS probe is in place
         from numba.core.registry import cpu_target
 
         cpu_target.target_context.refresh()

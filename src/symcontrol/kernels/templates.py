@@ -23,7 +23,16 @@ Generated module layout (``n`` the state dimension):
 
 from __future__ import annotations
 
-from symcontrol.lang.tracing import Trace
+from typing import Protocol, Sequence
+
+
+class Trace(Protocol):
+    """What the generator reads of a trace (:class:`symcontrol.lang.tracing.Trace`, a layer above):
+    the tape's nodes (``op``, ``args``, ``arg``) in evaluation order and the output nodes."""
+
+    nodes: Sequence
+    outputs: Sequence[int]
+
 
 __all__ = ["module_source", "BATCH_SOURCE"]
 

@@ -1,161 +1,97 @@
-"""Models computed and solved on other processes or machines: any executor, or a Dask cluster.
+"""Models computed and solved on a Dask cluster, their post boxes kept on the workers.
 
-Two levels, both optional (the default path runs in this process and needs neither):
-
-**Any** ``concurrent.futures``-**style executor** (``executor=`` of
-:meth:`SymbolicModel.growth_bound <symcontrol.abstraction.model.SymbolicModel.growth_bound>` and
-:meth:`~symcontrol.abstraction.model.SymbolicModel.paper`): anything with ``submit(fn, *args)``
-returning a future with ``result()`` -- :class:`concurrent.futures.ProcessPoolExecutor`,
-mpi4py's ``MPIPoolExecutor``, a ``dask.distributed`` ``Client`` used as a plain executor
-(:class:`ChunkExecutor`). The chunks of states are computed by its workers from a
-:class:`BuildRecipe` (the system, grid, inputs and construction: each worker prepares the
-same plan), come back, and are stored here, in memory or on disk. The model is the same,
-bit for bit.
-
-**A Dask cluster** (``executor=`` a ``dask.distributed.Client``; ``pip install
-symcontrol[dask]``): the chunks are computed on the workers **and stay there**, one
+``executor=DaskExecutor(client)`` (``pip install "symcontrol[dask]"``) in
+:meth:`SymbolicModel.growth_bound <symcontrol.abstraction.model.SymbolicModel.growth_bound>`
+and the other factories: the chunks are computed on the workers **and stay there**, one
 contiguous range of states per worker, held by a :class:`PostChunk` actor. The result is a
 :class:`DistributedModel`. :func:`symcontrol.synthesize` runs its fixed points as rounds:
 this process keeps the per-cell arrays and finds the candidates of each iteration; each
 worker receives the cells whose status changed since the last round and its candidates,
-updates its replica of the bad cells and tests its candidates' boxes against it. The
-winning set, values and inputs are bit-identical to the local path (each decision depends
-only on the bad cells and the state's own boxes; the candidates and their order are the
-same). What a round costs on the network is in ``result.statistics`` (``rounds``,
-``bytes_sent``, ``bytes_received``) and ``docs/cluster.md``.
+updates its replica of the bad cells and tests its candidates' boxes against it
+(:class:`DistributedModel.box_tests`, the model's own box test: the solvers do not know
+where the boxes are). The winning set, values and inputs are bit-identical to the local
+path (each decision depends only on the bad cells and the state's own boxes; the candidates
+and their order are the same). What a round costs on the network is in
+``result.statistics`` (``rounds_on_workers``, ``bytes_sent``, ``bytes_received``) and
+``docs/cluster.md``.
+
+A ``dask.distributed.Client`` passed as ``executor=client`` is a plain
+``concurrent.futures`` executor (:mod:`symcontrol.abstraction.executors`): its workers
+compute the chunks, which come back here (:class:`ChunkExecutor` does the same without
+caching results on the scheduler).
 
 For example (``tests/test_distributed.py`` runs this on a LocalCluster)::
 
     import symcontrol as sc
     client = sc.distributed.local_cluster(n_workers=2, memory_limit="6GB")
-    model = sc.SymbolicModel.growth_bound(..., executor=client)        # chunks stay on the workers
+    model = sc.SymbolicModel.growth_bound(..., executor=sc.distributed.DaskExecutor(client))
     result = sc.synthesize(model, sc.Reach(target))                   # rounds on the workers
+
+This is the only module of symcontrol that knows Dask.
 """
 
 from __future__ import annotations
 
-import collections
+import logging
 import math
 import time
-import zlib
-import uuid
-from dataclasses import dataclass, field
-from typing import Any, Iterator, NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 
+from symcontrol.abstraction.boxtests import BoxTester, ascending, in_given_order
+from symcontrol.abstraction.executors import ModelExecutor, Placement
 from symcontrol.abstraction.model import SymbolicModel
+from symcontrol.abstraction.plan import PLANS, BuildPlan, BuildRecipe, Tally
+from symcontrol.abstraction.poststore import CHUNK_BYTES, PostChunks, PostSink
+from symcontrol.abstraction.sizing import check_cells_fit, chunk_bytes, storage_for
 from symcontrol.core.errors import ArgumentTypeError, ModelSizeError
-from symcontrol.synthesis.solvers import _Solver, ascending, in_given_order
+from symcontrol.core.progress import Progress
+from symcontrol.core.resources import format_bytes, memory_budget
 
-__all__ = ["BuildRecipe", "ChunkExecutor", "DistributedModel", "PostChunk", "WorkerChunk", "connect",
-           "local_cluster", "is_dask_client", "map_ranges", "worker_peak_memory", "workers_info"]
+__all__ = ["DaskExecutor", "ChunkExecutor", "DistributedModel", "PostChunk", "WorkerChunk", "connect",
+           "local_cluster", "worker_peak_memory", "workers_info"]
 
-#: Chunk tasks an executor holds at once (their results wait here until stored, in order).
-_WINDOW = 8
-
-#: Plans prepared in this process, by recipe token (a worker prepares each recipe once).
-_PLANS: "collections.OrderedDict[str, Any]" = collections.OrderedDict()
+log = logging.getLogger(__name__)
 
 
-@dataclass
-class BuildRecipe:
-    """What a worker needs to compute any chunk of a model: the inputs of
-    :meth:`BuildPlan.prepare <symcontrol.abstraction.builder.BuildPlan.prepare>` (picklable with the
-    system's ``f``: a module-level function for ``pickle``, anything for Dask's cloudpickle)."""
+class DaskExecutor(ModelExecutor):
+    """``executor=DaskExecutor(client)``: the chunks are computed on the workers of a Dask ``client``
+    and stay there (a :class:`DistributedModel`, solved in rounds on the workers)."""
 
-    sampled: Any
-    grid: Any
-    inputs: np.ndarray
-    construction: Any
-    avoid_mask: np.ndarray | None
-    nonfinite: str
-    token: str = field(default_factory=lambda: uuid.uuid4().hex)
+    def __init__(self, client) -> None:
+        if not callable(getattr(client, "scheduler_info", None)):
+            raise ArgumentTypeError(f"DaskExecutor needs a dask.distributed.Client, got {type(client).__name__}")
+        self.client = client
 
-    # The avoided cells travel as compressed bits (a few boxes of obstacles: a few kB), not N bytes.
-    def __getstate__(self) -> dict:
-        state = dict(self.__dict__)
-        mask = state.pop("avoid_mask")
-        state["_avoid"] = None if mask is None else \
-            (mask.shape, zlib.compress(np.packbits(np.asarray(mask, dtype=bool).reshape(-1)).tobytes()))
-        return state
+    def place(self, grid, n_inputs: int, storage, chunk_pairs: int) -> Placement:
+        if storage is not None:
+            raise ArgumentTypeError(f"storage={storage!r} does not apply with a DaskExecutor: the post boxes stay "
+                                    "on its workers (model.gather(storage=...) brings them here, on disk if need be)")
+        M = max(1, n_inputs)
+        check_cells_fit(grid, M, f"a model of {grid.n_cells:,} cells x {M:,} inputs, its post boxes on the workers,")
+        return Placement(None, True, chunk_pairs)
 
-    def __setstate__(self, state: dict) -> None:
-        packed = state.pop("_avoid")
-        mask = None
-        if packed is not None:
-            shape, data = packed
-            bits = np.unpackbits(np.frombuffer(zlib.decompress(data), dtype=np.uint8))
-            mask = bits[: math.prod(shape)].astype(bool).reshape(shape)
-        self.__dict__.update(state)
-        self.avoid_mask = mask
+    def build(self, plan: BuildPlan, recipe: BuildRecipe, placement: Placement, *, progress: Progress | None,
+              model_class: type, fields: dict) -> "DistributedModel":
+        grid = plan.grid
+        chunk_states = max(1, min(grid.n_cells, placement.chunk_pairs // plan.inputs.shape[0]))
+        chunks, futures, statistics, n_nonfinite, seconds = build_on_dask(self.client, plan, recipe, chunk_states,
+                                                                          progress=progress)
+        fields["parameters"]["n_nonfinite_pairs"] = n_nonfinite
+        model = make_distributed_model(grid, plan.inputs, plan.active, chunks, futures, statistics,
+                                       seconds=seconds, **fields)
+        log.info("built %r in %.2f s on %d Dask workers", model, seconds, len(chunks))
+        return model
 
-    def plan(self):
-        """The prepared plan, once per process."""
-        from symcontrol.abstraction.builder import BuildPlan
-
-        plan = _PLANS.get(self.token)
-        if plan is None:
-            plan = BuildPlan.prepare(self.sampled, self.grid, self.inputs, self.construction, self.avoid_mask,
-                                     nonfinite=self.nonfinite)
-            _PLANS[self.token] = plan
-            while len(_PLANS) > 4:
-                _PLANS.popitem(last=False)
-        return plan
-
-
-def serialize(recipe: BuildRecipe) -> bytes:
-    """The recipe as bytes, once: with cloudpickle when installed (it pickles lambdas and the
-    functions of problem files), else with pickle; a clear error when neither can."""
-    import pickle
-
-    try:
-        import cloudpickle
-    except ImportError:
-        cloudpickle = None
-    try:
-        return (cloudpickle or pickle).dumps(recipe)
-    except Exception as error:
-        raise ArgumentTypeError(
-            f"the system {recipe.sampled.system.name!r} cannot be sent to the executor's workers ({error}); "
-            "give f as a module-level function, or install cloudpickle (pip install 'symcontrol[dask]')") from None
-
-
-def compute_range(token: str, payload: bytes, begin: int, end: int, chunk_states: int):
-    """The task an executor runs: post boxes of the states ``begin .. end - 1``."""
-    import pickle
-
-    if token not in _PLANS:
-        pickle.loads(payload).plan()
-    return _PLANS[token].compute_range(begin, end, chunk_states)
-
-
-def map_ranges(executor, recipe: BuildRecipe, ranges, chunk_states: int) -> Iterator[tuple[int, tuple]]:
-    """``(begin, compute_range(...))`` for each range, computed by ``executor``, in order, with at
-    most :data:`_WINDOW` tasks (and their results) in flight."""
-    if not callable(getattr(executor, "submit", None)):
-        raise ArgumentTypeError(f"executor must have a submit(fn, *args) method (concurrent.futures style), "
-                                f"got {type(executor).__name__}")
-    payload = serialize(recipe)
-    pending: collections.deque = collections.deque()
-    for begin, end in ranges:
-        pending.append((begin, executor.submit(compute_range, recipe.token, payload, begin, end, chunk_states)))
-        if len(pending) >= _WINDOW:
-            first, future = pending.popleft()
-            yield first, future.result()
-    while pending:
-        first, future = pending.popleft()
-        yield first, future.result()
-
-
-def is_dask_client(executor) -> bool:
-    """Whether ``executor`` is a ``dask.distributed.Client`` (then chunks stay on its workers)."""
-    return type(executor).__module__.startswith("distributed") and hasattr(executor, "scheduler_info")
+    def __repr__(self) -> str:
+        return f"DaskExecutor({self.client!r})"
 
 
 class ChunkExecutor:
     """A Dask ``Client`` seen as a plain executor: chunks are computed on its workers and come
-    back (``executor=ChunkExecutor(client)``), instead of staying there."""
+    back (``executor=ChunkExecutor(client)``), as with ``executor=client``, but without caching
+    the tasks' results on the scheduler (``pure=False``)."""
 
     def __init__(self, client) -> None:
         self.client = client
@@ -166,9 +102,10 @@ class ChunkExecutor:
 
 # -- Dask ----------------------------------------------------------------------------------------
 
+
 def _require_dask():
     try:
-        import distributed
+        import distributed  # lazy: the optional Dask extra, loaded only when a cluster is used
     except ImportError as error:  # pragma: no cover - depends on the install
         raise ImportError("symcontrol's Dask support needs dask.distributed: pip install 'symcontrol[dask]'") \
             from error
@@ -197,6 +134,7 @@ def connect(scheduler: str, *, n_workers: int = 2, memory_limit: str | int | Non
 
 
 def _peak_rss() -> int:
+    # runs on a worker (sent by client.run): it imports what it needs there
     import resource
     import sys
 
@@ -217,7 +155,7 @@ class PostChunk:
         self.begin, self.end = int(begin), int(end)
         start = time.perf_counter()
         self.rows, self.tally, self.n_nonfinite = recipe.plan().compute_range(self.begin, self.end, chunk_states)
-        _PLANS.pop(recipe.token, None)     # the whole range is built: the plan's per-cell arrays can go
+        PLANS.pop(recipe.token, None)     # the whole range is built: the plan's per-cell arrays can go
         self.seconds = time.perf_counter() - start
         self.bad: np.ndarray | None = None
         self.tester = None
@@ -227,8 +165,6 @@ class PostChunk:
 
     def start(self, bad: np.ndarray, tester_args: tuple) -> int:
         """A fixed point begins: the replica of the bad cells, and the grid's box tester."""
-        from symcontrol.synthesis.solvers import BoxTester
-
         self.bad = np.array(bad, dtype=np.uint8)
         self.tester = BoxTester(*tester_args)
         return 0
@@ -236,8 +172,6 @@ class PostChunk:
     def check(self, changed: np.ndarray, values: np.ndarray, cands: np.ndarray, first: np.ndarray) -> np.ndarray:
         """Apply the bad cells' changes, then per candidate (ascending, in this chunk) the first
         input whose box holds no bad cell, or -1."""
-        from symcontrol.abstraction.poststore import PostChunks
-
         if changed.size:
             self.bad[changed] = values
         out, _ = self.tester.check(PostChunks(self.rows, base=self.begin), cands, self.bad, first)
@@ -284,8 +218,6 @@ def workers_info(client) -> dict:
 
 def build_on_dask(client, plan, recipe: BuildRecipe, chunk_states: int, *, progress=None):
     """Chunks computed on the workers of ``client`` and kept there: a :class:`DistributedModel`'s parts."""
-    from symcontrol.abstraction.builder import _Tally
-
     workers = sorted(workers_info(client))
     if not workers:
         raise ArgumentTypeError("the Dask client has no workers")
@@ -298,7 +230,7 @@ def build_on_dask(client, plan, recipe: BuildRecipe, chunk_states: int, *, progr
                for (b, e), w in zip(ranges, workers)]
     actors = [f.result() for f in futures]
     summaries = [a.summary().result() for a in actors]
-    tally = _Tally(plan.grid.ndim)
+    tally = Tally(plan.grid.ndim)
     n_nonfinite = 0
     for part, nonfinite, *_ in summaries:
         tally.merge(part)
@@ -318,14 +250,11 @@ WORKER_SHARE = 0.7
 def _check_worker_memory(client, plan, ranges, workers, chunk_states: int) -> None:
     """Refuse, before building, a share of post boxes above :data:`WORKER_SHARE` of its worker's
     ``memory_limit`` (naming the worker, the share and the limit)."""
-    from symcontrol.abstraction.model import _chunk_bytes
-    from symcontrol.core.resources import format_bytes
-
     info = workers_info(client)
     n, M = plan.grid.ndim, plan.inputs.shape[0]
     for (b, e), w in zip(ranges, workers):
         limit = info.get(w, {}).get("memory_limit") or 0
-        need = (e - b) * M * 2 * n + _chunk_bytes(n, min(chunk_states, e - b) * M)
+        need = (e - b) * M * 2 * n + chunk_bytes(n, min(chunk_states, e - b) * M)
         if limit and need > WORKER_SHARE * limit:
             raise ModelSizeError(
                 f"worker {w} would hold states {b:,}..{e - 1:,}: about {format_bytes(need)} of post boxes and "
@@ -379,8 +308,6 @@ class DistributedModel(SymbolicModel):
     solves it in rounds on the workers; :meth:`gather` makes a local model (in memory or on
     disk); ``post[states, ...]`` fetches the rows of some states."""
 
-    distributed = True
-
     def _set_post(self, post) -> None:
         pass
 
@@ -389,16 +316,20 @@ class DistributedModel(SymbolicModel):
         return RemotePosts(self)
 
     @property
+    def post_storage(self) -> str:
+        return "workers"
+
+    def box_tests(self) -> "RemoteBoxTests":
+        """The box test of one solve, in rounds on the workers that hold the boxes."""
+        return RemoteBoxTests(self)
+
+    @property
     def nbytes(self) -> int:
         return int(sum(c.nbytes for c in self.chunks) + self.active.nbytes)
 
     def gather(self, storage=None) -> SymbolicModel:
         """The same model in this process: post boxes in memory, or on disk (``storage``, see
         :mod:`symcontrol.abstraction.poststore`)."""
-        from symcontrol.abstraction.model import storage_for
-        from symcontrol.abstraction.poststore import CHUNK_BYTES, PostSink
-        from symcontrol.core.resources import memory_budget
-
         directory, _ = storage_for(self.grid, self.n_inputs, storage)
         remote = RemotePosts(self)
         sink = PostSink(remote.shape, remote.dtype, directory, temporary=storage is None)
@@ -440,22 +371,20 @@ def make_distributed_model(grid, inputs, active, chunks, futures, statistics, **
 
 # -- synthesis in rounds -------------------------------------------------------------------------
 
-def distributed_solver(model, kernel, progress):
-    from symcontrol.synthesis.solvers import SynthesisKernel
 
-    if kernel == SynthesisKernel.COUNTERS:
-        raise ArgumentTypeError("solver='counters' needs all post boxes in one process; a DistributedModel is "
-                                "solved by the frontier kernel in rounds (solver='auto' or 'frontier'), or "
-                                "gather() it first")
-    return _DistributedSolver(model, progress)
+class RemoteBoxTests:
+    """The box tests of one solve on a :class:`DistributedModel`: each round sends every worker the
+    bad cells that changed since the last one (or the whole replica, when that is cheaper) and its
+    candidates, and gathers the inputs found (see the module docstring)."""
 
-
-class _DistributedSolver(_Solver):
-    """The frontier solver with its box tests on the workers (see the module docstring)."""
-
-    def _attach_posts(self, model) -> None:
+    def __init__(self, model: DistributedModel) -> None:
+        grid = model.grid
         self.chunks = model.chunks
-        self.post_storage = f"{len(self.chunks)} dask workers"
+        self.N = grid.n_cells
+        self.tester_args = (np.asarray(grid.strides, dtype=np.int64), np.asarray(grid.shape, dtype=np.int64),
+                            np.ascontiguousarray(grid.period_cells, dtype=np.int64), model.reach_lower,
+                            model.reach_upper)
+        self.storage = f"{len(self.chunks)} dask workers"
         self.sent: np.ndarray | None = None
         self.bytes_sent = 0
         self.bytes_received = 0
@@ -463,18 +392,16 @@ class _DistributedSolver(_Solver):
         self.round_seconds = 0.0
 
     def statistics(self) -> dict:
-        return {**super().statistics(), "rounds_on_workers": self.round_trips,
-                "bytes_sent": self.bytes_sent, "bytes_received": self.bytes_received,
-                "seconds_in_rounds": round(self.round_seconds, 3)}
+        return {"rounds_on_workers": self.round_trips, "bytes_sent": self.bytes_sent,
+                "bytes_received": self.bytes_received, "seconds_in_rounds": round(self.round_seconds, 3)}
 
     def _send_replica(self) -> None:
         """Every worker gets the whole replica of the bad cells (and the grid's box tester)."""
-        args = (self.strides, self.grid_shape, self.period, self.reach_lo, self.reach_hi)
-        for future in [c.actor.start(self.sent, args) for c in self.chunks]:
+        for future in [c.actor.start(self.sent, self.tester_args) for c in self.chunks]:
             future.result()
         self.bytes_sent += self.sent.nbytes * len(self.chunks)
 
-    def _check(self, cands, bad, prefer):
+    def first_free(self, cands: np.ndarray, bad: np.ndarray, first: np.ndarray) -> tuple[np.ndarray, int]:
         start = time.perf_counter()
         changed = np.empty(0, dtype=np.int64)
         if self.sent is None:
@@ -487,7 +414,7 @@ class _DistributedSolver(_Solver):
                 self._send_replica()
                 changed = np.empty(0, dtype=np.int64)
         values = self.sent[changed]
-        cands, first, order = ascending(cands, prefer[cands].astype(np.int32))
+        cands, first, order = ascending(cands, first.astype(np.int32))
         cuts = np.searchsorted(cands, [c.begin for c in self.chunks] + [self.N], side="left")
         futures = []
         for k, chunk in enumerate(self.chunks):
@@ -497,6 +424,5 @@ class _DistributedSolver(_Solver):
         out = np.concatenate([f.result() for f in futures]).astype(np.int32, copy=False)
         self.bytes_received += out.nbytes
         self.round_trips += 1
-        self.work += cands.shape[0] * self.M
         self.round_seconds += time.perf_counter() - start
-        return in_given_order(out, order)
+        return in_given_order(out, order), 0

@@ -8,12 +8,11 @@ out by :attr:`Grid.domain_mask`; they are never states of the symbolic model.
 Every grid point ``x_q`` also stands for its closed *cell*
 ``B_{eta/2}(x_q)`` (infinity norm). Both constructions of symcontrol refine
 controllers through the relation "the concrete state lies in the cell of the
-abstract state" (see :mod:`symcontrol.control.controller`), so specifications are
-turned into cells with the relations offered here:
-
-* ``inside``:   the closed cell is contained in the set (inner approximation);
-* ``touching``: the closed cell meets the set (outer approximation);
-* ``centre``:   the grid point itself lies in the set.
+abstract state" (see :mod:`symcontrol.control.controller`). Regions decide which
+cells stand for them themselves (:mod:`symcontrol.space.region`); the grid gives them
+its geometry: per-axis readings of a box's faces (:meth:`Grid.axis_cells`), grown
+cells (:meth:`Grid.half_widths`) and, at the seam of a periodic dimension, the copies
+of a cell a turn away (:meth:`Grid.seam_copies`).
 
 Flat indices are C-ordered over :attr:`Grid.shape` (last dimension fastest).
 
@@ -26,31 +25,34 @@ read modulo ``P``; see :meth:`Grid.containing_cells` for the exact rule at the s
 Examples
 --------
 >>> from symcontrol import Box, Grid
+>>> from symcontrol.space.region import Reading, region_from_record
 >>> g = Grid(Box([0, 0], [1, 1]), 0.5)
 >>> g.shape, g.n_cells
 ((3, 3), 9)
 >>> g.point(4).tolist()
 [0.5, 0.5]
->>> int(g.cell_mask(Box([0, 0], [0.75, 0.75]), "inside").sum())
+>>> int(Box([0, 0], [0.75, 0.75]).cells(g, Reading.INNER).sum())
 1
 """
 
 from __future__ import annotations
 
+import itertools
 import math
 import operator
+import warnings
 from fractions import Fraction
-from typing import Literal, Sequence
+from typing import Iterator, Sequence
 
 import numpy as np
 
 from symcontrol.core.checks import float_array, show
-from symcontrol.core.errors import InvalidSetError, ModelSizeError
-from symcontrol.space.sets import LATTICE_TOL, Box, BoxUnion, SetLike, as_union, lattice_range
+from symcontrol.core.errors import FileFormatError, InvalidSetError, ModelSizeError
+from symcontrol.core.resources import check_memory
+from symcontrol.space.region import Reading, region_from_record
+from symcontrol.space.sets import LATTICE_TOL, BoxUnion, SetLike, as_region, as_union, lattice_range
 
-__all__ = ["Grid", "CellRelation"]
-
-CellRelation = Literal["inside", "touching", "centre", "scots-inside", "scots-touching"]
+__all__ = ["Grid"]
 
 #: Least ratio eta / |coordinate|: a cell spans at least 2^22 (about 4 million) floats, so that a
 #: motion lost to rounding (below half an ulp) is below 2^-23 cells (see kernels.posts).
@@ -167,15 +169,13 @@ class Grid:
             raise ModelSizeError(f"grid of shape {self._shape} has too many points to index")
         self._domain_mask: np.ndarray | None = None
         if union.n_boxes > 1:
-            from symcontrol.core.resources import check_memory
-
             def mask_bytes(spacing: list[float]) -> float:
                 return 3 * math.prod(max(1, b - a + 1) for a, b in
                                      (lattice_range(lo[d], hi[d], spacing[d]) for d in range(ndim)))
 
             check_memory(f"the domain mask of a grid of {math.prod(self._shape):,} cells", 3 * math.prod(self._shape),
                          spacing_name="eta", spacing=eta_arr.tolist(), estimate=mask_bytes)
-            mask = self.cell_mask(union, "centre")
+            mask = union.cells(self, Reading.CENTRE)
             self._domain_mask = None if mask.all() else mask
 
     # -- basic geometry -------------------------------------------------------------
@@ -435,26 +435,17 @@ class Grid:
             found = {0, n - 1}
         return np.asarray(sorted(found), dtype=np.int64)
 
-    # -- sets to cells -------------------------------------------------------------------
-    def cell_mask(self, region: SetLike, relation: CellRelation, *, grow: Sequence[float] | None = None) -> np.ndarray:
-        """Boolean array over :attr:`shape`: which cells stand in ``relation`` to ``region``.
+    # -- cell geometry: what regions read (see symcontrol.space.region) ------------------------
+    def cell_mask(self, region, relation, *, grow: Sequence[float] | None = None) -> np.ndarray:
+        """Deprecated: ``region.cells(grid, reading, grow)`` (:meth:`symcontrol.space.region.Region.cells`)."""
+        warnings.warn("Grid.cell_mask(region, relation) is deprecated and will be removed: use "
+                      "region.cells(grid, Reading(relation), grow) (symcontrol.space.region.Reading)",
+                      DeprecationWarning, stacklevel=2)
+        return as_region(region).cells(self, Reading(relation), grow)
 
-        ``inside`` is exact for unions too: a cell covered only jointly by several
-        boxes counts as inside. ``grow`` (per dimension, >= 0) enlarges each cell
-        beyond radius eta/2 for ``inside`` and ``touching``: the set a grid point
-        stands for when the state is measured with an error up to ``grow``.
-        """
-        union = as_union(region)
-        half = self._half_widths(grow)
-        mask = np.zeros(self._shape, dtype=bool)
-        for b in union:
-            mask |= self._box_mask(b, relation, half)
-        if relation == "inside" and union.n_boxes > 1:
-            self._add_jointly_covered(union, mask, half)
-        return mask
-
-    def _half_widths(self, grow: Sequence[float] | None) -> np.ndarray:
-        """Cell half-widths in grid spacings: 0.5, plus ``grow / eta``."""
+    def half_widths(self, grow: Sequence[float] | None) -> np.ndarray:
+        """Half-widths of the cells in grid spacings, per dimension: 0.5, plus ``grow / eta`` (a cell
+        grown by a measurement error ``grow``)."""
         if grow is None:
             return np.full(self.ndim, 0.5)
         g = np.broadcast_to(np.asarray(grow, dtype=float), (self.ndim,))
@@ -462,23 +453,17 @@ class Grid:
             raise InvalidSetError(f"cell growth must be finite and >= 0, got {g.tolist()}")
         return 0.5 + g / self._eta
 
-    def _box_mask(self, box: Box, relation: CellRelation, half: np.ndarray) -> np.ndarray:
-        lo, hi = box.bounds_in(self.ndim)
-        axis_masks = []
-        for d in range(self.ndim):
-            axis_masks.append(self._axis_mask(d, lo[d], hi[d], relation, half[d]))
-        mask = axis_masks[0]
-        for d in range(1, self.ndim):
-            mask = np.logical_and.outer(mask, axis_masks[d])
-        return mask.reshape(self._shape)
-
-    def _axis_mask(self, d: int, lo: float, hi: float, relation: CellRelation, half: float) -> np.ndarray:
+    def axis_cells(self, d: int, lo: float, hi: float, reading: Reading, half: float) -> np.ndarray:
+        """Boolean array over axis ``d``: the cells (of half-width ``half`` spacings) that stand in
+        ``reading`` to the interval ``[lo, hi]``, exactly in lattice units (bounds within
+        :data:`~symcontrol.space.sets.LATTICE_TOL` of a face or point count as on it). On a periodic
+        axis the interval is read modulo the period (its copies whole turns away)."""
         if d in self._periodic:
-            return self._periodic_axis_mask(d, lo, hi, relation, half)
-        return self._line_axis_mask(d, lo, hi, relation, half)
+            return self._periodic_axis_cells(d, lo, hi, reading, half)
+        return self._line_axis_cells(d, lo, hi, reading, half)
 
-    def _periodic_axis_mask(self, d: int, lo: float, hi: float, relation: CellRelation, half: float) -> np.ndarray:
-        """:meth:`_line_axis_mask` on a turn: the set ``[lo, hi]`` read modulo ``P`` (its copies
+    def _periodic_axis_cells(self, d: int, lo: float, hi: float, reading: Reading, half: float) -> np.ndarray:
+        """:meth:`_line_axis_cells` on a turn: the set ``[lo, hi]`` read modulo ``P`` (its copies
         shifted by whole turns); a set at least a turn wide holds every cell."""
         period = self._period[d]
         if hi - lo >= period - LATTICE_TOL * self._eta[d]:
@@ -490,60 +475,76 @@ class Grid:
         last_turn = math.ceil((hi - axis[0] + reach) / period)
         mask = np.zeros(self._shape[d], dtype=bool)
         for m in range(first_turn, last_turn + 1):
-            mask |= self._line_axis_mask(d, lo - m * period, hi - m * period, relation, half)
+            mask |= self._line_axis_cells(d, lo - m * period, hi - m * period, reading, half)
         return mask
 
-    def _line_axis_mask(self, d: int, lo: float, hi: float, relation: CellRelation, half: float) -> np.ndarray:
-        if relation in ("scots-inside", "scots-touching"):
+    def _line_axis_cells(self, d: int, lo: float, hi: float, reading: Reading, half: float) -> np.ndarray:
+        if reading.scots:
             # SCOTS v0.2 examples compare floating coordinates directly.
             x = self.axis(d)
             radius = self._eta[d] / 2.0
-            if relation == "scots-inside":
+            if reading == Reading.SCOTS_INNER:
                 return (lo <= x - radius) & (x + radius <= hi)
             slack = radius + SCOTS_OBSTACLE_SLACK
             return ((lo - slack) <= x) & (x <= (hi + slack))
         k = self.lattice_axis(d).astype(float)
         lo_u = lo / self._eta[d]
         hi_u = hi / self._eta[d]
-        if relation == "inside":
+        if reading == Reading.INNER:
             return (k - half >= lo_u - LATTICE_TOL) & (k + half <= hi_u + LATTICE_TOL)
-        if relation == "touching":
+        if reading == Reading.OUTER:
             return (k + half >= lo_u - LATTICE_TOL) & (k - half <= hi_u + LATTICE_TOL)
-        if relation == "centre":
-            return (k >= lo_u - LATTICE_TOL) & (k <= hi_u + LATTICE_TOL)
-        raise InvalidSetError(f"unknown cell relation {relation!r}")
+        return (k >= lo_u - LATTICE_TOL) & (k <= hi_u + LATTICE_TOL)   # Reading.CENTRE
 
-    def _add_jointly_covered(self, union: BoxUnion, mask: np.ndarray, half: np.ndarray) -> None:
-        """Mark cells that no single box contains but the union does (exact inner test)."""
-        touched = np.zeros(self._shape, dtype=np.int32)
-        for b in union:
-            touched += self._box_mask(b, "touching", half)
-        candidates = np.flatnonzero((touched >= 2) & ~mask)
-        if candidates.size == 0:
+    def seam_copies(self, centres: np.ndarray, half: np.ndarray) -> Iterator[tuple[np.ndarray, np.ndarray]]:
+        """For cells read in the domain's turn: the copies a whole turn away of the cells (centres
+        ``centres``, half-widths ``half`` in coordinates) that reach across the seam of a periodic
+        dimension. A cell across the seam holds points of both ends of the turn, so a region read on
+        points of the turn must decide it on each copy too -- along every combination of the
+        periodic axes it crosses. Yields ``(rows, moved_centres)``: the rows of ``centres`` concerned
+        and their centres shifted by whole turns."""
+        if not self._periodic:
             return
-        bounds = [b.bounds_in(self.ndim) for b in union]
-        flat_mask = mask.reshape(-1)
-        for flat in candidates:
-            k = self._first_index + self.multi_index(flat)
-            pieces = []
-            for d in range(self.ndim):
-                a, c = k[d] - half[d], k[d] + half[d]
-                cuts = {a, c}
-                turn = self._period[d] / self._eta[d]
-                for lo, hi in bounds:
-                    for v in (lo[d] / self._eta[d], hi[d] / self._eta[d]):
-                        if turn > 0 and np.isfinite(v):   # a bound's copies whole turns away
-                            v = a + (v - a) % turn
-                        if a < v < c:
-                            cuts.add(v)
-                edges = np.array(sorted(cuts))
-                pieces.append((edges[:-1] + edges[1:]) / 2.0)
-            mids = np.stack([m.ravel() for m in np.meshgrid(*pieces, indexing="ij")], axis=1)
-            flat_mask[flat] = bool(self._contains_modulo(union, mids * self._eta).all())
+        turn_lo, _ = self._domain.bounding_box(self.ndim)
+        shifts = []
+        for d in self._periodic:
+            below = centres[:, d] - half[d] < turn_lo[d]
+            above = centres[:, d] + half[d] > turn_lo[d] + self._period[d]
+            shifts.append((d, np.where(below, self._period[d], np.where(above, -self._period[d], 0.0))))
+        crossing = np.zeros(centres.shape[0], dtype=bool)
+        for _, shift in shifts:
+            crossing |= shift != 0
+        for combination in itertools.product((False, True), repeat=len(shifts)):
+            if not any(combination):
+                continue
+            moved = centres.copy()
+            rows = crossing.copy()
+            for (d, shift), use in zip(shifts, combination):
+                if use:
+                    moved[:, d] += shift
+                    rows &= shift != 0
+            rows = np.flatnonzero(rows)
+            if rows.size:
+                yield rows, moved[rows]
 
-    def _contains_modulo(self, union: BoxUnion, points: np.ndarray) -> np.ndarray:
-        """``union.contains`` with periodic coordinates read modulo their period."""
-        return union.contains(points, self._period)
+    # -- files ----------------------------------------------------------------------------------
+    def record(self) -> dict:
+        """The grid as JSON-ready data: how to rebuild it, and what it must then be."""
+        return {"domain": self._domain.record(), "eta": self._eta.tolist(), "scots_rounding": self._scots_rounding,
+                "periodic": list(self._periodic), "shape": list(self._shape),
+                "first_index": self._first_index.tolist()}
+
+    @classmethod
+    def from_record(cls, data: dict) -> "Grid":
+        """The grid a :meth:`record` describes; a :class:`~symcontrol.core.errors.FileFormatError` when the
+        grid rebuilt from it is not the one recorded."""
+        grid = cls(region_from_record(data["domain"]), data["eta"], scots_rounding=data["scots_rounding"],
+                   periodic=data["periodic"])
+        if list(grid.shape) != data["shape"] or grid.first_index.tolist() != data["first_index"] \
+                or grid.eta.tolist() != data["eta"]:
+            raise FileFormatError(f"the grid rebuilt from the file ({grid!r}) is not the grid saved "
+                                  f"(shape {data['shape']}, first index {data['first_index']}, eta {data['eta']})")
+        return grid
 
     def __repr__(self) -> str:
         periodic = f", periodic={self._periodic}" if self._periodic else ""

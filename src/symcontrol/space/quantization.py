@@ -14,7 +14,7 @@ Examples
 >>> Quantization(tau=0.3, eta=0.2, mu=0.3, theta=0.1)
 Traceback (most recent call last):
 ...
-symcontrol.core.errors.QuantizationError: Theorem 4.1 requires epsilon <= theta, got epsilon=0.2 > theta=0.1
+symcontrol.QuantizationError: Theorem 4.1 requires epsilon <= theta, got epsilon=0.2 > theta=0.1
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from symcontrol.core.checks import show
+from symcontrol.core.checks import sampling_time, show
 from symcontrol.core.errors import QuantizationError
 from symcontrol.space.sets import SetLike, min_width
 
@@ -54,7 +54,8 @@ class Quantization:
     epsilon: float | None = None
 
     def __post_init__(self) -> None:
-        for name in ("tau", "eta", "mu", "theta", "epsilon"):
+        object.__setattr__(self, "tau", sampling_time(self.tau))
+        for name in ("eta", "mu", "theta", "epsilon"):
             raw = getattr(self, name)
             if raw is None and name in ("theta", "epsilon"):
                 continue

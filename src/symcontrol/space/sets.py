@@ -42,6 +42,8 @@ import numpy as np
 
 from symcontrol.core.checks import float_array, integer, show
 from symcontrol.core.errors import InvalidSetError
+from symcontrol.core.resources import check_memory
+from symcontrol.space.region import Reading, Region, Truth
 
 __all__ = [
     "LATTICE_TOL",
@@ -49,6 +51,7 @@ __all__ = [
     "BoxUnion",
     "SetLike",
     "as_union",
+    "as_region",
     "lattice_range",
     "lattice_points",
     "min_width",
@@ -69,8 +72,22 @@ def _as_float_tuple(values: Sequence[float] | np.ndarray | float, name: str) -> 
     return tuple(float(v) for v in array)
 
 
+class _FaceDecided(Region):
+    """Boxes and unions of boxes: cells decided exactly by arithmetic on the grid's faces (a cell is
+    inside when its inner reading holds, outside when not even its outer one does)."""
+
+    __slots__ = ()
+
+    def cell_truth(self, grid, grow=None, cells: np.ndarray | None = None) -> np.ndarray:
+        """Per cell (flat): inside, outside or across the border, exactly (``cells`` is not needed:
+        deciding every cell by face arithmetic costs less than picking some)."""
+        inside = self.cells(grid, Reading.INNER, grow).reshape(-1)
+        touching = self.cells(grid, Reading.OUTER, grow).reshape(-1)
+        return np.where(inside, Truth.INSIDE, np.where(touching, Truth.BORDER, Truth.OUTSIDE)).astype(np.int8)
+
+
 @dataclass(frozen=True)
-class Box:
+class Box(_FaceDecided):
     """Closed box ``{x : lower <= x[dims] <= upper}``.
 
     Parameters
@@ -169,6 +186,39 @@ class Box:
                 inside &= (x >= lo[d]) & (x <= hi[d])
         return inside
 
+    record_key = "box"
+
+    def cells(self, grid, reading: Reading, grow=None) -> np.ndarray:
+        """Boolean array over ``grid.shape``: the cells of ``reading``, exactly, as the product of the
+        grid's per-axis readings of the box's faces (:meth:`~symcontrol.space.grid.Grid.axis_cells`;
+        periodic axes, grown cells and SCOTS's floating-point rules included)."""
+        return self._cells_at(grid, Reading(reading), grid.half_widths(grow))
+
+    def _cells_at(self, grid, reading: Reading, half: np.ndarray) -> np.ndarray:
+        """:meth:`cells` for cells of half-widths ``half`` (in grid spacings)."""
+        lo, hi = self.bounds_in(grid.ndim)
+        mask = grid.axis_cells(0, lo[0], hi[0], reading, half[0])
+        for d in range(1, grid.ndim):
+            mask = np.logical_and.outer(mask, grid.axis_cells(d, lo[d], hi[d], reading, half[d]))
+        return mask.reshape(grid.shape)
+
+    def check_dimension(self, ndim: int) -> None:
+        self.bounds_in(ndim)
+
+    def as_boxes(self) -> "BoxUnion":
+        return BoxUnion([self])
+
+    def projected_boxes(self, lower: np.ndarray, upper: np.ndarray, dims) -> "BoxUnion | None":
+        return BoxUnion([self]).projected_boxes(lower, upper, dims)
+
+    def record(self) -> dict:
+        return {"box": {"lower": list(self.lower), "upper": list(self.upper),
+                        "dims": None if self.dims is None else list(self.dims)}}
+
+    @classmethod
+    def from_record(cls, data) -> "Box":
+        return cls(data["lower"], data["upper"], dims=data["dims"])
+
     def __or__(self, other: "SetLike") -> "BoxUnion":
         return BoxUnion([self]) | other
 
@@ -177,7 +227,7 @@ class Box:
         return f"Box({list(self.lower)}, {list(self.upper)}{dims})"
 
 
-class BoxUnion:
+class BoxUnion(_FaceDecided):
     """Finite union ``A_1 u ... u A_M`` of :class:`Box` objects (Section 2.1).
 
     Examples
@@ -216,6 +266,74 @@ class BoxUnion:
             result |= b.contains(pts, period)
         return result
 
+    record_key = "union"
+
+    def cells(self, grid, reading: Reading, grow=None) -> np.ndarray:
+        """Boolean array over ``grid.shape``: the cells of ``reading``. The inner reading is exact for
+        unions too: a cell covered only jointly by several boxes counts as inside."""
+        reading = Reading(reading)
+        half = grid.half_widths(grow)
+        mask = np.zeros(grid.shape, dtype=bool)
+        for b in self._boxes:
+            mask |= b._cells_at(grid, reading, half)
+        if reading == Reading.INNER and self.n_boxes > 1:
+            self._add_jointly_covered(grid, mask, half)
+        return mask
+
+    def _add_jointly_covered(self, grid, mask: np.ndarray, half: np.ndarray) -> None:
+        """Mark cells that no single box contains but the union does (exact inner test)."""
+        touched = np.zeros(grid.shape, dtype=np.int32)
+        for b in self._boxes:
+            touched += b._cells_at(grid, Reading.OUTER, half)
+        candidates = np.flatnonzero((touched >= 2) & ~mask)
+        if candidates.size == 0:
+            return
+        bounds = [b.bounds_in(grid.ndim) for b in self._boxes]
+        flat_mask = mask.reshape(-1)
+        for flat in candidates:
+            k = grid.first_index + grid.multi_index(flat)
+            pieces = []
+            for d in range(grid.ndim):
+                a, c = k[d] - half[d], k[d] + half[d]
+                cuts = {a, c}
+                turn = grid.period[d] / grid.eta[d]
+                for lo, hi in bounds:
+                    for v in (lo[d] / grid.eta[d], hi[d] / grid.eta[d]):
+                        if turn > 0 and np.isfinite(v):   # a bound's copies whole turns away
+                            v = a + (v - a) % turn
+                        if a < v < c:
+                            cuts.add(v)
+                edges = np.array(sorted(cuts))
+                pieces.append((edges[:-1] + edges[1:]) / 2.0)
+            mids = np.stack([m.ravel() for m in np.meshgrid(*pieces, indexing="ij")], axis=1)
+            flat_mask[flat] = bool(self.contains(mids * grid.eta, grid.period).all())
+
+    def check_dimension(self, ndim: int) -> None:
+        for b in self._boxes:
+            b.check_dimension(ndim)
+
+    def as_boxes(self) -> "BoxUnion":
+        return self
+
+    def projected_boxes(self, lower: np.ndarray, upper: np.ndarray, dims) -> "BoxUnion | None":
+        n = len(lower)
+        pick = list(dims)
+        lo_d, hi_d = np.asarray(lower)[pick], np.asarray(upper)[pick]
+        boxes = []
+        for box in self._boxes:
+            lo, hi = box.bounds_in(n)
+            lo, hi = np.maximum(lo[pick], lo_d), np.minimum(hi[pick], hi_d)
+            if np.all(lo < hi):
+                boxes.append(Box(lo, hi, dims=dims))
+        return BoxUnion(boxes) if boxes else None
+
+    def record(self) -> dict:
+        return {"union": [b.record() for b in self._boxes]}
+
+    @classmethod
+    def from_record(cls, data) -> "BoxUnion":
+        return cls([Box.from_record(b["box"]) for b in data])
+
     def bounding_box(self, ndim: int) -> tuple[np.ndarray, np.ndarray]:
         """Smallest box containing the union, in ``R^ndim`` (may be infinite)."""
         lows, highs = zip(*(b.bounds_in(ndim) for b in self._boxes))
@@ -253,6 +371,15 @@ def as_union(value: SetLike) -> BoxUnion:
         return BoxUnion(list(value))
     except TypeError:
         raise InvalidSetError(f"expected a Box, a BoxUnion or a sequence of boxes, got {value!r}") from None
+
+
+def as_region(value) -> Region:
+    """A region as specifications store it: a box, a union or a sequence of boxes as a
+    :class:`BoxUnion`, any other :class:`~symcontrol.space.region.Region` as itself; an
+    :class:`~symcontrol.core.errors.InvalidSetError` for anything else."""
+    if isinstance(value, (Box, BoxUnion)) or not isinstance(value, Region):
+        return as_union(value)
+    return value
 
 
 def _full_boxes(value: SetLike, ndim: int | None, what: str) -> tuple[BoxUnion, int]:
@@ -374,8 +501,6 @@ def lattice_points(value: SetLike, eta: float | Sequence[float], ndim: int | Non
     def count_at(sp) -> int:
         return sum(math.prod(max(0, k_hi - k_lo + 1) for k_lo, k_hi in
                              (lattice_range(lo[d], hi[d], sp[d]) for d in range(n))) for lo, hi in bounds)
-
-    from symcontrol.core.resources import check_memory
 
     # meshgrid, stacking and sorting hold about four int64 copies of the points
     count = count_at(spacing)

@@ -43,12 +43,9 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 
 from symcontrol.core.errors import SpecificationError
+from symcontrol.space.region import Truth
 
-__all__ = ["Acceptance", "Guard", "parse_guard", "Automaton", "sequence", "patrol", "recurrence",
-           "UNKNOWN"]
-
-#: The third truth value of a label on a cell (across the region's boundary), beside 0 and 1.
-UNKNOWN = 2
+__all__ = ["Acceptance", "Guard", "parse_guard", "Automaton", "sequence", "patrol", "recurrence"]
 
 _MAX_LABELS = 16
 
@@ -336,6 +333,17 @@ class Automaton:
     def n_states(self) -> int:
         return len(self.states)
 
+    def record(self) -> dict:
+        """The automaton as JSON-ready data (guards as their text)."""
+        return {"states": list(self.states), "initial": self.initial,
+                "transitions": [[s, str(g), t] for s, g, t in self.transitions],
+                "accepting": sorted(self.accepting), "acceptance": self.acceptance.value}
+
+    @classmethod
+    def from_record(cls, data: dict) -> "Automaton":
+        return cls(data["states"], data["initial"], [tuple(e) for e in data["transitions"]], data["accepting"],
+                   data["acceptance"])
+
     def index(self, state: str) -> int:
         return self.states.index(state)
 
@@ -374,8 +382,9 @@ class Automaton:
     def successor_sets(self, truth: Mapping[str, np.ndarray]) -> np.ndarray:
         """Per automaton state q and cell, the bit set of the automaton states a move may reach.
 
-        ``truth`` maps each label to an int8 array over cells (0 false, 1 true, 2
-        unknown). Returns an ``(n_states, n_cells)`` array of uint64 bit masks: bit
+        ``truth`` maps each label to an int8 array over cells of
+        :class:`~symcontrol.space.region.Truth` values (a label on a cell across its region's
+        border may be read either way). Returns an ``(n_states, n_cells)`` array of uint64 bit masks: bit
         ``q'`` is set when some valuation of the labels consistent with the cell's
         truth moves ``q -> q'``. Exact: the valuations are enumerated, once per
         distinct truth pattern among the cells.
@@ -393,7 +402,7 @@ class Automaton:
             patterns, which = np.unique(table, axis=0, return_inverse=True)
         per_pattern = np.zeros((self.n_states, len(patterns)), dtype=np.uint64)
         for p, pattern in enumerate(patterns):
-            choices = [[False, True] if t == UNKNOWN else [bool(t)] for t in pattern]
+            choices = [[False, True] if t == Truth.BORDER else [t == Truth.INSIDE] for t in pattern]
             for values in itertools.product(*choices):
                 present = [name for name, v in zip(self.labels, values) if v]
                 for q in range(self.n_states):

@@ -18,7 +18,8 @@ invariant subset of T": a target state from which the environment may push the
 system out of T, but only into states that surely come back and stay, wins
 ``<>[] T`` without being in any invariant subset of T.
 
-Two kernels evaluate these fixed points on the post boxes (:class:`SynthesisKernel`):
+Two kernels evaluate these fixed points on the post boxes
+(:class:`~symcontrol.synthesis.kernel.SynthesisKernel`, :mod:`symcontrol.synthesis.solvers`):
 the *frontier* solver, where "Post_u(x) subset of Z" is a constant-time
 summed-area-table query and each iteration re-tests only the states whose
 boxes can reach the cells that changed (:mod:`symcontrol.kernels.fixpoint`),
@@ -41,7 +42,6 @@ Examples
 >>> import numpy as np
 >>> from symcontrol import Box, Grid, SymbolicModel
 >>> from symcontrol.specs.spec import Reach
->>> from symcontrol.synthesis.solve import synthesize
 >>> g = Grid(Box([0], [4]), 1.0)                      # states 0..4, one input: move right
 >>> idx = np.arange(5)[:, None, None]
 >>> model = SymbolicModel.from_boxes(g, np.zeros((1, 1)), idx + 1, idx + 1)
@@ -53,137 +53,26 @@ from __future__ import annotations
 
 import logging
 import time
-import enum
-from dataclasses import dataclass, field
-from types import MappingProxyType
-from typing import Callable, Mapping, Sequence
+import warnings
+from typing import Sequence
 
 import numpy as np
 
 from symcontrol.abstraction.model import SymbolicModel
+from symcontrol.core.checks import float_array
 from symcontrol.core.errors import ArgumentTypeError, SpecificationError
-from symcontrol.synthesis.solvers import SynthesisKernel, make_solver
-from symcontrol.specs.spec import CellSpec, Semantics, Specification
-from symcontrol.io.storage import Stored
+from symcontrol.core.progress import Progress
+from symcontrol.specs.mission import Mission
+from symcontrol.specs.semantics import Semantics, as_semantics
+from symcontrol.specs.spec import CellSpec, Specification
+from symcontrol.synthesis.kernel import SynthesisKernel
+from symcontrol.synthesis.product import solve_mission
+from symcontrol.synthesis.results import MissionResult, Status, SynthesisResult
+from symcontrol.synthesis.solvers import as_kernel, make_solver
 
-__all__ = ["Status", "SynthesisKernel", "SynthesisResult", "synthesize"]
+__all__ = ["synthesize"]
 
 log = logging.getLogger(__name__)
-
-Progress = Callable[[str, float, float | None], None]
-
-
-class Status(str, enum.Enum):
-    """Outcome of a synthesis: is there a controller (from x0, when one was given)?"""
-
-    REALIZABLE = "realizable"
-    UNREALIZABLE = "unrealizable"
-
-    def __str__(self) -> str:
-        return self.value
-
-
-@dataclass(frozen=True, eq=False)
-class SynthesisResult(Stored):
-    """Outcome of :func:`synthesize`: an immutable value (its arrays are read-only).
-
-    Attributes
-    ----------
-    status
-        A :class:`Status`. With ``x0`` given: whether ``x0`` is related to a winning
-        abstract state, i.e. whether there is a controller from ``x0``. Without:
-        whether some state wins that does not win trivially (for reach and
-        reach-avoid the target cells win with no input, so only states outside the
-        target count).
-    winning
-        Boolean array over the grid's cells (flat): the winning states.
-    value
-        int32 array: worst-case steps to the target (reach-avoid), a rank
-        (reach-and-stay), 0 (safety); -1 on losing states.
-    control
-        int32 array: index into ``model.inputs`` of the input chosen at each winning
-        state; -1 where no input is needed (target states of reach specifications)
-        or the state is losing.
-    stay
-        Boolean array: winning states whose input keeps the value constant (all of
-        them for safety, the sets ``Z_r`` for reach-and-stay, none for reach).
-    statistics
-        A read-only mapping of counts and timings: ``n_winning`` (winning states
-        outside the target), ``n_winning_in_target``, ``n_target_cells``,
-        ``n_safe_cells``, ``iterations``, ``seconds``, ``synthesis_kernel``, ``work``, ...
-    message
-        Why the result is what it is, in words.
-    x0
-        The initial state the status is about, or ``None``.
-    """
-
-    _stored_kinds = ("result",)
-
-    status: Status
-    spec: Specification
-    cells: CellSpec
-    model: SymbolicModel
-    winning: np.ndarray
-    value: np.ndarray
-    control: np.ndarray
-    stay: np.ndarray
-    statistics: Mapping = field(default_factory=dict)
-    message: str = ""
-    x0: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        freeze(self, ("winning", "value", "control", "stay", "x0"))
-
-    @property
-    def realizable(self) -> bool:
-        return self.status == Status.REALIZABLE
-
-    @property
-    def n_winning(self) -> int:
-        """Winning abstract states outside the target (all winning states for safety)."""
-        return int(self.statistics["n_winning"])
-
-    def winning_cells_containing(self, x) -> np.ndarray:
-        """Winning abstract states whose cells contain the concrete state ``x`` (decided exactly)."""
-        cells = self.model.grid.containing_cells(np.asarray(x, dtype=float))
-        return cells[self.winning[cells]]
-
-    def is_winning(self, x) -> bool:
-        """Whether the concrete state ``x`` is related to a winning abstract state."""
-        return self.winning_cells_containing(x).size > 0
-
-    def value_at(self, x) -> int | None:
-        """The least value over the winning cells containing ``x`` (what the controller uses), or ``None``."""
-        cells = self.winning_cells_containing(x)
-        return None if cells.size == 0 else int(self.value[cells].min())
-
-    def concrete_controller(self, *, choose="least-value"):
-        """The refined controller for the real system (:class:`~symcontrol.control.controller.ConcreteController`);
-        ``choose`` picks among the admissible inputs (:class:`~symcontrol.control.controller.Choice`)."""
-        from symcontrol.control.controller import ConcreteController
-
-        return ConcreteController(self, choose=choose)
-
-    def summary(self) -> dict:
-        """Status, specification, semantics, statistics and message, as plain values."""
-        return {"status": self.status.value, "spec": self.spec.kind, "semantics": self.cells.semantics.value,
-                **self.statistics, "message": self.message}
-
-
-def freeze(result, arrays: tuple[str, ...]) -> None:
-    """Make a frozen result a value: private read-only copies of its ``arrays`` (and of the arrays of a
-    ``truth`` mapping, when it has one), and a read-only ``statistics`` mapping."""
-    def frozen(array):
-        array = np.array(array)  # a private copy, so no outside reference can change it
-        array.setflags(write=False)
-        return array
-
-    for name in arrays:
-        if getattr(result, name) is not None:
-            object.__setattr__(result, name, frozen(getattr(result, name)))
-    if hasattr(result, "truth"):
-        object.__setattr__(result, "truth", MappingProxyType({k: frozen(v) for k, v in result.truth.items()}))
-    object.__setattr__(result, "statistics", MappingProxyType(dict(result.statistics)))
 
 
 def synthesize(
@@ -194,7 +83,7 @@ def synthesize(
     solver: SynthesisKernel | str = SynthesisKernel.AUTO,
     x0: Sequence[float] | np.ndarray | None = None,
     progress: Progress | None = None,
-) -> SynthesisResult:
+) -> SynthesisResult | MissionResult:
     """Synthesize a controller for ``spec`` on ``model`` by fixed points.
 
     Parameters
@@ -203,18 +92,21 @@ def synthesize(
         A symbolic model.
     spec
         :class:`~symcontrol.specs.spec.Safety`, :class:`~symcontrol.specs.spec.Reach`,
-        :class:`~symcontrol.specs.spec.ReachAvoid` or :class:`~symcontrol.specs.spec.ReachAndStay`.
+        :class:`~symcontrol.specs.spec.ReachAvoid`, :class:`~symcontrol.specs.spec.ReachAndStay`
+        or a :class:`~symcontrol.specs.mission.Mission` (then a
+        :class:`~symcontrol.synthesis.results.MissionResult`).
     semantics
-        How the specification's sets become abstract states (:mod:`symcontrol.specs.spec`);
-        ``None`` means ``"scots"`` for a model built with the SCOTS profile and
-        ``"guaranteed"`` otherwise.
+        How the specification's sets become abstract states (:mod:`symcontrol.specs.semantics`):
+        ``"guaranteed"`` or ``"epsilon-close"``. ``None`` means guaranteed, or SCOTS's own reading
+        for a model built with ``profile=sc.SCOTS`` (that reading comes with the profile).
     solver
         A :class:`SynthesisKernel` (or its value): the frontier solver, predecessor
         counters, or ``AUTO`` (the frontier, handing over to counters when they are
         clearly cheaper). The winning set and values are the same (the chosen inputs
         may differ); ``statistics["synthesis_kernel"]`` says which kernel finished,
         ``statistics["work"]`` how many elementary steps (box tests, cells swept,
-        predecessor pairs visited) the run took.
+        predecessor pairs visited) the run took. Missions are solved by the frontier kernel
+        (``"auto"`` or ``"frontier"``); ``"counters"`` is refused for them.
     x0
         An initial state: the status then says whether there is a controller from
         ``x0`` (``x0`` is related to a winning abstract state), and the message gives
@@ -242,7 +134,8 @@ def synthesize(
     >>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
     >>> same = GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))        # |x - x'| is preserved
     >>> # tau = 1.5: a move covers 1.5 cells, so no box end falls on a cell face (see kernels.posts)
-    >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [6]), 1.0, np.array([[-1.0], [0.0], [1.0]]), 1.5)
+    >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [6]), eta=1.0, inputs=np.array([[-1.0], [0.0], [1.0]]),
+    ...                                    tau=1.5)
     >>> result = synthesize(model, ReachAndStay(Box([3.5], [5.5])))
     >>> result.status.value, result.value.tolist(), result.n_winning
     ('realizable', [4, 3, 2, 1, 0, 0, 1], 5)
@@ -251,20 +144,26 @@ def synthesize(
         raise ArgumentTypeError(f"synthesize needs a SymbolicModel, got {type(model).__name__}")
     if not isinstance(spec, Specification):
         raise ArgumentTypeError(
-            f"synthesize needs a specification (Safety, Reach, ReachAvoid, ReachAndStay), got {type(spec).__name__}"
+            f"synthesize needs a specification (Safety, Reach, ReachAvoid, ReachAndStay, Mission), got "
+            f"{type(spec).__name__}"
         )
-    kernel = _as_kernel(solver)
+    kernel = as_kernel(solver)
+    if isinstance(spec, Mission) and kernel == SynthesisKernel.COUNTERS:
+        raise ArgumentTypeError("solver='counters' is not available for missions: the product solver runs the "
+                                "frontier kernel; pass solver='auto' (the default) or 'frontier'")
     x0 = _initial_state(model, x0)
     start = time.perf_counter()
     if semantics is None:
         # The SCOTS profile is one setting: a model built with it is read as SCOTS reads specifications.
         semantics = Semantics.SCOTS if model.profile == "scots" else Semantics.GUARANTEED
+    elif as_semantics(semantics) == Semantics.SCOTS:
+        warnings.warn("semantics='scots' is deprecated: SCOTS's reading of a specification comes with "
+                      "profile=sc.SCOTS (synthesize reads such a model that way by itself)", DeprecationWarning,
+                      stacklevel=2)
     cells = spec.cells(model.grid, semantics, measurement_error=model.measurement_error)
     safe = cells.safe
     _check_skipped_cells(model, cells)
-    if cells.kind == "mission":
-        from symcontrol.specs.missions import solve_mission
-
+    if isinstance(spec, Mission):
         return solve_mission(model, spec, cells, progress=progress, x0=x0)
     # States that can take part in Cpre: safe, and with outgoing transitions (in D, not avoided).
     controllable = safe & model.active
@@ -337,8 +236,6 @@ def _value_unit(kind: str) -> str:
 def _initial_state(model: SymbolicModel, x0) -> np.ndarray | None:
     if x0 is None:
         return None
-    from symcontrol.core.checks import float_array
-
     x = float_array(x0, f"x0 (a state of {model.grid.ndim} numbers)")
     if x.shape != (model.grid.ndim,) or not np.all(np.isfinite(x)):
         raise ArgumentTypeError(f"x0 must be a finite state of {model.grid.ndim} numbers, got {x.tolist()}")
@@ -372,9 +269,3 @@ def _explain_empty(cells: CellSpec, n_target: int | None) -> str:
             "enter the target also sticks out of it")
 
 
-def _as_kernel(value: SynthesisKernel | str) -> SynthesisKernel:
-    try:
-        return SynthesisKernel(value)
-    except ValueError:
-        names = ", ".join(repr(k.value) for k in SynthesisKernel)
-        raise ArgumentTypeError(f"solver must be a SynthesisKernel ({names}), got {value!r}") from None

@@ -39,7 +39,7 @@ import math
 
 import numpy as np
 
-from symcontrol.dynamics.bounds import DeltaFCBound
+from symcontrol.dynamics.deltafc import DeltaFCBound
 from symcontrol.dynamics.growth import GrowthBound
 from symcontrol.space.sets import Box, BoxUnion
 from symcontrol.dynamics.system import ControlSystem, Vectorized

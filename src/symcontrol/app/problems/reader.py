@@ -1,142 +1,35 @@
-"""Problems as files: a TOML file describes a whole problem, ``symcontrol solve`` runs it.
+"""Reading a problem file: TOML, checked key by key, to the fields of a :class:`~symcontrol.app.problems.problem.Problem`.
 
-A problem file names the states and inputs, gives ``f`` as expressions
-(:mod:`symcontrol.lang.expressions`: a whitelist over Python's ``ast``, never ``eval``),
-the domain and its grid, the input grid, tau, the growth bound, labelled regions,
-the specification, x0 and output options::
-
-    [problem]
-    name = "vehicle"
-    source = "Zamani et al., IEEE TAC 2012, Section 5"   # where the model comes from (optional)
-
-    [parameters]                     # constants the expressions may use: numbers, or expressions
-    a = 0.5                          # of the parameters above them
-    deg = "pi / 180"
-
-    [states]
-    names = ["x", "y", "theta"]
-    lower = [0, 0, "-pi"]            # numbers, or expressions of parameters
-    upper = [10, 10, "pi"]
-    eta = 0.2                        # one value, or one per state
-    periodic = ["theta"]             # angles (optional)
-    measurement_error = [0, 0, 0]    # optional
-
-    [inputs]
-    names = ["v", "delta"]
-    lower = [-1, -1]
-    upper = [1, 1]
-    mu = 0.3                         # the input grid: its lattice points k mu in the box
-
-    [dynamics]
-    f = ["v * cos(atan(a * tan(delta)) + theta) / cos(atan(a * tan(delta)))", "...", "..."]
-    tau = 0.3
-    translation_invariant = ["x", "y"]   # optional hint (f does not read them)
-    flow = ["x + ...", "...", "..."]     # optional closed-form solution xi(t) of f for constant inputs:
-                                         # expressions of the states at t = 0, the inputs and t; taken as
-                                         # exact (checked against f), else f is integrated by RK4
-
-    [growth_bound]
-    kind = "metzler"                 # or "automatic" (from f by interval arithmetic; local = true per cell)
-    L = [[0, 0, "abs(v)"], [0, 0, "abs(v)"], [0, 0, 0]]  # metzler: L(u), in the inputs and parameters
-    w = [0, 0, 0]                    # metzler: disturbance bound (optional)
-    radius_substeps = 1              # metzler: r' = L r + w by RK4 with this many steps (SCOTS's
-                                     # radius_post) instead of the matrix exponential's upper bound
-    profile = "scots"                # optional: SCOTS v0.2's cover, grid and RK4 of f ...
-    substeps = 10                    # ... with this many steps (default 10; also radius_substeps' default)
-
-    [regions]                        # name -> a region:
-    W = { lower = [9, 0], upper = [9.5, 0.5], dims = ["x", "y"] }     # a box (dims by state name)
-    obstacles = { union = [ { lower = [1, 0], upper = [1.2, 9], dims = ["x", "y"] } ] }
-    slow = { inequality = "v_h - 2" }                                 # the set g(x) <= 0
-    landing = { intersection = ["W", { inequality = "x - 9.2" }] }    # regions, or names of regions
-
-    [specification]
-    kind = "reach-and-stay"          # safety, reach, reach-avoid, reach-and-stay, sequence, patrol, ltl
-    target = "W"                     # a region name (reach, reach-avoid: any region; else boxes)
-    obstacles = "obstacles"          # optional, boxes
-    safe = "..."                     # optional, boxes
-    # sequence / patrol: labels = ["A", "B"]; ltl: formula = "F (A & F B)" (co-safe) or "GF A & GF B"
-
-    [simulation]
-    x0 = [0.4, 0.4, 0]
-    max_steps = 5000
-    steps_after_arrival = 100        # reach-and-stay
-
-    [output]
-    choose = "smooth"                # least-value, least-norm, smooth
-    audit_pairs = 2000
-    audit_runs = 10
-    plot = ["x", "y"]                # the two states Figure 1 draws
-    figures = true
-
-A region may also be a table of its own (``[regions.touchdown]`` with
-``intersection = [...]`` on the lines below). Errors name the file, the field and,
-for expressions, the position; the errors of the library calls made for a field
-(an empty box, a matrix that is not Metzler, a flow that does not solve ``f``) are
-reported at that field. Unknown keys are errors too (a misspelt key must not be
-silently ignored), and so are keys of another kind of growth bound or
-specification. A reach or reach-avoid target that is not a box or a union of boxes
-(an inequality or an intersection) is solved as the mission "visit the target"
-(:class:`~symcontrol.specs.missions.Mission`), which reads such regions cell by cell. An
-``ltl`` formula is read on finite words when it is syntactically co-safe
-(``F (A & F B)``: met once a prefix is), else as a recurrence formula on infinite
-words (``G F A & G F B``, a Büchi automaton). The matrix exponential is a rigorous
-upper bound, an ulp above ``r0`` even where ``L(u) = 0``: a stationary input then
-no longer keeps a cell to itself. For a nilpotent ``L`` (the vehicle's, the double
-integrator's) one RK4 step, ``radius_substeps = 1``, is exact in exact arithmetic.
-
-Examples
---------
->>> problem = Problem.from_text('''
-... [states]
-... names = ["x"]
-... lower = [0]
-... upper = [6]
-... eta = 1.0
-... [inputs]
-... names = ["u"]
-... lower = [-1]
-... upper = [1]
-... mu = 1.0
-... [dynamics]
-... f = ["u"]
-... tau = 1.5
-... [growth_bound]
-... kind = "metzler"
-... L = [["0"]]
-... [regions]
-... W = { lower = [2.5], upper = [5.5] }
-... [specification]
-... kind = "reach-and-stay"
-... target = "W"
-... [simulation]
-... x0 = [0.2]
-... ''', "line.toml")
->>> result = problem.synthesize(problem.build())
->>> result.status.value, result.n_winning
-('realizable', 4)
->>> Problem.from_text('[states]\\nnames = ["x"]\\n[dynamic]\\n', "bad.toml")
-Traceback (most recent call last):
-...
-symcontrol.core.errors.SpecificationError: bad.toml: unknown section [dynamic] (known: problem, parameters, states, inputs, dynamics, growth_bound, regions, specification, simulation, output)
+Errors name the file, the field and, for expressions, the position; errors of the library
+calls made for a field are reported at that field; unknown keys are errors (see the schema in
+:mod:`symcontrol.app.problems`).
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
 import math
 import tomllib
 from contextlib import contextmanager
-from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any, Callable
 
 import numpy as np
 
+from symcontrol.abstraction.constructions import ScotsProfile
 from symcontrol.core.errors import SpecificationError, SymcontrolError
+from symcontrol.dynamics.compiled import CompiledBatch
+from symcontrol.dynamics.growth import GrowthBound
+from symcontrol.dynamics.system import ControlSystem
+from symcontrol.lang.expressions import CONSTANTS, dynamics_function, matrix_function, parse_expression
+from symcontrol.lang.expressions.functions import distinct_name
+from symcontrol.space.grid import Grid
+from symcontrol.space.regions import Inequality, Intersection
+from symcontrol.space.sets import Box, BoxUnion, lattice_points
+from symcontrol.specs.automata import patrol, sequence
+from symcontrol.specs.ltl import _is_cosafe, _nnf, ltl_buchi_automaton, ltlf_automaton, parse_ltl
+from symcontrol.specs.mission import Mission
+from symcontrol.specs.spec import Reach, ReachAndStay, ReachAvoid, Safety
 
-__all__ = ["Problem", "Solution", "load_problem", "solve"]
+__all__ = ["read_problem", "TIME"]
 
 _SECTIONS = {
     "problem": {"name", "description", "source"},
@@ -206,102 +99,18 @@ _TOML_NAMES = {"str": "string", "list": "list", "bool": "boolean (true or false)
                "dict": "table"}
 
 
-@dataclass
-class Problem:
-    """A problem read from a file: everything needed to build, solve, simulate and report.
-
-    ``kind`` is the specification as the file names it; ``spec`` the object solved
-    (a :class:`~symcontrol.specs.missions.Mission` for a reach target that is not made of boxes).
-    """
-
-    source: str
-    name: str
-    state_names: list[str]
-    input_names: list[str]
-    parameters: dict[str, float]
-    system: Any
-    domain: Any
-    eta: list[float]
-    periodic: list[int]
-    inputs: np.ndarray
-    tau: float
-    growth_bound: Any
-    profile: Any
-    measurement_error: list[float] | None
-    regions: dict[str, Any]
-    spec: Any
-    x0: np.ndarray | None
-    kind: str = ""
-    max_steps: int = 5000
-    steps_after_arrival: int | None = 100
-    choose: str = "least-value"
-    audit_pairs: int = 2000
-    audit_runs: int = 10
-    plot_dims: tuple[int, int] | None = None
-    figures: bool = True
-    description: str = ""
-    citation: str = ""
-
-    # -- reading -----------------------------------------------------------------------------
-    @classmethod
-    def from_file(cls, path: str | Path) -> "Problem":
-        """Read a problem file; a :class:`~symcontrol.core.errors.SpecificationError` starting with its name
-        otherwise."""
-        path = Path(path)
-        try:
-            text = path.read_text(encoding="utf-8")
-        except OSError as error:
-            raise SpecificationError(f"{path}: cannot be read ({error.strerror})") from None
-        except UnicodeDecodeError as error:
-            raise SpecificationError(f"{path}: is not UTF-8 text ({error.reason} at byte {error.start})") from None
-        return cls.from_text(text, str(path), base=path.parent)
-
-    @classmethod
-    def from_text(cls, text: str, source: str = "problem.toml", *, base: Path | None = None) -> "Problem":
-        """Read a problem from TOML text; ``source`` names it in messages (``base``, the folder of the
-        file, is not read: a problem file refers to no other file)."""
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as error:
-            raise SpecificationError(f"{source}: not valid TOML: {error}") from None
-        return _parse(_Reader(data, source), Path(source).stem)
-
-    # -- solving -------------------------------------------------------------------------------
-    def build(self, progress: Callable | None = None, *, avoid: bool = True, storage=None, executor=None):
-        """The symbolic model: growth-bound construction, SCOTS's profile when the file asks.
-
-        ``avoid``: the cells the specification's obstacles make unsafe get no transitions and
-        are never integrated (as SCOTS does); ``False`` builds every cell. ``storage``: where the
-        post boxes live (see :mod:`symcontrol.abstraction.poststore`); ``executor``: who computes the chunks
-        (see :mod:`symcontrol.scale.dask`).
-        """
-        from symcontrol.abstraction.model import SymbolicModel
-
-        skip = self.spec if avoid and self.spec.obstacles is not None else None
-        return SymbolicModel.growth_bound(self.system, self.growth_bound, self.domain, self.eta, self.inputs,
-                                          self.tau, profile=self.profile, measurement_error=self.measurement_error,
-                                          periodic=self.periodic, avoid=skip, progress=progress, storage=storage,
-                                          executor=executor)
-
-    def synthesize(self, model, progress: Callable | None = None):
-        """The controller for the specification on ``model`` (with x0, the status says whether x0 wins)."""
-        from symcontrol.synthesis.solve import synthesize
-
-        return synthesize(model, self.spec, x0=self.x0, progress=progress)
+def read_problem(text: str, source: str, default_name: str) -> dict[str, Any]:
+    """The fields of a :class:`~symcontrol.app.problems.problem.Problem` from TOML ``text``; ``source``
+    names the file in messages, ``default_name`` is the problem's name when ``[problem] name`` is not
+    given. A :class:`~symcontrol.core.errors.SpecificationError` naming the file and the field otherwise."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as error:
+        raise SpecificationError(f"{source}: not valid TOML: {error}") from None
+    return _parse(_Reader(data, source), default_name)
 
 
-def load_problem(path: str | Path) -> Problem:
-    """Read a problem file (:class:`Problem`); a :class:`~symcontrol.core.errors.SpecificationError`
-    naming the file and the field otherwise."""
-    return Problem.from_file(path)
-
-
-def _parse(r: _Reader, default_name: str) -> Problem:
-    from symcontrol.lang.expressions import CONSTANTS, dynamics_function, parse_expression
-    from symcontrol.space.grid import Grid
-    from symcontrol.space.sets import Box, lattice_points
-    from symcontrol.dynamics.system import ControlSystem
-
+def _parse(r: _Reader, default_name: str) -> dict[str, Any]:
     for name, value in r.data.items():
         if name not in _SECTIONS:
             raise SpecificationError(f"{r.source}: unknown section [{name}] (known: {', '.join(_SECTIONS)})")
@@ -424,7 +233,7 @@ def _parse(r: _Reader, default_name: str) -> Problem:
             r.fail(f"[{section}] {key}", f"must be an integer >= {least}, got {value!r}")
         return value
 
-    return Problem(
+    return dict(
         source=r.source, name=name, state_names=state_names, input_names=input_names, parameters=parameters,
         system=system, domain=domain, eta=eta, periodic=periodic, inputs=inputs, tau=tau, growth_bound=growth,
         profile=profile, measurement_error=error, regions=regions, spec=spec, kind=kind,
@@ -444,8 +253,7 @@ def _distinct(function: Callable, kind: str, *identity) -> Callable:
     processes share a name, and a process loading both links the second to the first one's code.
     A name derived from the expressions keeps different functions apart.
     """
-    digest = hashlib.sha256(repr((kind, *identity)).encode()).hexdigest()[:20]
-    function.__name__ = function.__qualname__ = f"{kind}_{digest}"
+    distinct_name(function, kind, *identity)
     function.__module__ = __name__
     return function
 
@@ -453,16 +261,13 @@ def _distinct(function: Callable, kind: str, *identity) -> Callable:
 def _flow(r: _Reader, texts: list[str], state_names, input_names, parameters) -> Callable:
     """The closed-form flow ``phi(x, u, t)`` over arrays, from expressions in the states, inputs and ``t``
     (compiled once, like ``f``)."""
-    from symcontrol.lang.expressions import dynamics_function
-    from symcontrol.dynamics.system import _CompiledBatch
-
     if TIME in state_names or TIME in input_names or TIME in parameters:
         r.fail("[dynamics] flow", f"the flow's time is named {TIME!r}, which is also a state, input or parameter "
                                   "name: rename that one")
     post = _distinct(dynamics_function(texts, state_names, [*input_names, TIME], parameters,
                                        f"{r.source}: [dynamics] flow"), "flow", texts, state_names, input_names,
                      parameters)
-    batch = _CompiledBatch(post, len(state_names), len(input_names) + 1)
+    batch = CompiledBatch(post, len(state_names), len(input_names) + 1)
 
     def flow(x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
         u = np.atleast_2d(np.asarray(u, dtype=float))
@@ -472,10 +277,6 @@ def _flow(r: _Reader, texts: list[str], state_names, input_names, parameters) ->
 
 
 def _growth(r: _Reader, system, domain, state_names, input_names, parameters, number, inputs, tau):
-    from symcontrol.abstraction.constructions import ScotsProfile
-    from symcontrol.lang.expressions import matrix_function
-    from symcontrol.dynamics.growth import GrowthBound
-
     kind = r.get("growth_bound", "kind", kind=str)
     if kind not in _GROWTH_KEYS:
         r.fail("[growth_bound] kind", f"must be \"automatic\" or \"metzler\", got {kind!r}")
@@ -521,16 +322,10 @@ def _growth(r: _Reader, system, domain, state_names, input_names, parameters, nu
 
 
 def _is_boxes(region) -> bool:
-    from symcontrol.space.sets import Box, BoxUnion
-
-    return isinstance(region, (Box, BoxUnion))
+    return region.as_boxes() is not None
 
 
 def _regions(r: _Reader, state_names, input_names, parameters, number) -> dict[str, Any]:
-    from symcontrol.lang.expressions import parse_expression
-    from symcontrol.space.regions import Inequality, Intersection
-    from symcontrol.space.sets import Box, BoxUnion
-
     forms = ("a region is a box { lower = [...], upper = [...], dims = [state names] }, "
              "{ union = [box, ...] }, { inequality = \"g(x)\" } (the set g(x) <= 0), "
              "{ intersection = [region, ...] } or the name of another region")
@@ -607,11 +402,6 @@ def _regions(r: _Reader, state_names, input_names, parameters, number) -> dict[s
 
 
 def _specification(r: _Reader, regions: dict[str, Any]):
-    from symcontrol.specs.automata import patrol, sequence
-    from symcontrol.specs.ltl import _is_cosafe, _nnf, ltl_buchi_automaton, ltlf_automaton, parse_ltl
-    from symcontrol.specs.missions import Mission
-    from symcontrol.specs.spec import Reach, ReachAndStay, ReachAvoid, Safety
-
     kind = r.get("specification", "kind", kind=str)
     if kind not in _SPEC_KEYS:
         r.fail("[specification] kind", f"must be one of {', '.join(_SPEC_KEYS)}, got {kind!r}")
@@ -636,7 +426,7 @@ def _specification(r: _Reader, regions: dict[str, Any]):
     _, safe = region("safe", False, True)
     with r.about(where):
         if kind == "safety":
-            return kind, Safety(safe=safe, obstacles=obstacles)
+            return kind, Safety(safe, obstacles=obstacles)
         if kind in ("reach", "reach-avoid", "reach-and-stay"):
             name, target = region("target", True, kind == "reach-and-stay")
             if not _is_boxes(target):   # a region decided cell by cell: the mission "visit it"
@@ -664,210 +454,3 @@ def _specification(r: _Reader, regions: dict[str, Any]):
         r.fail("[specification] formula", f"reads labels {missing} that [regions] does not define")
     with r.about(where):
         return kind, Mission(automaton, {k: regions[k] for k in automaton.labels}, obstacles=obstacles, safe=safe)
-
-
-# -- solving a problem, with files ------------------------------------------------------------------
-
-@dataclass
-class Solution:
-    """What :func:`solve` made: the model, the synthesis result, the closed loop from x0 (``None``
-    when x0 is not given or loses), the summary written to ``summary.json`` and the files."""
-
-    problem: Problem
-    model: Any
-    result: Any
-    trajectory: Any
-    summary: dict
-    files: list[Path] = field(default_factory=list)
-
-
-def solve(problem: Problem, out_dir: str | Path | None = None, *, progress: Callable | None = None,
-          executor=None, storage=None) -> Solution:
-    """Build, synthesize, simulate from x0 (when given and winning), audit, and write
-    ``summary.json``, ``trajectory.csv``, ``controller.scz`` and the figures into ``out_dir``.
-
-    ``executor`` and ``storage``: who computes the chunks and where the post boxes live
-    (:mod:`symcontrol.scale.dask`, :mod:`symcontrol.abstraction.poststore`); a model kept on Dask workers is
-    gathered here (on disk if it must) for the files.
-
-    The summary says whether the closed loop met the specification at its sampling instants
-    (``closed_loop_meets_spec``: reached the target, stayed there, stayed safe, visited the
-    labels), beside the abstraction's sizes, the times, the audit and the peak memory.
-    """
-    from symcontrol.control.auditing import audit
-    from symcontrol.specs.missions import MissionResult
-    from symcontrol.core.resources import Stopwatch, peak_memory_mb
-    from symcontrol.control.simulation import simulate
-
-    watch = Stopwatch()
-    with watch("abstraction"):
-        model = problem.build(progress, executor=executor, storage=storage)
-    with watch("synthesis"):
-        result = problem.synthesize(model, progress)
-    if getattr(model, "distributed", False) and out_dir is not None:
-        import dataclasses
-
-        model = model.gather(storage=storage)
-        result = dataclasses.replace(result, model=model)
-    mission = isinstance(result, MissionResult)
-    has_winning = bool(np.any(result.winning))
-    controller = result.concrete_controller(choose=problem.choose) if has_winning else None
-    trajectory = None
-    target = getattr(problem.spec, "target_set", None)
-    if problem.x0 is not None and result.realizable:
-        after = problem.steps_after_arrival if problem.spec.kind == "reach-and-stay" else None
-        with watch("simulation"):
-            trajectory = simulate(problem.system, controller, problem.x0, max_steps=problem.max_steps,
-                                  target=target, steps_after_arrival=after)
-    summary: dict[str, Any] = {
-        "problem": problem.name, "file": problem.source, "source": problem.citation, "spec": problem.kind,
-        "solved_as": problem.spec.kind, **model.summary(), "abstraction_seconds": watch.seconds["abstraction"],
-        "synthesis_seconds": watch.seconds["synthesis"], "status": result.status.value, "message": result.message,
-        "n_winning": result.n_winning, "x0": None if problem.x0 is None else problem.x0.tolist(),
-        "x0_winning": bool(problem.x0 is not None and result.realizable), "input_choice": problem.choose,
-    }
-    if mission:
-        summary["automaton_states"] = list(result.automaton.states)
-        summary["n_winning_per_automaton_state"] = dict(result.statistics["n_winning_per_automaton_state"])
-    if trajectory is not None:
-        summary["simulation_seconds"] = watch.seconds["simulation"]
-        summary.update(_closed_loop(problem, result, trajectory))
-    if problem.audit_pairs or problem.audit_runs:
-        with watch("audit"):
-            report = audit(result, problem.system, n_pairs=problem.audit_pairs, n_runs=problem.audit_runs,
-                           max_steps=problem.max_steps)
-        summary["audit"] = {**report.summary(), "seconds": round(watch.seconds["audit"], 3)}
-    files: list[Path] = []
-    if out_dir is not None:
-        files = _write(Path(out_dir), problem, model, result, trajectory, summary, controller)
-    summary["peak_memory_mb"] = peak_memory_mb()
-    if out_dir is not None:
-        (Path(out_dir) / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
-    return Solution(problem, model, result, trajectory, summary, files)
-
-
-def _closed_loop(problem: Problem, result, trajectory) -> dict[str, Any]:
-    """What the simulated run shows at its sampling instants, per kind of specification."""
-    from symcontrol.specs.missions import MissionResult, _point_labels
-
-    spec = problem.spec
-    states, period = trajectory.states, trajectory.period
-    out: dict[str, Any] = {"closed_loop_status": trajectory.status, "steps_simulated": trajectory.n_steps,
-                           "arrival_step": trajectory.arrival_index}
-    safe = np.ones(len(states), dtype=bool)
-    if spec.obstacles is not None:
-        safe &= ~trajectory.inside(spec.obstacles)
-        out["collision_free"] = not trajectory.collides(spec.obstacles)
-    if spec.safe is not None:
-        safe &= trajectory.inside(spec.safe)
-    out["closed_loop_safe"] = bool(safe.all())
-    if isinstance(result, MissionResult):
-        visits = {name: np.flatnonzero(_point_labels(region, states, period)) for name, region in spec.labels.items()}
-        out["visit_steps"] = {name: steps.tolist()[:50] for name, steps in visits.items()}
-        accepting = np.asarray(result.automaton.accepting_mask)[np.maximum(trajectory.automaton_states, 0)]
-        entered = int(np.sum(accepting[1:] & ~accepting[:-1]) + accepting[0])
-        out["accepting_visits"] = entered
-        met = trajectory.status == "target-reached" if result.automaton.acceptance.value == "finite" else (
-            trajectory.status == "max-steps" and entered >= 2)
-    elif spec.kind == "safety":
-        met = trajectory.status == "max-steps"
-    elif spec.kind == "reach-and-stay":
-        met = trajectory.status == "stayed-after-arrival" and bool(trajectory.inside(spec.target_set)[
-            trajectory.arrival_index:].all())
-    else:
-        met = trajectory.status == "target-reached"
-    out["closed_loop_meets_spec"] = bool(met and safe.all())
-    return out
-
-
-def _json_default(value):
-    if isinstance(value, np.generic):
-        return value.item()
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    raise TypeError(f"{type(value).__name__} is not JSON")
-
-
-def _drawable(region, domain, dims: tuple[int, int]):
-    """The boxes of ``region`` a figure can draw, projected on the figure's ``dims`` and cut to the domain
-    box (an intersection: the intersection of its box parts), or ``None`` (an inequality)."""
-    from symcontrol.space.regions import Intersection
-    from symcontrol.space.sets import Box, BoxUnion, as_union
-
-    n = len(domain.lower)
-    pick = list(dims)
-    lo_d, hi_d = np.asarray(domain.lower)[pick], np.asarray(domain.upper)[pick]
-    if isinstance(region, Intersection):
-        parts = [part for part in (_drawable(q, domain, dims) for q in region.parts) if part is not None]
-        if not parts:
-            return None
-        boxes = list(parts[0])
-        for part in parts[1:]:   # pairwise intersections of the parts' boxes
-            boxes = [Box(np.maximum(a.lower, b.lower), np.minimum(a.upper, b.upper), dims=dims) for a in boxes
-                     for b in part if np.all(np.maximum(a.lower, b.lower) < np.minimum(a.upper, b.upper))]
-        return BoxUnion(boxes) if boxes else None
-    if not _is_boxes(region):
-        return None
-    boxes = []
-    for box in as_union(region):
-        lo, hi = box.bounds_in(n)
-        lo, hi = np.maximum(lo[pick], lo_d), np.minimum(hi[pick], hi_d)
-        if np.all(lo < hi):
-            boxes.append(Box(lo, hi, dims=dims))
-    return BoxUnion(boxes) if boxes else None
-
-
-def _write(out: Path, problem: Problem, model, result, trajectory, summary, controller=None) -> list[Path]:
-    """Write the controller, the run and the figures into ``out``; lists them in ``summary["files"]``
-    (``summary.json`` itself is the caller's). ``model`` is ``result.model``."""
-    from symcontrol.specs.missions import MissionResult
-
-    out.mkdir(parents=True, exist_ok=True)
-    if controller is None and np.any(result.winning):
-        controller = result.concrete_controller(choose=problem.choose)
-    files = [out / "summary.json"]
-    if controller is not None:
-        files.append(controller.save(out / "controller.scz"))
-    if trajectory is not None:
-        files.append(out / "trajectory.csv")
-        trajectory.write_csv(files[-1], problem.state_names, problem.input_names)
-    if problem.figures and problem.plot_dims is not None:
-        from symcontrol.io.plotting import plot_inputs, plot_winning_set, plot_workspace, save_figure
-
-        dims = problem.plot_dims
-        names = [problem.state_names[d] for d in dims]
-        lo, hi = problem.domain.bounds_in(len(problem.state_names))
-        limits = ((lo[dims[0]], hi[dims[0]]), (lo[dims[1]], hi[dims[1]]))
-        mission = isinstance(result, MissionResult)
-        obstacles = None if problem.spec.obstacles is None else _drawable(problem.spec.obstacles, problem.domain, dims)
-        target = getattr(problem.spec, "target_set", None)
-        labels = automaton_states = None
-        if mission and problem.kind in ("reach", "reach-avoid"):   # the mission "visit the target": draw a target
-            target = next(iter(problem.spec.labels.values()))
-        elif mission:
-            labels = {k: v for k, v in ((k, _drawable(v, problem.domain, dims)) for k, v in problem.spec.labels.items())
-                      if v is not None}
-            automaton_states = list(result.automaton.states)
-        target = None if target is None else _drawable(target, problem.domain, dims)
-        square = math.isclose(limits[0][1] - limits[0][0], limits[1][1] - limits[1][0], rel_tol=0.5)
-        if trajectory is not None:
-            fig = plot_workspace(trajectory, obstacles=obstacles, target=target, labels=labels,
-                                 automaton_states=automaton_states, limits=limits, dims=dims,
-                                 title=f"{problem.name}: closed loop from x0 ({problem.kind})")
-            _label_axes(fig, names, square)
-            files += save_figure(fig, out / "figure1_states")
-            files += save_figure(plot_inputs(trajectory, problem.input_names, title=f"{problem.name}: inputs"),
-                                 out / "figure2_inputs")
-        fig = plot_winning_set(result, dims=dims, obstacles=obstacles, target=target)
-        _label_axes(fig, names, square)
-        files += save_figure(fig, out / "winning_set")
-    summary["files"] = [p.name for p in files]
-    return files
-
-
-def _label_axes(fig, names: list[str], square: bool) -> None:
-    ax = fig.axes[0]
-    ax.set_xlabel(names[0])
-    ax.set_ylabel(names[1])
-    if not square:
-        ax.set_aspect("auto")

@@ -1,0 +1,138 @@
+"""The numpy path of the build: nominal successors for a chunk of states at a time.
+
+A :class:`~symcontrol.dynamics.system.Vectorized` right-hand side, a closed-form flow or
+``solve_ivp`` integrate the active pairs of a chunk (:func:`chunk_flows`), and
+:func:`symcontrol.kernels.posts.compute_post_boxes` covers them. A system translation
+invariant in some coordinates -- declared, or detected on the traces of a pointwise ``f``
+(:func:`with_detected_invariance`) -- is integrated once per value of the other coordinates
+(:class:`ReducedFlows`) and the increments are replayed per state, bit for bit the arithmetic
+of a full integration.
+"""
+
+from __future__ import annotations
+
+import copy
+import logging
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from symcontrol.abstraction.compiled import trace_inputs
+from symcontrol.abstraction.constructions import Covering
+from symcontrol.dynamics.integrators import RK4
+from symcontrol.dynamics.margins import IntegrationMargin
+from symcontrol.dynamics.system import SampledSystem
+from symcontrol.kernels.rules import RULE_SCOTS
+from symcontrol.space.grid import Grid
+
+__all__ = ["INVARIANCE_GAIN", "ReducedFlows", "chunk_flows", "invariant_positions", "with_detected_invariance"]
+
+log = logging.getLogger(__name__)
+
+#: Least factor by which detected translation invariance must cut the integrations (cells of the
+#: grid over rows of its other coordinates) before the build uses it.
+INVARIANCE_GAIN = 64
+
+
+def with_detected_invariance(sampled: SampledSystem, grid: Grid, inputs: np.ndarray, covering: Covering):
+    """``sampled`` with the state coordinates its ``f`` never reads declared translation invariant,
+    when the user gave no hint and that cuts the integrations by :data:`INVARIANCE_GAIN` or more.
+
+    A coordinate ``f`` does not read (found on the traces of every input) moves by an increment
+    that depends on the others only, which is what the hint means: the flows are integrated once
+    per value of the other coordinates (:class:`ReducedFlows`). Only for a pointwise ``f`` that
+    traces, integrated by RK4, with the exact or lattice cover and a radius per input; SCOTS's
+    profile keeps its own arithmetic (bit-exact parity).
+    """
+    system = sampled.system
+    if (not system.detect_invariance or system.translation_invariant or system.pointwise is None
+            or not isinstance(sampled.integrator, RK4) or covering.rule == RULE_SCOTS or covering.radius is None):
+        return sampled
+    traces = trace_inputs(system, inputs)
+    if traces is None:
+        return sampled
+    read = {node.arg for t in traces[0] for node in t.nodes if node.op == "x"}
+    unread = tuple(d for d in range(system.state_dim) if d not in read)
+    if not unread or math.prod(grid.shape[d] for d in unread) < INVARIANCE_GAIN:
+        return sampled
+    detected = copy.copy(system)
+    detected.translation_invariant = unread
+    detected.invariance_detected = True
+    log.info("f of %r reads no coordinate %s: integrated once per value of the others", system.name, list(unread))
+    return SampledSystem(detected, sampled.tau, sampled.integrator)
+
+
+def invariant_positions(sampled: SampledSystem, n: int) -> np.ndarray:
+    inv_pos = np.full(n, -1, dtype=np.int64)
+    for k, d in enumerate(sampled.system.translation_invariant):
+        inv_pos[d] = k
+    return inv_pos
+
+
+def chunk_flows(
+    sampled: SampledSystem, grid: Grid, inputs: np.ndarray, multi: np.ndarray, active: np.ndarray,
+    margin_fn: IntegrationMargin,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Nominal successors of the (state, input) pairs of a chunk ``(S, M, n)``, no increments, margins.
+
+    Only active states are integrated; the others get NaN (the kernel disables them anyway)."""
+    S, M, n = multi.shape[0], inputs.shape[0], grid.ndim
+    rows = np.flatnonzero(active)
+    x_pairs = np.repeat(grid.points_of_multi(multi[rows]), M, axis=0)
+    u_pairs = np.tile(inputs, (rows.size, 1))
+    final = np.full((S, M, n), np.nan)
+    margin = np.zeros((S, M, n))
+    if rows.size:
+        computed = sampled.post(x_pairs, u_pairs)
+        final[rows] = computed.reshape(rows.size, M, n)
+        pair_margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, computed), dtype=float)
+        if pair_margin.shape[0] == rows.size * M:
+            margin[rows] = pair_margin.reshape(rows.size, M, n)
+        else:
+            margin[:] = pair_margin.reshape(1, 1, n)
+    inc = np.zeros((S, M, 0, 0))
+    return final, inc, margin
+
+
+@dataclass
+class ReducedFlows:
+    """Flows of a translation-invariant system, one per value of the other coordinates."""
+
+    final: np.ndarray  # (R, M, n)
+    inc: np.ndarray  # (R, M, K, n_inv)
+    margin: np.ndarray  # (R or 1, M, n)
+    x_rep: np.ndarray  # (R, n): the representative states integrated
+    other_dims: list[int]
+    other_strides: np.ndarray
+    nonfinite: np.ndarray  # (R, M): a successor or increment that is not finite
+
+    @classmethod
+    def compute(cls, sampled, grid, inputs, invariant, margin_fn) -> "ReducedFlows":
+        n, M = grid.ndim, inputs.shape[0]
+        other = [d for d in range(n) if d not in invariant]
+        other_shape = [grid.shape[d] for d in other]
+        R = int(np.prod(other_shape)) if other else 1
+        reduced_multi = np.zeros((R, n), dtype=np.int64)
+        if other:
+            mesh = np.meshgrid(*[np.arange(s) for s in other_shape], indexing="ij")
+            for k, d in enumerate(other):
+                reduced_multi[:, d] = mesh[k].ravel()
+        x = grid.points_of_multi(reduced_multi)
+        x_pairs = np.repeat(x, M, axis=0)
+        u_pairs = np.tile(inputs, (R, 1))
+        final, inc = sampled.post_increments(x_pairs, u_pairs)
+        margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, final), dtype=float)
+        margin = margin.reshape(R, M, n) if margin.shape[0] == R * M else margin.reshape(1, 1, n).repeat(M, axis=1)
+        strides = np.ones(len(other), dtype=np.int64)
+        for k in range(len(other) - 2, -1, -1):
+            strides[k] = strides[k + 1] * other_shape[k + 1]
+        final = np.ascontiguousarray(final.reshape(R, M, n))
+        inc = np.ascontiguousarray(inc.reshape(R, M, inc.shape[1], inc.shape[2]))
+        nonfinite = ~np.isfinite(final).all(axis=2) | ~np.isfinite(inc).all(axis=(2, 3))
+        return cls(final, inc, np.ascontiguousarray(margin), x, other, strides, nonfinite)
+
+    def rows(self, multi: np.ndarray) -> np.ndarray:
+        if not self.other_dims:
+            return np.zeros(multi.shape[0], dtype=np.int64)
+        return np.ascontiguousarray(multi[:, self.other_dims] @ self.other_strides)

@@ -1,0 +1,99 @@
+"""A problem read from a file: the value, with its model and its controller one call away."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from symcontrol.abstraction.model import SymbolicModel
+from symcontrol.app.problems.reader import read_problem
+from symcontrol.core.errors import SpecificationError
+from symcontrol.core.progress import Progress
+from symcontrol.synthesis.solve import synthesize
+
+__all__ = ["Problem", "load_problem"]
+
+
+@dataclass
+class Problem:
+    """A problem read from a file: everything needed to build, solve, simulate and report.
+
+    ``kind`` is the specification as the file names it; ``spec`` the object solved
+    (a :class:`~symcontrol.specs.mission.Mission` for a reach target that is not made of boxes).
+    """
+
+    source: str
+    name: str
+    state_names: list[str]
+    input_names: list[str]
+    parameters: dict[str, float]
+    system: Any
+    domain: Any
+    eta: list[float]
+    periodic: list[int]
+    inputs: np.ndarray
+    tau: float
+    growth_bound: Any
+    profile: Any
+    measurement_error: list[float] | None
+    regions: dict[str, Any]
+    spec: Any
+    x0: np.ndarray | None
+    kind: str = ""
+    max_steps: int = 5000
+    steps_after_arrival: int | None = 100
+    choose: str = "least-value"
+    audit_pairs: int = 2000
+    audit_runs: int = 10
+    plot_dims: tuple[int, int] | None = None
+    figures: bool = True
+    description: str = ""
+    citation: str = ""
+
+    # -- reading -----------------------------------------------------------------------------
+    @classmethod
+    def from_file(cls, path: str | Path) -> "Problem":
+        """Read a problem file; a :class:`~symcontrol.core.errors.SpecificationError` starting with its name
+        otherwise."""
+        path = Path(path)
+        try:
+            text = path.read_text(encoding="utf-8")
+        except OSError as error:
+            raise SpecificationError(f"{path}: cannot be read ({error.strerror})") from None
+        except UnicodeDecodeError as error:
+            raise SpecificationError(f"{path}: is not UTF-8 text ({error.reason} at byte {error.start})") from None
+        return cls.from_text(text, str(path), base=path.parent)
+
+    @classmethod
+    def from_text(cls, text: str, source: str = "problem.toml", *, base: Path | None = None) -> "Problem":
+        """Read a problem from TOML text; ``source`` names it in messages (``base``, the folder of the
+        file, is not read: a problem file refers to no other file)."""
+        return cls(**read_problem(text, source, Path(source).stem))
+
+    # -- solving -------------------------------------------------------------------------------
+    def build(self, progress: Progress | None = None, *, avoid: bool = True, storage=None, executor=None):
+        """The symbolic model: growth-bound construction, SCOTS's profile when the file asks.
+
+        ``avoid``: the cells the specification's obstacles make unsafe get no transitions and
+        are never integrated (as SCOTS does); ``False`` builds every cell. ``storage``: where the
+        post boxes live (see :mod:`symcontrol.abstraction.poststore`); ``executor``: who computes the chunks
+        (see :mod:`symcontrol.abstraction.executors`).
+        """
+        skip = self.spec if avoid and self.spec.obstacles is not None else None
+        return SymbolicModel.growth_bound(self.system, self.growth_bound, self.domain, eta=self.eta, inputs=self.inputs,
+                                          tau=self.tau, profile=self.profile, measurement_error=self.measurement_error,
+                                          periodic=self.periodic, avoid=skip, progress=progress, storage=storage,
+                                          executor=executor)
+
+    def synthesize(self, model, progress: Progress | None = None):
+        """The controller for the specification on ``model`` (with x0, the status says whether x0 wins)."""
+        return synthesize(model, self.spec, x0=self.x0, progress=progress)
+
+
+def load_problem(path: str | Path) -> Problem:
+    """Read a problem file (:class:`Problem`); a :class:`~symcontrol.core.errors.SpecificationError`
+    naming the file and the field otherwise."""
+    return Problem.from_file(path)

@@ -1,0 +1,265 @@
+"""What synthesis returns: immutable values, saved and loaded as files.
+
+:class:`SynthesisResult` (safety, reach, reach-avoid, reach-and-stay) and
+:class:`MissionResult` (missions: arrays per automaton state) hold the model, the
+specification read on the grid, and the winning set, values and chosen inputs, read-only. A
+result is never ``None``; "unrealizable" is a :class:`Status`. A result does not make its
+controller: the controller takes the result (``sc.ConcreteController(result, choose=...)``,
+:mod:`symcontrol.control`).
+"""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass, field
+from types import MappingProxyType
+from typing import Mapping
+
+import numpy as np
+
+from symcontrol.abstraction.model import SymbolicModel
+from symcontrol.core.archive import Record, Stored, plain
+from symcontrol.space.region import Truth
+from symcontrol.specs.automata import Automaton
+from symcontrol.specs.mission import Mission
+from symcontrol.specs.semantics import Semantics
+from symcontrol.specs.spec import CellSpec, Specification, spec_from_record
+
+__all__ = ["Status", "SynthesisResult", "MissionResult", "freeze", "result_from_record"]
+
+
+class Status(str, enum.Enum):
+    """Outcome of a synthesis: is there a controller (from x0, when one was given)?"""
+
+    REALIZABLE = "realizable"
+    UNREALIZABLE = "unrealizable"
+
+    def __str__(self) -> str:
+        return self.value
+
+
+class _Result(Stored):
+    """What both kinds of result share: their file record, and the answer to the old spelling
+    ``result.concrete_controller()``."""
+
+    #: The result's own arrays, written under ``result/`` (set by each kind of result).
+    _arrays = ()
+    #: The file kind of this result.
+    _kind = ""
+
+    def __getattr__(self, name: str):
+        if name == "concrete_controller":
+            raise AttributeError("result.concrete_controller() was removed: the controller takes the result, "
+                                 "sc.ConcreteController(result, choose=...)")
+        raise AttributeError(f"{type(self).__name__!r} object has no attribute {name!r}")
+
+    def record(self) -> Record:
+        """``(kind, info, arrays)``: the model's record, the specification, the cells and the result."""
+        _, model_info, arrays = self.model.record()
+        arrays.update({f"result/{name}": getattr(self, name) for name in self._arrays})
+        arrays["cells/safe"] = self.cells.safe
+        if self.cells.target is not None:
+            arrays["cells/target"] = self.cells.target
+        truth = getattr(self, "truth", None)
+        if truth is not None:
+            for label, values in truth.items():
+                arrays[f"truth/{label}"] = values
+        if self.x0 is not None:
+            arrays["result/x0"] = self.x0
+        info = {"model": model_info["model"], "status": self.status.value, "spec": self.spec.record(),
+                "cells": {"kind": self.cells.kind, "semantics": self.cells.semantics.value},
+                "statistics": plain(dict(self.statistics)), "message": self.message,
+                "labels": sorted(truth) if truth is not None else None}
+        return self._kind, info, arrays
+
+    @classmethod
+    def from_record(cls, kind: str, info: dict, arrays: dict):
+        return result_from_record(info, arrays)
+
+
+@dataclass(frozen=True, eq=False)
+class SynthesisResult(_Result):
+    """Outcome of :func:`synthesize`: an immutable value (its arrays are read-only).
+
+    Attributes
+    ----------
+    status
+        A :class:`Status`. With ``x0`` given: whether ``x0`` is related to a winning
+        abstract state, i.e. whether there is a controller from ``x0``. Without:
+        whether some state wins that does not win trivially (for reach and
+        reach-avoid the target cells win with no input, so only states outside the
+        target count).
+    winning
+        Boolean array over the grid's cells (flat): the winning states.
+    value
+        int32 array: worst-case steps to the target (reach-avoid), a rank
+        (reach-and-stay), 0 (safety); -1 on losing states.
+    control
+        int32 array: index into ``model.inputs`` of the input chosen at each winning
+        state; -1 where no input is needed (target states of reach specifications)
+        or the state is losing.
+    stay
+        Boolean array: winning states whose input keeps the value constant (all of
+        them for safety, the sets ``Z_r`` for reach-and-stay, none for reach).
+    statistics
+        A read-only mapping of counts and timings: ``n_winning`` (winning states
+        outside the target), ``n_winning_in_target``, ``n_target_cells``,
+        ``n_safe_cells``, ``iterations``, ``seconds``, ``synthesis_kernel``, ``work``, ...
+    message
+        Why the result is what it is, in words.
+    x0
+        The initial state the status is about, or ``None``.
+    """
+
+    _stored_kinds = ("result",)
+    _kind = "result"
+    _arrays = ("winning", "value", "control", "stay")
+
+    status: Status
+    spec: Specification
+    cells: CellSpec
+    model: SymbolicModel
+    winning: np.ndarray
+    value: np.ndarray
+    control: np.ndarray
+    stay: np.ndarray
+    statistics: Mapping = field(default_factory=dict)
+    message: str = ""
+    x0: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        freeze(self, ("winning", "value", "control", "stay", "x0"))
+
+    @property
+    def realizable(self) -> bool:
+        return self.status == Status.REALIZABLE
+
+    @property
+    def n_winning(self) -> int:
+        """Winning abstract states outside the target (all winning states for safety)."""
+        return int(self.statistics["n_winning"])
+
+    def winning_cells_containing(self, x) -> np.ndarray:
+        """Winning abstract states whose cells contain the concrete state ``x`` (decided exactly)."""
+        cells = self.model.grid.containing_cells(np.asarray(x, dtype=float))
+        return cells[self.winning[cells]]
+
+    def is_winning(self, x) -> bool:
+        """Whether the concrete state ``x`` is related to a winning abstract state."""
+        return self.winning_cells_containing(x).size > 0
+
+    def value_at(self, x) -> int | None:
+        """The least value over the winning cells containing ``x`` (what the controller uses), or ``None``."""
+        cells = self.winning_cells_containing(x)
+        return None if cells.size == 0 else int(self.value[cells].min())
+
+    def summary(self) -> dict:
+        """Status, specification, semantics, statistics and message, as plain values."""
+        return {"status": self.status.value, "spec": self.spec.kind, "semantics": self.cells.semantics.value,
+                **self.statistics, "message": self.message}
+
+
+def freeze(result, arrays: tuple[str, ...]) -> None:
+    """Make a frozen result a value: private read-only copies of its ``arrays`` (and of the arrays of a
+    ``truth`` mapping, when it has one), and a read-only ``statistics`` mapping."""
+    def frozen(array):
+        array = np.array(array)  # a private copy, so no outside reference can change it
+        array.setflags(write=False)
+        return array
+
+    for name in arrays:
+        if getattr(result, name) is not None:
+            object.__setattr__(result, name, frozen(getattr(result, name)))
+    if hasattr(result, "truth"):
+        object.__setattr__(result, "truth", MappingProxyType({k: frozen(v) for k, v in result.truth.items()}))
+    object.__setattr__(result, "statistics", MappingProxyType(dict(result.statistics)))
+
+
+@dataclass(frozen=True, eq=False)
+class MissionResult(_Result):
+    """Outcome of synthesis for a :class:`Mission`: per automaton state, arrays over the cells.
+
+    ``winning[s, x]``, ``value[s, x]`` and ``control[s, x]`` are about the product state
+    ``(x, s)``. ``statistics["n_winning"]`` counts winning product states outside the
+    accepting automaton states, ``statistics["n_winning_per_automaton_state"]`` per state.
+    """
+
+    _stored_kinds = ("mission-result",)
+    _kind = "mission-result"
+    _arrays = ("winning", "value", "control")
+
+    status: Status
+    spec: Mission
+    cells: CellSpec
+    model: SymbolicModel
+    winning: np.ndarray
+    value: np.ndarray
+    control: np.ndarray
+    truth: Mapping[str, np.ndarray]
+    statistics: Mapping = field(default_factory=dict)
+    message: str = ""
+    x0: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        freeze(self, ("winning", "value", "control", "x0"))
+
+    @property
+    def automaton(self) -> Automaton:
+        return self.spec.automaton
+
+    @property
+    def realizable(self) -> bool:
+        return self.status.value == "realizable"
+
+    @property
+    def n_winning(self) -> int:
+        return int(self.statistics["n_winning"])
+
+    def initial_states(self, x) -> list[tuple[int, int]]:
+        """The product states ``(cell, automaton state)`` the run from ``x`` may start in."""
+        x = np.asarray(x, dtype=float)
+        start = self.automaton.index(self.automaton.initial)
+        return [(int(c), self._read(start, int(c), x)) for c in self.model.grid.containing_cells(x)]
+
+    def _read(self, state: int, cell: int, x: np.ndarray) -> int:
+        """The automaton's move from ``state`` on the labels of the concrete state ``x`` in ``cell``:
+        a cell inside (outside) a region reads the label true (false), as the abstraction did; a cell
+        across the boundary reads the label of ``x`` itself (periodic coordinates in their turn)."""
+        if self.model.grid.periodic:
+            x = self.model.grid.wrap(x)
+        present = []
+        for name, truth in self.truth.items():
+            t = int(truth[cell])
+            if t == Truth.INSIDE or (t == Truth.BORDER and bool(self.spec.labels[name].contains(
+                    x[None, :], self.model.grid.period)[0])):
+                present.append(name)
+        return self.automaton.step(state, present)
+
+    def value_at(self, x) -> int | None:
+        """The least value over the winning product states the run from ``x`` may start in."""
+        values = [int(self.value[s, c]) for c, s in self.initial_states(x) if self.winning[s, c]]
+        return min(values) if values else None
+
+    def is_winning(self, x) -> bool:
+        return self.value_at(x) is not None
+
+    def summary(self) -> dict:
+        return {"status": self.status.value, "spec": self.spec.kind, "semantics": self.cells.semantics.value,
+                "automaton_states": list(self.automaton.states), **self.statistics, "message": self.message}
+
+
+
+
+def result_from_record(info: dict, arrays: dict) -> SynthesisResult | MissionResult:
+    """The result a :meth:`_Result.record` wrote (a controller's file holds one too)."""
+    model = SymbolicModel.from_record("model", {"model": info["model"]}, arrays)
+    cells = CellSpec(info["cells"]["kind"], arrays["cells/safe"], arrays.get("cells/target"),
+                     Semantics(info["cells"]["semantics"]))
+    spec = spec_from_record(info["spec"])
+    common = dict(statistics=info["statistics"], message=info["message"], x0=arrays.get("result/x0"))
+    if info["labels"] is not None:
+        truth = {label: arrays[f"truth/{label}"] for label in info["labels"]}
+        return MissionResult(Status(info["status"]), spec, cells, model, arrays["result/winning"],
+                             arrays["result/value"], arrays["result/control"], truth, **common)
+    return SynthesisResult(Status(info["status"]), spec, cells, model,
+                           *(arrays[f"result/{n}"] for n in SynthesisResult._arrays), **common)
