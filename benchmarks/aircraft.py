@@ -101,7 +101,7 @@ def main() -> None:
         model = sc.SymbolicModel.growth_bound(aircraft.system(), aircraft.growth_bound(scots_rk4=True),
                                               aircraft.DOMAIN, eta=eta, inputs=aircraft.INPUTS, tau=aircraft.TAU,
                                               measurement_error=aircraft.MEASUREMENT_ERROR,
-                                              profile=sc.ScotsProfile(substeps=5), storage=args.storage)
+                                              profile=sc.SCOTS(substeps=5), storage=args.storage)
         print(json.dumps({"profile": "scots", "n_states": model.n_states, "n_inputs": model.n_inputs,
                           "n_enabled_pairs": model.n_enabled_pairs, "n_transitions": model.n_transitions,
                           "abstraction_seconds": round(time.perf_counter() - start, 2),
@@ -113,7 +113,7 @@ def main() -> None:
                                           aircraft.DOMAIN, eta=eta, inputs=aircraft.INPUTS, tau=aircraft.TAU,
                                           measurement_error=aircraft.MEASUREMENT_ERROR,
                                           integrator=sc.RK4(args.substeps), storage=args.storage,
-                                          executor=client)
+                                          executor=None if client is None else sc.distributed.DaskExecutor(client))
     abstraction = time.perf_counter() - start
     start = time.perf_counter()
     result = sc.synthesize(model, sc.Reach(aircraft.TARGET))

@@ -50,7 +50,8 @@ def main() -> None:
         sc.distributed.connect(args.scheduler, n_workers=args.workers, memory_limit=args.worker_memory)
     start = time.perf_counter()
     model = sc.SymbolicModel.growth_bound(system, cartpole.growth_bound(), cartpole.DOMAIN, eta=eta, inputs=cartpole.INPUTS,
-                                          tau=cartpole.TAU, executor=client)
+                                          tau=cartpole.TAU,
+                                          executor=None if client is None else sc.distributed.DaskExecutor(client))
     abstraction = time.perf_counter() - start
     start = time.perf_counter()
     result = sc.synthesize(model, sc.Safety(safe=cartpole.SAFE))

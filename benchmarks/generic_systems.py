@@ -80,7 +80,7 @@ class Case:
     inputs: object
     tau: float
     spec: object
-    semantics: str
+    semantics: str | None      # None: the model's own reading (SCOTS's, for the SCOTS profile)
     audit_rhs: object  # numpy rhs(x (P, n), u (P, m)), written apart from the pointwise f
     options: dict = field(default_factory=dict)  # more keywords of SymbolicModel.growth_bound
     x0: tuple | None = None
@@ -95,7 +95,7 @@ def vehicle_case(growth_bound, growth_kind: str) -> Case:
     system = sc.ControlSystem(vehicle.f, 3, 2, input_set=vehicle.INPUT_SET)
     return Case(system, growth_bound, growth_kind, vehicle.SCOTS_DOMAIN, 0.2,
                 sc.lattice_points(vehicle.INPUT_SET, 0.3), 0.3,
-                ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES), "scots", vehicle.rhs,
+                ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES), None, vehicle.rhs,
                 {"profile": sc.SCOTS, "avoid": vehicle.OBSTACLES}, vehicle.X0)
 
 

@@ -68,7 +68,7 @@ def scots_run(kind: str = "generic") -> dict:
                                           profile=sc.SCOTS, avoid=vehicle.OBSTACLES)
     abstraction = time.perf_counter() - start
     start = time.perf_counter()
-    result = synthesize(model, ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES), semantics="scots")
+    result = synthesize(model, ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES))  # SCOTS's reading, by profile
     synthesis = time.perf_counter() - start
     cell = model.grid.containing_cells([0.6, 0.6, 0.0])
     return {

@@ -34,6 +34,7 @@ def test_a_halved_growth_bound_is_caught(vehicle_inputs):
     assert np.array_equal(scope["successor"], again)
 
 
+@pytest.mark.slow
 def test_missions_are_audited_with_their_memory(vehicle_inputs):
     """A patrol on the periodic vehicle: runs keep visiting accepting automaton states as promised; the
     same mission on a model with a halved growth bound shows unsound posts."""

@@ -272,6 +272,7 @@ def test_local_automatic_growth_bound_through_both_paths():
         assert np.all(grid.first + (lo - 0.5) * grid.eta <= x_next) and np.all(x_next <= grid.first + (hi + 0.5) * grid.eta)
 
 
+@pytest.mark.slow
 def test_detected_invariance_gives_the_declared_hints_model(vehicle_inputs):
     """The vehicle's f reads no x, y: the builder finds it and builds exactly the model the declared
     hint gives (integrating once per heading), and says so in the provenance."""

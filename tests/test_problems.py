@@ -20,8 +20,9 @@ from symcontrol.core.errors import SpecificationError
 from symcontrol.app.problems import load_problem, solve
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
-#: Examples that take more than a few seconds: the full aircraft, about a minute and 4.6 GB (its audit).
-SLOW = {"aircraft.toml"}
+#: Examples that take more than a few seconds: the full aircraft, about a minute and 4.6 GB (its audit),
+#: and the cut-down aircraft (about 12 s).
+SLOW = {"aircraft.toml", "aircraft_coarse.toml"}
 
 
 def example_params():

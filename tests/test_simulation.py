@@ -229,10 +229,10 @@ def test_run_lengths_must_be_integers_and_fit_the_memory_budget():
 def test_thin_walls_anywhere_in_a_period_are_found(tau):
     """A straight path x = 1 + t crosses a wall 3e-9 wide (depth 1.5e-9) wherever it stands in the
     period: bounded Brent's tolerance is relative to t, so the search runs over the bracket's [0, 1]."""
-    from symcontrol.control.simulation import _Segment
+    from symcontrol.control.contacts import Segment
 
     system = vehicle.system()
-    segment = _Segment(system, sc.ClosedForm(), np.array([1.0, 1.0, 0.0]), np.array([1.0, 0.0]), tau)
+    segment = Segment(system, sc.ClosedForm(), np.array([1.0, 1.0, 0.0]), np.array([1.0, 0.0]), tau)
     traj = sc.Trajectory(times=np.array([0.0, tau]), states=np.array([[1.0, 1.0, 0.0], segment.end]),
                          inputs=np.array([[1.0, 0.0]]), abstract_states=np.zeros(2, int), values=np.zeros(2, int),
                          dense_times=np.zeros(1), dense_states=np.array([[1.0, 1.0, 0.0]]), status="x", tau=tau,

@@ -90,7 +90,7 @@ _EXPORTS = {
     "Choice": "control.controller",
     "simulate": "control.simulation",
     "Trajectory": "control.simulation",
-    "Contact": "control.simulation",
+    "Contact": "control.contacts",
     "audit": "control.auditing",
     "AuditReport": "control.auditing",
     # files
@@ -130,7 +130,8 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from symcontrol.abstraction.model import SymbolicModel
     from symcontrol.control.auditing import AuditReport, audit
     from symcontrol.control.controller import Choice, ConcreteController
-    from symcontrol.control.simulation import Contact, Trajectory, simulate
+    from symcontrol.control.contacts import Contact
+    from symcontrol.control.simulation import Trajectory, simulate
     from symcontrol.core.errors import (
         ArgumentTypeError,
         BoundError,

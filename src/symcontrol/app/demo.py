@@ -41,7 +41,8 @@ from symcontrol.abstraction.model import SymbolicModel
 from symcontrol.app.problems import Problem
 from symcontrol.control.auditing import audit
 from symcontrol.control.controller import ConcreteController
-from symcontrol.control.simulation import CONTACT_SAMPLES, Contact, Trajectory, simulate
+from symcontrol.control.contacts import CONTACT_SAMPLES, Contact
+from symcontrol.control.simulation import Trajectory, simulate
 from symcontrol.core.errors import SpecificationError
 from symcontrol.core.progress import Progress
 from symcontrol.core.resources import Stopwatch, peak_memory_mb
