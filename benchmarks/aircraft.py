@@ -113,7 +113,7 @@ def main() -> None:
                                           aircraft.DOMAIN, eta=eta, inputs=aircraft.INPUTS, tau=aircraft.TAU,
                                           measurement_error=aircraft.MEASUREMENT_ERROR,
                                           integrator=sc.RK4(args.substeps), storage=args.storage,
-                                          executor=None if client is None else sc.distributed.DaskExecutor(client))
+                                          executor=client)
     abstraction = time.perf_counter() - start
     start = time.perf_counter()
     result = sc.synthesize(model, sc.Reach(aircraft.TARGET))

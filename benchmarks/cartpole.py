@@ -51,7 +51,7 @@ def main() -> None:
     start = time.perf_counter()
     model = sc.SymbolicModel.growth_bound(system, cartpole.growth_bound(), cartpole.DOMAIN, eta=eta, inputs=cartpole.INPUTS,
                                           tau=cartpole.TAU,
-                                          executor=None if client is None else sc.distributed.DaskExecutor(client))
+                                          executor=client)
     abstraction = time.perf_counter() - start
     start = time.perf_counter()
     result = sc.synthesize(model, sc.Safety(safe=cartpole.SAFE))

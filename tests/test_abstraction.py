@@ -225,6 +225,7 @@ def fewest_cells(lower, upper, grid):
     return np.floor(c).astype(int), np.ceil(d).astype(int)
 
 
+@pytest.mark.slow
 def test_scots_cover_matches_a_transcription_of_scots(scots_model):
     model = scots_model
     grid = model.grid

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import symcontrol as sc
+from symcontrol.control.controller import Controller
 from symcontrol.control.mission import MissionController
 from symcontrol.specs.automata import sequence
 from symcontrol.specs.spec import Specification
@@ -85,10 +86,42 @@ def test_the_controller_takes_the_result_for_every_kind_of_result():
     mission_result = sc.synthesize(line_model(), mission, x0=[0.5])
     assert mission_result.realizable
     controller = sc.ConcreteController(mission_result, choose="least-norm")
-    assert isinstance(controller, MissionController) and controller.choose == sc.Choice.LEAST_NORM
+    assert type(controller) is MissionController and controller.choose == sc.Choice.LEAST_NORM
+    assert isinstance(controller, Controller) and not isinstance(controller, sc.ConcreteController)
     assert sc.simulate(LINE, controller, [0.5]).status == "target-reached"
     with pytest.raises(sc.ArgumentTypeError, match="ConcreteController needs the result of synthesize"):
         sc.ConcreteController(line_model())
+    with pytest.raises(sc.ArgumentTypeError, match="MissionController needs the result of a mission"):
+        MissionController(result)
+
+
+def test_a_controller_file_loads_as_its_own_class_and_refuses_another(tmp_path):
+    static = sc.ConcreteController(sc.synthesize(line_model(), sc.ReachAndStay(sc.Box([2.5], [5.5]))))
+    mission = sc.ConcreteController(sc.synthesize(line_model(), sc.Mission(sequence("A"), {"A": sc.Box([3.5], [6.5])})))
+    static.save(tmp_path / "static.sc")
+    mission.save(tmp_path / "mission.sc")
+    loaded = sc.ConcreteController.load(tmp_path / "mission.sc")    # the entry point loads any controller
+    assert type(loaded) is MissionController and type(sc.load(tmp_path / "static.sc")) is sc.ConcreteController
+    assert loaded.decide([0.5]) == mission.decide([0.5])
+    with pytest.raises(sc.FileFormatError, match="holds a ConcreteController, not a MissionController"):
+        MissionController.load(tmp_path / "static.sc")
+
+
+def test_registries_take_a_type_once():
+    """A subclass that names no kind of its own inherits none; a second class for a taken key is refused."""
+    from symcontrol.space.region import Region, region_from_record
+
+    class Grown(sc.Box):                     # a Box subclass: not a new record key
+        pass
+
+    assert type(region_from_record(Grown([0], [1]).record())) is sc.Box     # Box's key is still Box's
+    with pytest.raises(TypeError, match="already"):
+        class Other(Region):                 # noqa: F841 -- the class statement is the test
+            record_key = "box"
+    with pytest.raises(TypeError, match="already"):
+        class Again(Controller, result_type=sc.MissionResult):   # noqa: F841
+            pass
+    assert type(region_from_record(sc.Box([0], [1]).record())) is sc.Box
 
 
 def test_missions_honour_or_refuse_the_solver():
@@ -122,6 +155,16 @@ def test_avoid_reads_any_region_as_the_specification_reads_its_obstacles():
     assert np.array_equal(sc.synthesize(model, spec).winning, sc.synthesize(line_model(), spec).winning)
     with pytest.raises(sc.ArgumentTypeError, match="avoid= must be a specification"):
         line_model(avoid="the wall")
+    # a region's own error is its own: a 2-D box on a 1-D grid says so, not "must be a region"
+    with pytest.raises(sc.InvalidSetError, match="dimension") as raised:
+        line_model(avoid=sc.Box([0, 0], [1, 1]))
+    assert not isinstance(raised.value, sc.ArgumentTypeError)
+    for build in (lambda: line_model(avoid_relation="touching"),
+                  lambda: sc.SymbolicModel.paper(LINE, sc.DeltaFCBound.lipschitz(0.0),
+                                                 sc.Quantization(tau=0.5, eta=0.25, mu=0.5), sc.Box([0], [2]),
+                                                 avoid_relation="touching")):
+        with pytest.raises(sc.ArgumentTypeError, match="avoid_relation='touching' was removed"):
+            build()
 
 
 def test_one_tau_check_one_error_class():
@@ -137,11 +180,14 @@ def test_one_tau_check_one_error_class():
         lambda: TableController(grid, INPUTS, np.zeros(grid.n_cells + 1, dtype=np.int64), np.zeros(0), tau=-1.0),
         lambda: metzler_exponential(np.zeros((1, 1, 1)), np.ones(1), -1.0),
         lambda: falsify_growth(LINE.rhs, SAME, sc.Box([0], [6]), [0.5], INPUTS, -1.0),
+        lambda: SAME(np.ones(1), INPUTS, -1.0),
     ]
     for call in calls:
         with pytest.raises(sc.QuantizationError, match=re.escape("the sampling time tau must be a finite positive "
                                                                  "number, got -1")):
             call()
+    with pytest.raises(sc.QuantizationError, match="the sampling time tau must be a finite positive number, got '1.5'"):
+        LINE.sampled("1.5")                   # text is not a number: refused, not parsed
 
 
 def test_load_names_the_kinds_it_accepts(tmp_path):

@@ -14,11 +14,31 @@ import grimp
 from importlinter import configuration
 from importlinter.application.use_cases import lint_imports
 
+import symcontrol.space  # noqa: F401 -- defines (and registers) every region type
+from symcontrol.space.region import Region
+
 ROOT = Path(__file__).resolve().parents[1]
 PACKAGE = ROOT / "src" / "symcontrol"
 
-#: Region types: only the space layer may ask which one it has (everything else asks the region).
-REGION_TYPES = {"Region", "Box", "BoxUnion", "Inequality", "Intersection"}
+#: What may be imported inside a function (start-up laziness): the heavy or optional libraries,
+#: and the modules of the library that load them (numba's kernels, the parser, the builder).
+LAZY = ("numba", "scipy", "matplotlib", "distributed", "cloudpickle", "resource", "sys",
+        "symcontrol.kernels", "symcontrol.lang.interval", "symcontrol.lang.expressions",
+        "symcontrol.dynamics.jacobian", "symcontrol.abstraction.boxtests", "symcontrol.abstraction.builder",
+        "symcontrol.abstraction.constructions")
+#: The CLI loads the library itself lazily (``symcontrol --help`` loads none of it).
+LAZY_ANYTHING = {PACKAGE / "app" / "cli.py"}
+
+
+def _region_types() -> set[str]:
+    """Every region type defined in the package (subclasses found, not listed)."""
+    found, todo = {"Region"}, [Region]
+    while todo:
+        for sub in todo.pop().__subclasses__():
+            if sub.__module__.startswith("symcontrol."):
+                found.add(sub.__name__)
+            todo.append(sub)
+    return found
 
 
 def _modules():
@@ -74,9 +94,7 @@ def test_the_graph_has_no_cycle_at_all():
                         component.append(member)
                         if member == current:
                             break
-                    # a package and its own __init__-imported children are not a cycle of concepts
-                    parents = {m for m in component if any(o.startswith(m + ".") for o in component)}
-                    if len(component) - len(parents) > 1:
+                    if len(component) > 1:
                         cycles.append(sorted(component))
 
     for module in modules:
@@ -91,6 +109,28 @@ def _function_local_imports(tree: ast.Module):
             for inner in ast.walk(node):
                 if isinstance(inner, (ast.Import, ast.ImportFrom)):
                     yield inner
+
+
+def _imported(node) -> list[str]:
+    """The modules an import statement names (``from a import b`` names ``a.b`` if that is a module)."""
+    if isinstance(node, ast.Import):
+        return [alias.name for alias in node.names]
+    return [node.module or ""]
+
+
+def test_function_local_imports_are_of_heavy_or_optional_modules_only():
+    """Laziness is for what is slow to load or optional: every function-local import is of one of
+    LAZY (or in the CLI, which loads the library itself lazily)."""
+    found = []
+    for path, tree in _modules():
+        if path in LAZY_ANYTHING:
+            continue
+        for node in _function_local_imports(tree):
+            for module in _imported(node):
+                if not any(module == lazy or module.startswith(lazy + ".") for lazy in LAZY) and \
+                        not (module == "symcontrol.dynamics" and {a.name for a in node.names} <= {"jacobian"}):
+                    found.append(f"{path.relative_to(ROOT)}:{node.lineno}: {module}")
+    assert found == []
 
 
 def test_function_local_imports_are_start_up_laziness_and_say_so():
@@ -112,20 +152,35 @@ def test_function_local_imports_are_start_up_laziness_and_say_so():
     assert unexplained == []
 
 
+def _names(node) -> set[str]:
+    kinds = node.elts if isinstance(node, ast.Tuple) else [node]
+    return {k.id if isinstance(k, ast.Name) else getattr(k, "attr", "") for k in kinds}
+
+
+def _type_tests(tree: ast.Module):
+    """``(line, names)`` of every isinstance/issubclass call and every ``type(x) is / == C``."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and \
+                node.func.id in ("isinstance", "issubclass") and len(node.args) == 2:
+            yield node.lineno, _names(node.args[1])
+        elif isinstance(node, ast.Compare) and isinstance(node.left, ast.Call) and \
+                isinstance(node.left.func, ast.Name) and node.left.func.id == "type" and \
+                all(isinstance(op, (ast.Is, ast.IsNot, ast.Eq, ast.NotEq, ast.In, ast.NotIn)) for op in node.ops):
+            yield node.lineno, set().union(*(_names(c) for c in node.comparators))
+
+
 def test_only_the_space_layer_asks_which_region_it_has():
-    """Every region answers for itself (contains, cell_truth, cells, record): no isinstance on region
-    types outside symcontrol/space."""
+    """Every region answers for itself (contains, cell_truth, cells, as_boxes, record): no
+    isinstance, issubclass or ``type(x) is`` on any region type outside symcontrol/space."""
+    region_types = _region_types()
+    assert {"Box", "BoxUnion", "Inequality", "Intersection"} <= region_types
     found = []
     for path, tree in _modules():
         if path.parent.name == "space":
             continue
-        for node in ast.walk(tree):
-            if isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "isinstance" \
-                    and len(node.args) == 2:
-                kinds = node.args[1].elts if isinstance(node.args[1], ast.Tuple) else [node.args[1]]
-                named = {k.id if isinstance(k, ast.Name) else getattr(k, "attr", "") for k in kinds}
-                if named & REGION_TYPES:
-                    found.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+        for line, named in _type_tests(tree):
+            if named & region_types:
+                found.append(f"{path.relative_to(ROOT)}:{line}: {sorted(named & region_types)}")
     assert found == []
 
 

@@ -146,6 +146,7 @@ def test_a_failed_run_leaves_no_new_output_directory(tmp_path):
     assert not out.exists()
 
 
+@pytest.mark.slow
 def test_verify_a_saved_controller_clean_and_unsound(tmp_path, vehicle_inputs):
     """`symcontrol verify`: the demo's controller audits clean (exit 0); one built on a halved growth
     bound has unsound posts (exit 1) and prints a reproducer."""

@@ -43,11 +43,8 @@ def same(a, b, arrays=("winning", "value", "control", "stay")) -> bool:
 
 @pytest.fixture(scope="module")
 def client():
-    client = sc.distributed.local_cluster(2, memory_limit="2GB")
-    yield client
-    cluster = client.cluster
-    client.close()
-    cluster.close()
+    with sc.distributed.local_cluster(2, memory_limit="2GB") as client:
+        yield client
 
 
 @pytest.fixture(scope="module")
@@ -61,9 +58,10 @@ def scots_args(vehicle_inputs):
 def dask_model(client, vehicle_inputs):
     """The demo's exact-cover vehicle (closed-form flow, numpy path) with its boxes on the workers."""
     return sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2,
-                                         inputs=vehicle_inputs, tau=0.3, executor=sc.distributed.DaskExecutor(client))
+                                         inputs=vehicle_inputs, tau=0.3, executor=client)
 
 
+@pytest.mark.slow
 def test_a_process_pool_builds_the_same_model_from_a_problem_file():
     """The problem file's f is made from text (not importable): sent with cloudpickle, once per task."""
     problem = load_problem(EXAMPLES / "vehicle.toml")
@@ -76,15 +74,26 @@ def test_a_process_pool_builds_the_same_model_from_a_problem_file():
     assert same(problem.synthesize(remote), problem.synthesize(local))
 
 
-@pytest.mark.parametrize("wrap", ["client", "chunk-executor"])
-def test_a_dask_client_as_a_plain_executor_returns_the_chunks(client, exact_model, vehicle_inputs, wrap):
-    """executor=client and ChunkExecutor(client): the workers compute the chunks, which come back here
-    (a local model); only a DaskExecutor keeps them there."""
-    executor = client if wrap == "client" else sc.distributed.ChunkExecutor(client)
+def test_a_chunk_executor_returns_the_chunks(client, exact_model, vehicle_inputs):
+    """ChunkExecutor(client): the workers compute the chunks, which come back here (a local
+    model); only a DaskExecutor keeps them there."""
     model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2,
-                                          inputs=vehicle_inputs, tau=0.3, executor=executor)
+                                          inputs=vehicle_inputs, tau=0.3,
+                                          executor=sc.distributed.ChunkExecutor(client))
     assert model.post_storage == "memory" and type(model) is sc.SymbolicModel
     assert np.array_equal(model.post, exact_model.post) and model.n_transitions == exact_model.n_transitions
+
+
+def test_a_raw_client_is_refused_with_both_choices(client, vehicle_inputs):
+    """A raw dask Client meant "boxes on the workers" before 0.2; a plain pool would bring them
+    back silently, so it is refused, naming DaskExecutor and ChunkExecutor."""
+    assert isinstance(client, sc.distributed.DaskExecutor) and type(client.client).__name__ == "Client"
+    with pytest.raises(sc.ArgumentTypeError, match=r"raw dask.distributed client.*DaskExecutor\(client\).*"
+                                                   r"ChunkExecutor\(client\)"):
+        sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2,
+                                      inputs=vehicle_inputs, tau=0.3, executor=client.client)
+    # the executor wraps the client: its attributes are the client's, and wrapping again unwraps
+    assert client.scheduler_info()["workers"] and sc.distributed.DaskExecutor(client).client is client.client
 
 
 def test_an_object_without_submit_is_not_an_executor(vehicle_inputs):
@@ -152,7 +161,7 @@ def test_the_compiled_path_on_the_workers_and_a_closed_loop(client, scots_args, 
     """The pointwise f (traced and compiled on each worker) with SCOTS's profile; the controller
     of the distributed result drives the real vehicle into the target."""
     remote_model = sc.SymbolicModel.growth_bound(**scots_args, profile=sc.SCOTS, avoid=vehicle.OBSTACLES,
-                                                 executor=sc.distributed.DaskExecutor(client))
+                                                 executor=client)
     assert np.array_equal(remote_model.gather().post, scots_model.post)
     spec = sc.ReachAvoid(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
     remote = sc.synthesize(remote_model, spec)
@@ -172,7 +181,7 @@ def test_counters_and_the_permissive_table_need_the_boxes_here(dask_model):
 
 def test_sizes_and_storage_are_checked_before_building_on_dask(client, vehicle_inputs, monkeypatch):
     args = dict(system=vehicle.system(), growth_bound=vehicle.growth_bound(), domain=vehicle.SCOTS_DOMAIN, eta=0.2,
-                inputs=vehicle_inputs, tau=0.3, executor=sc.distributed.DaskExecutor(client))
+                inputs=vehicle_inputs, tau=0.3, executor=client)
     with pytest.raises(sc.ArgumentTypeError, match="storage='memory' does not apply with a DaskExecutor"):
         sc.SymbolicModel.growth_bound(**args, storage="memory")
     monkeypatch.setattr(symcontrol.scale.dask, "WORKER_SHARE", 1e-4)     # 200 kB of each 2 GB worker
@@ -198,3 +207,10 @@ def test_a_recipe_carries_its_avoided_cells_as_compressed_bits(vehicle_inputs):
     assert np.array_equal(copy.avoid_mask, mask) and copy.token == recipe.token
     assert len(pickle.dumps(recipe)) - len(pickle.dumps(BuildRecipe(None, grid, vehicle_inputs, None, None,
                                                                      "error"))) < mask.size // 20
+
+
+def test_a_distributed_model_is_not_read_from_a_file(exact_model, tmp_path):
+    path = exact_model.save(tmp_path / "model.scm")
+    with pytest.raises(sc.ArgumentTypeError, match=r"SymbolicModel.load\(path\) reads the model"):
+        sc.distributed.DistributedModel.load(path)
+    assert type(sc.SymbolicModel.load(path)) is sc.SymbolicModel

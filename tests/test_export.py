@@ -79,6 +79,7 @@ def check_against_python(controller, inputs_table, states, tmp_path):
     return report, status
 
 
+@pytest.mark.slow
 @needs_cc
 def test_the_periodic_vehicle_controller_in_c_decides_as_python(tmp_path, vehicle_inputs):
     model = sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.PAPER_DOMAIN, eta=0.2,
@@ -90,6 +91,7 @@ def test_the_periodic_vehicle_controller_in_c_decides_as_python(tmp_path, vehicl
     assert report.compressed_table_bytes < 0.6 * report.raw_table_bytes
 
 
+@pytest.mark.slow
 @needs_cc
 def test_least_norm_reach_avoid_with_targets_in_c(tmp_path, vehicle_inputs):
     """SCOTS's box domain (not periodic), reach without obstacles, the least-norm choice, states in W

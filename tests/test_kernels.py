@@ -124,6 +124,7 @@ def test_thread_pool_survives_a_fork():
         assert pool.map_async(_split_sum, range(2)).get(timeout=60) == [10_000, 10_000]
 
 
+@pytest.mark.slow
 def test_the_same_f_in_two_modules_does_not_share_a_cached_kernel(tmp_path):
     """numba's cache of a generated kernel refers to the module that defined f; a process that loads
     an identical f from another module must not pick that entry up ("No module named ...")."""

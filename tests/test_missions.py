@@ -135,6 +135,7 @@ def test_cosafe_products_match_brute_force(semantics):
     assert checked >= 10          # enough instances where the fixed point had something to decide
 
 
+@pytest.mark.slow
 def test_buchi_products_match_brute_force():
     checked = 0
     for seed in range(40):

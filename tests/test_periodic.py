@@ -238,6 +238,7 @@ def periodic_vehicle(vehicle_inputs):
                                          inputs=vehicle_inputs, tau=0.3, periodic=[2])
 
 
+@pytest.mark.slow
 def test_post_boxes_are_the_unwrapped_ones_read_modulo_the_turn(periodic_vehicle, vehicle_inputs):
     """Against the vehicle on two turns of heading, not periodic, on the same lattice: a box that fits
     there is the periodic model's box (same offsets), up to the rounding margin of the larger grid."""

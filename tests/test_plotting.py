@@ -123,3 +123,19 @@ def test_states_against_time_draw_the_chosen_coordinates():
     assert np.array_equal(line.get_ydata(), traj.states[:, 1])
     with pytest.raises(sc.InvalidSetError, match="dimension 5"):
         plot_states(traj, ("x",), dims=(5,))
+
+
+def test_any_region_is_drawn_by_its_outline_cut_to_the_limits():
+    """A box reaching past the limits is drawn up to them; an intersection with an inequality by its
+    box part (an outline that holds it); an inequality alone, which has no outline, is not drawn."""
+    traj = toy_trajectory()
+    wide = sc.Box([-5.0, 2.0], [3.0, 4.0], dims=(0, 1))
+    disc = sc.Inequality(lambda x: (x[0] - 5) ** 2 + (x[1] - 5) ** 2 - 1.0, 3)
+    fig = plot_workspace(traj, obstacles=sc.Intersection(wide, disc), target=disc,
+                         labels={"A": disc, "B": sc.Box([6.0, 6.0], [7.0, 12.0], dims=(0, 1))})
+    (obstacle, label), ax = fig.axes[0].patches, fig.axes[0]
+    assert (obstacle.get_x(), obstacle.get_y(), obstacle.get_width(), obstacle.get_height()) == (0.0, 2.0, 3.0, 2.0)
+    assert (label.get_x(), label.get_y(), label.get_width(), label.get_height()) == (6.0, 6.0, 1.0, 4.0)
+    assert [t.get_text() for t in ax.texts] == ["B"]
+    with pytest.raises(sc.InvalidSetError, match="contacts are found on the faces of boxes"):
+        traj.contacts(disc)

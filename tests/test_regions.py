@@ -133,3 +133,10 @@ def test_outlines_for_figures_hold_the_region():
             continue
         pts = grid.all_points()
         assert not (region.contains(pts) & ~outline.contains(pts)).any(), name
+
+
+@pytest.mark.parametrize("name", ["box", "inequality"])
+def test_an_unknown_reading_names_the_readings(name):
+    region = {"box": sc.Box([0], [1]), "inequality": sc.Inequality(lambda x: x[0] - 1.0, 1)}[name]
+    with pytest.raises(sc.InvalidSetError, match=r"'insde' is not a way to read a region.*'inside', 'touching'"):
+        region.cells(sc.Grid(sc.Box([0], [2]), 1.0), "insde")

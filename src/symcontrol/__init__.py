@@ -102,7 +102,7 @@ _SUBMODULES = {
     "plotting": "io.plotting",
     "export": "io.export",
     "io": "io",
-    "distributed": "scale",
+    "distributed": "scale.dask",
 }
 
 # Former names, for one release: each warns and gives what replaces it (see docs/api.md).
@@ -125,7 +125,8 @@ _DEPRECATED = {
 }
 
 if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
-    from symcontrol import io, scale as distributed
+    from symcontrol import io
+    from symcontrol.scale import dask as distributed
     from symcontrol.abstraction.constructions import SCOTS
     from symcontrol.abstraction.model import SymbolicModel
     from symcontrol.control.auditing import AuditReport, audit

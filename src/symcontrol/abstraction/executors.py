@@ -8,13 +8,18 @@ The builder (:mod:`symcontrol.abstraction.builder`) hands every build to a
     the model fits the memory budget, else in a memory-mapped file
     (:mod:`symcontrol.abstraction.poststore`);
 :class:`Pool` (any ``concurrent.futures``-style executor: ``ProcessPoolExecutor``,
-mpi4py's ``MPIPoolExecutor``, a ``dask.distributed`` ``Client`` used as one)
+mpi4py's ``MPIPoolExecutor``, ``sc.distributed.ChunkExecutor(client)``)
     the chunks are computed by its workers from a
     :class:`~symcontrol.abstraction.plan.BuildRecipe` (each worker prepares the same plan),
     come back, and are stored here as above. The model is the same, bit for bit;
 a :class:`ModelExecutor` of a layer above
     :class:`symcontrol.scale.DaskExecutor` keeps the chunks on the workers of a Dask
     cluster (a :class:`~symcontrol.scale.dask.DistributedModel`).
+
+A raw ``dask.distributed.Client`` is refused (:func:`as_executor`): it has ``submit``, but
+before symcontrol 0.2 ``executor=client`` kept the post boxes on the workers, so a plain pool
+would silently bring a model that may not fit back here. ``sc.distributed.local_cluster()`` and
+``connect()`` return a ``DaskExecutor``, so ``executor=client`` made by them keeps its meaning.
 
 A new way of computing or placing chunks is one :class:`ModelExecutor` subclass; the builder
 and the solvers never ask which one they have.
@@ -35,7 +40,7 @@ from symcontrol.abstraction.sizing import storage_for
 from symcontrol.core.errors import ArgumentTypeError
 from symcontrol.core.progress import Progress
 
-__all__ = ["ModelExecutor", "InProcess", "Pool", "Placement", "as_executor", "map_ranges"]
+__all__ = ["ModelExecutor", "InProcess", "Pool", "Placement", "as_executor", "is_dask_client", "map_ranges"]
 
 log = logging.getLogger(__name__)
 
@@ -113,7 +118,19 @@ def as_executor(executor) -> ModelExecutor:
         return InProcess()
     if isinstance(executor, ModelExecutor):
         return executor
+    if is_dask_client(executor):
+        raise ArgumentTypeError(
+            f"executor={type(executor).__name__}(...) is a raw dask.distributed client: say where the post boxes "
+            "go. executor=sc.distributed.DaskExecutor(client) keeps them on the workers (what executor=client "
+            "meant before 0.2; sc.distributed.local_cluster() and connect() return one); "
+            "executor=sc.distributed.ChunkExecutor(client) brings them back here")
     return Pool(executor)
+
+
+def is_dask_client(executor) -> bool:
+    """Whether ``executor`` is a ``dask.distributed.Client`` (by its type's module: this layer
+    does not import Dask)."""
+    return type(executor).__module__.split(".")[0] == "distributed" and hasattr(executor, "scheduler_info")
 
 
 def serialize(recipe: BuildRecipe) -> bytes:

@@ -46,10 +46,7 @@ from typing import TYPE_CHECKING, Sequence
 
 import numpy as np
 
-from symcontrol.abstraction.builder import build_symbolic_model
-from symcontrol.abstraction.constructions import Cover, GrowthBoundConstruction, PaperConstruction, ScotsProfile
 from symcontrol.abstraction.offsets import narrow
-from symcontrol.abstraction.plan import NonFinite
 from symcontrol.core.archive import Record, Stored, plain
 from symcontrol.core.checks import float_array, sampling_time, show
 from symcontrol.core.errors import ArgumentTypeError, InvalidSetError
@@ -61,12 +58,14 @@ from symcontrol.dynamics.margins import IntegrationMargin
 from symcontrol.dynamics.system import ControlSystem, SampledSystem
 from symcontrol.space.grid import Grid
 from symcontrol.space.quantization import Quantization
-from symcontrol.space.sets import SetLike, lattice_points
+from symcontrol.space.sets import SetLike, as_region, lattice_points
 from symcontrol.specs.semantics import Role, Semantics, read
 from symcontrol.specs.spec import Specification
 
 if TYPE_CHECKING:
     from symcontrol.abstraction.boxtests import BoxTests
+    from symcontrol.abstraction.constructions import ScotsProfile
+    from symcontrol.abstraction.plan import NonFinite
 
 __all__ = ["SymbolicModel"]
 
@@ -296,6 +295,9 @@ class SymbolicModel(Stored):
         ``avoid_mask`` (boolean over the grid): cells given no transitions and never integrated;
         the other arguments as for :meth:`growth_bound` (:func:`~symcontrol.abstraction.builder.build_symbolic_model`).
         """
+        # lazy: the builder (plans, executors, the chunk store) loads when a model is built, not read
+        from symcontrol.abstraction.builder import build_symbolic_model
+
         return build_symbolic_model(sampled, grid, inputs, construction, model_class=cls, avoid_mask=avoid_mask,
                                     progress=progress, chunk_pairs=chunk_pairs, nonfinite=nonfinite,
                                     storage=storage, executor=executor)
@@ -353,6 +355,7 @@ class SymbolicModel(Stored):
         integrator: Integrator | None = None,
         integration_margin: IntegrationMargin | None = None,
         avoid=None,
+        avoid_relation=None,
         periodic: Sequence[int] = (),
         progress: Progress | None = None,
         nonfinite: NonFinite = "error",
@@ -399,6 +402,7 @@ class SymbolicModel(Stored):
         """
         _check_types(system=(system, ControlSystem), bound=(bound, DeltaFCBound),
                      quantization=(quantization, Quantization))
+        _refuse_avoid_relation(avoid_relation, "guaranteed semantics")
         U = input_set if input_set is not None else system.input_set
         if U is None:
             raise InvalidSetError("the paper's construction needs the input set U (input_set=...)")
@@ -406,6 +410,9 @@ class SymbolicModel(Stored):
         grid = Grid(domain, quantization.eta, periodic=periodic)
         inputs = lattice_points(U, quantization.mu, ndim=system.input_dim)
         sampled = system.sampled(quantization.tau, integrator=integrator)
+        # lazy: the constructions load when a model is built, not when one is read
+        from symcontrol.abstraction.constructions import PaperConstruction
+
         construction = PaperConstruction(bound, quantization, finite_inputs, integration_margin)
         return cls.build(sampled, grid, inputs, construction, avoid_mask=_avoided(avoid, grid, Semantics.GUARANTEED),
                          progress=progress, nonfinite=nonfinite, storage=storage, executor=executor)
@@ -476,13 +483,13 @@ class SymbolicModel(Stored):
         >>> model.successors(1, 0).tolist(), model.successors(1, 1).tolist()   # stay exactly; half a cell
         ([1], [1, 2])
         """
+        # lazy: the constructions load when a model is built, not when one is read
+        from symcontrol.abstraction.constructions import Cover, GrowthBoundConstruction, ScotsProfile
+
         _check_types(system=(system, ControlSystem))
         eta, inputs, tau = _keywords("SymbolicModel.growth_bound", deprecated_positional, eta=eta, inputs=inputs,
                                      tau=tau)
-        if avoid_relation is not None:
-            raise ArgumentTypeError(
-                f"avoid_relation={avoid_relation!r} was removed: avoid= is read as synthesis reads the "
-                "specification's obstacles (guaranteed semantics, or SCOTS's rule with profile=sc.SCOTS)")
+        _refuse_avoid_relation(avoid_relation, "guaranteed semantics, or SCOTS's rule with profile=sc.SCOTS")
         inputs = _as_inputs(inputs, system.input_dim)
         if profile is not None and not isinstance(profile, ScotsProfile):
             raise ArgumentTypeError(f"profile must be symcontrol.SCOTS (or SCOTS(substeps=k)) or None, got {profile!r}")
@@ -508,6 +515,12 @@ def _check_types(**arguments) -> None:
     for name, (value, kind) in arguments.items():
         if not isinstance(value, kind):
             raise ArgumentTypeError(f"{name} must be a {kind.__name__}, got {show(value)}")
+
+
+def _refuse_avoid_relation(avoid_relation, reading: str) -> None:
+    if avoid_relation is not None:
+        raise ArgumentTypeError(f"avoid_relation={avoid_relation!r} was removed: avoid= is read as synthesis reads "
+                                f"the specification's obstacles ({reading})")
 
 
 def _as_inputs(inputs, m: int) -> np.ndarray:
@@ -552,7 +565,8 @@ def _avoided(avoid, grid: Grid, semantics: Semantics) -> np.ndarray | None:
     if isinstance(avoid, Specification):
         return avoid.avoided(grid, semantics)
     try:
-        return read(avoid, grid, semantics, Role.AVOID)
-    except InvalidSetError as error:
+        region = as_region(avoid)
+    except (InvalidSetError, ArgumentTypeError) as error:
         raise ArgumentTypeError(f"avoid= must be a specification (its obstacles are skipped) or a region, got "
                                 f"{show(avoid)}: {error}") from None
+    return read(region, grid, semantics, Role.AVOID)     # a region's own error (its dimension, ...) as it is

@@ -355,7 +355,7 @@ def solve_command(
         out_dir = _output_directory(out)
         if scheduler is not None:
             # lazy: `symcontrol --help` loads none of numpy, numba and the library
-            from symcontrol.scale import DaskExecutor, connect, workers_info
+            from symcontrol.scale import connect, workers_info
 
             client = connect(scheduler)
             console.print(f"Dask cluster {escape(str(client.scheduler.address))}: "
@@ -363,7 +363,7 @@ def solve_command(
         console.print(f"[bold]symcontrol solve[/] {escape(str(problem_file))}: {escape(problem.name)}, "
                       f"{problem.spec.kind}")
         with _progress_bars(quiet) as bars:
-            solution = solve(problem, out_dir, progress=bars, executor=None if client is None else DaskExecutor(client),
+            solution = solve(problem, out_dir, progress=bars, executor=client,
                              storage=storage)
     except (SymcontrolError, _OutputError) as exc:
         console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
@@ -375,10 +375,7 @@ def solve_command(
         if budget is not None:
             set_memory_budget(None)          # the option is this command's, not the process's
         if client is not None:
-            cluster = getattr(client, "cluster", None) if scheduler == "local" else None
-            client.close()
-            if cluster is not None:
-                cluster.close()
+            client.close()                   # and the local cluster it started, if any
     summary = solution.summary
     table = Table(title=f"{escape(problem.name)}", show_header=False)
     for key in ("n_states", "n_inputs", "n_transitions", "abstraction_seconds", "synthesis_seconds",

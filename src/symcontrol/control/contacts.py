@@ -16,7 +16,7 @@ import numpy as np
 from symcontrol.core.errors import BoundError, InvalidSetError
 from symcontrol.dynamics.integrators import Integrator, SolveIVP
 from symcontrol.dynamics.system import ControlSystem
-from symcontrol.space.sets import Box, SetLike, as_union
+from symcontrol.space.sets import Box, SetLike, as_region
 
 __all__ = ["CONTACT_SAMPLES", "Contact", "Segment", "find_contacts"]
 
@@ -68,7 +68,11 @@ def find_contacts(trajectory, obstacles: SetLike, samples: int = CONTACT_SAMPLES
     """
     if isinstance(samples, bool) or not isinstance(samples, (int, np.integer)) or samples < 2:
         raise InvalidSetError(f"samples must be an integer >= 2, got {samples!r}")
-    boxes = list(as_union(obstacles))
+    union = as_region(obstacles).as_boxes()
+    if union is None:
+        raise InvalidSetError(f"contacts are found on the faces of boxes; the obstacles {obstacles!r} are not given "
+                              "as boxes (a Box or a union of them)")
+    boxes = list(union)
     n = trajectory.states.shape[1]
     lower, upper = (np.stack(b) for b in zip(*(box.bounds_in(n) for box in boxes)))
     if trajectory.n_steps == 0:  # the run is the one instant x0: a contact there is a contact

@@ -55,10 +55,17 @@ import numpy as np
 
 from symcontrol.core.archive import Record, Stored
 from symcontrol.core.checks import sampling_time
-from symcontrol.core.errors import ArgumentTypeError, ControllerDomainError, ModelSizeError, SpecificationError
+from symcontrol.core.errors import (
+    ArgumentTypeError,
+    ControllerDomainError,
+    FileFormatError,
+    ModelSizeError,
+    SpecificationError,
+)
+from symcontrol.core.registry import register
 from symcontrol.synthesis.results import SynthesisResult, result_from_record
 
-__all__ = ["Choice", "Decision", "ConcreteController", "TableController", "determinize", "permissive_table", "as_choice"]
+__all__ = ["Choice", "Decision", "Controller", "ConcreteController", "TableController", "determinize", "permissive_table", "as_choice"]
 
 
 class Choice(str, enum.Enum):
@@ -208,8 +215,79 @@ def _check_memoryless(choose: Choice, what: str) -> None:
                                 f"controller's is {choose.value!r}: call decide in a loop")
 
 
-class ConcreteController(Stored):
-    """The refined controller of a :class:`~symcontrol.synthesis.solve.SynthesisResult`.
+class Controller(Stored):
+    """What every refined controller is: made from a synthesis result (``result``, its ``model``
+    and ``grid``), it measures ``x`` and answers :meth:`decide` (a :class:`Decision`) and
+    :meth:`__call__` (the input to hold for ``tau``; ``None`` once the specification is met),
+    and :meth:`reset` forgets its memory. Saved with the result it refines.
+
+    :class:`ConcreteController` is the memoryless one of a specification;
+    :class:`~symcontrol.control.mission.MissionController` carries a mission's automaton
+    state. A controller for another kind of result is one subclass naming it,
+    ``class C(Controller, result_type=R)``: ``ConcreteController(r)`` then gives a ``C``.
+    """
+
+    _stored_kinds = ("controller",)
+
+    #: The controller class of each kind of result that needs its own.
+    _by_result: dict[type, type] = {}
+
+    def __init_subclass__(cls, result_type: type | None = None, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        if result_type is not None:
+            register(Controller._by_result, result_type, cls, "the controller of")
+
+    def __init__(self, result, *, choose: "Choice | str | Callable" = "least-value") -> None:
+        self.result = result
+        self.model = result.model
+        self.grid = result.model.grid
+        self.choose = as_choice(choose)
+        self.previous_input: np.ndarray | None = None
+
+    def decide(self, x) -> Decision:
+        """The decision at the measured state ``x``."""
+        raise NotImplementedError
+
+    def reset(self) -> None:
+        """Forget the memory (the previous input of ``choose="smooth"``); a run starts afresh."""
+        self.previous_input = None
+
+    def __call__(self, x) -> np.ndarray | None:
+        """The input to apply at ``x`` for the next ``tau``; ``None`` once the specification is met
+        (:attr:`Decision.target_reached`: at a target cell of a reach or reach-avoid
+        specification, or a mission accepted).
+
+        Raises
+        ------
+        ControllerDomainError
+            If ``x`` is not related to a winning state.
+        """
+        return self.decide(x).input
+
+    # -- files ------------------------------------------------------------------------------------
+    def record(self) -> Record:
+        """The result's record and the input choice (a choice by a Python function cannot be saved)."""
+        if self.choose == Choice.USER:
+            raise SpecificationError("a controller that chooses its inputs with a Python function cannot be saved: "
+                                     "save its result, and give the function again after loading")
+        _, info, arrays = self.result.record()
+        info["choose"] = self.choose.value
+        return "controller", info, arrays
+
+    @classmethod
+    def from_record(cls, kind: str, info: dict, arrays: dict) -> "Controller":
+        controller = ConcreteController(result_from_record(info, arrays), choose=info["choose"])
+        # ConcreteController(result) gives any result's controller, so ConcreteController.load does too
+        if cls not in (Controller, ConcreteController) and not isinstance(controller, cls):
+            raise FileFormatError(f"this file holds a {type(controller).__name__}, not a {cls.__name__}: "
+                                  "read it with symcontrol.load(path)")
+        return controller
+
+
+class ConcreteController(Controller):
+    """The refined controller of a :class:`~symcontrol.synthesis.results.SynthesisResult`; given a
+    mission's result, ``ConcreteController(result)`` gives its
+    :class:`~symcontrol.control.mission.MissionController`.
 
     Examples
     --------
@@ -225,38 +303,22 @@ class ConcreteController(Stored):
     ([1.0], [0.0], [-1.0])
     """
 
-    _stored_kinds = ("controller",)
-
-    #: The controller class of each kind of result that needs its own (a mission's carries the
-    #: automaton state): a subclass names its result type, ``class C(ConcreteController, result_type=R)``.
-    _by_result: dict[type, type] = {}
-
-    def __init_subclass__(cls, result_type: type | None = None, **kwargs) -> None:
-        super().__init_subclass__(**kwargs)
-        if result_type is not None:
-            ConcreteController._by_result[result_type] = cls
-
     def __new__(cls, result=None, *args, **kwargs):
         # One way to get a controller: ConcreteController(result), and the result decides which one.
+        # Another class's instance is returned made (Python then skips this class's __init__).
         if cls is ConcreteController:
-            cls = ConcreteController._by_result.get(type(result), cls)
+            other = Controller._by_result.get(type(result))
+            if other is not None and not issubclass(other, ConcreteController):
+                return other(result, *args, **kwargs)
         return super().__new__(cls)
 
     def __init__(self, result, *, choose: "Choice | str | Callable" = "least-value") -> None:
         if not isinstance(result, SynthesisResult):
             raise ArgumentTypeError(f"ConcreteController needs the result of synthesize, got {type(result).__name__}")
-        self.result = result
-        self.model = result.model
-        self.grid = result.model.grid
+        super().__init__(result, choose=choose)
         target = result.cells.target
         self._target = np.zeros(self.grid.n_cells, dtype=bool) if target is None else target
-        self.choose = as_choice(choose)
-        self.previous_input: np.ndarray | None = None
         self._table: tuple[np.ndarray, np.ndarray] | None = None
-
-    def reset(self) -> None:
-        """Forget the previous input (the memory of ``choose="smooth"``); a run starts afresh."""
-        self.previous_input = None
 
     def decide(self, x) -> Decision:
         """Pick the abstract state for the measured state ``x`` and its input.
@@ -317,19 +379,6 @@ class ConcreteController(Stored):
         return determinize(self.choose, self.model.inputs, self.model.enabled_inputs(abstract_state),
                            lambda j: self._admissible(abstract_state, j), x, self.previous_input, stored)
 
-    def __call__(self, x) -> np.ndarray | None:
-        """The input to apply at ``x`` for the next ``tau``; ``None`` once the target is reached.
-
-        ``None`` is returned at a target cell of a reach or reach-avoid specification:
-        the specification is met there and needs no input (:attr:`Decision.target_reached`).
-
-        Raises
-        ------
-        ControllerDomainError
-            If ``x`` is not related to a winning state.
-        """
-        return self.decide(x).input
-
     def admissible_inputs(self, abstract_state: int) -> np.ndarray:
         """All inputs that keep the winning guarantee at an abstract state (computed, not stored).
 
@@ -350,20 +399,6 @@ class ConcreteController(Stored):
         offsets, entries = self.permissive_table()
         row = entries[offsets[abstract_state]:offsets[abstract_state + 1]]
         return bool(np.any(row == j))
-
-    # -- files ------------------------------------------------------------------------------------
-    def record(self) -> Record:
-        """The result's record and the input choice (a choice by a Python function cannot be saved)."""
-        if self.choose == Choice.USER:
-            raise SpecificationError("a controller that chooses its inputs with a Python function cannot be saved: "
-                                     "save its result, and give the function again after loading")
-        _, info, arrays = self.result.record()
-        info["choose"] = self.choose.value
-        return "controller", info, arrays
-
-    @classmethod
-    def from_record(cls, kind: str, info: dict, arrays: dict) -> "ConcreteController":
-        return ConcreteController(result_from_record(info, arrays), choose=info["choose"])
 
 
 class TableController:

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symcontrol.control.controller import Choice, ConcreteController, Decision, as_choice, determinize
+from symcontrol.control.controller import Choice, Controller, Decision, determinize
 from symcontrol.core.errors import ArgumentTypeError, ControllerDomainError
 from symcontrol.specs.automata import Acceptance
 from symcontrol.synthesis.results import MissionResult
@@ -30,7 +30,7 @@ class MissionDecision(Decision):
     automaton_state: int = -1
 
 
-class MissionController(ConcreteController, result_type=MissionResult):
+class MissionController(Controller, result_type=MissionResult):
     """The refined controller of a mission: it carries the automaton state (its memory).
 
     Each call of :meth:`decide` reads the measured state, moves the automaton on
@@ -44,19 +44,20 @@ class MissionController(ConcreteController, result_type=MissionResult):
     """
 
     def __init__(self, result: MissionResult, *, choose="least-value") -> None:
-        self.result = result
-        self.model = result.model
-        self.grid = result.model.grid
+        if not isinstance(result, MissionResult):
+            raise ArgumentTypeError(f"MissionController needs the result of a mission's synthesis, got "
+                                    f"{type(result).__name__}: ConcreteController(result) gives each result's own")
+        super().__init__(result, choose=choose)
         self._accepting = result.automaton.accepting_mask
         self._finite = result.automaton.acceptance == Acceptance.FINITE
-        self.choose = as_choice(choose)
         self.automaton_state: int | None = None
-        self.previous_input: np.ndarray | None = None
         self._moves: np.ndarray | None = None
 
     def reset(self) -> None:
+        """Forget the memory: the automaton state (the next decision starts from the initial one)
+        and the previous input."""
+        super().reset()
         self.automaton_state = None
-        self.previous_input = None
 
     def admissible_inputs(self, automaton_state: int, cell: int) -> np.ndarray:
         """Inputs that keep the mission's guarantee at a product state (computed, not stored): every
@@ -108,11 +109,10 @@ class MissionController(ConcreteController, result_type=MissionResult):
         return MissionDecision(cell, value, j, u, done, automaton_state=state)
 
     def decide_many(self, states):
+        """Refused: a mission's controller has memory (the automaton state)."""
         raise ArgumentTypeError("a mission's controller has memory (the automaton state): call decide in a loop")
 
     def permissive_table(self):
+        """Refused: a mission's admissible inputs depend on the automaton state."""
         raise ArgumentTypeError("a mission's admissible inputs depend on the automaton state: use "
                                 "admissible_inputs(automaton_state, cell)")
-
-    def __call__(self, x) -> np.ndarray | None:
-        return self.decide(x).input

@@ -29,7 +29,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 from symcontrol.control.contacts import CONTACT_SAMPLES, Contact, Segment, find_contacts
-from symcontrol.control.controller import ConcreteController, TableController
+from symcontrol.control.controller import ConcreteController, Controller, TableController
 from symcontrol.core.errors import (
     ArgumentTypeError, ControllerDomainError, DynamicsError, InvalidSetError, ModelSizeError,
 )
@@ -155,7 +155,7 @@ class Trajectory:
 
 def simulate(
     system: ControlSystem,
-    controller: ConcreteController,
+    controller: "Controller | TableController | SynthesisResult | MissionResult",
     x0: Sequence[float],
     *,
     max_steps: int = 10_000,
@@ -310,15 +310,15 @@ def simulate(
     )
 
 
-def _as_controller(controller) -> ConcreteController:
-    if isinstance(controller, (ConcreteController, TableController)):
+def _as_controller(controller) -> Controller | TableController:
+    if isinstance(controller, (Controller, TableController)):
         return controller
     if isinstance(controller, (SynthesisResult, MissionResult)):
         return ConcreteController(controller)
     raise ArgumentTypeError(f"simulate needs a ConcreteController (or a SynthesisResult), got {type(controller).__name__}")
 
 
-def _sampling_time(controller: ConcreteController) -> float:
+def _sampling_time(controller: Controller | TableController) -> float:
     """tau lives on the model: the controller's guarantee holds for that sampling time only."""
     tau = controller.tau if isinstance(controller, TableController) else controller.model.tau
     if tau is None:
@@ -369,7 +369,7 @@ def _check_run_size(max_steps: int, dense_points: int, system: ControlSystem) ->
         )
 
 
-def _check_system(system: ControlSystem, controller: ConcreteController, integ: Integrator, tau: float) -> None:
+def _check_system(system: ControlSystem, controller: Controller | TableController, integ: Integrator, tau: float) -> None:
     """The controller's guarantee is for the system its model was built from: refuse another one.
 
     The model keeps no functions (it is a value), so the check uses what it records:

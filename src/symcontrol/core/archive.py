@@ -200,8 +200,9 @@ def read(path: str | Path, build: Callable[[str, dict, dict], Any], *,
             manifest = _checked_manifest(path, zf)
             kind = manifest["kind"]
             wanted = (expect,) if isinstance(expect, str) else expect
-            if wanted and kind not in wanted:
-                raise FileFormatError(f"{path} holds a {kind}, not a {' or a '.join(wanted)}")
+            if wanted is not None and kind not in wanted:
+                raise FileFormatError(f"{path} holds a {kind}, not a {' or a '.join(wanted)}" if wanted else
+                                      f"{path} holds a {kind}, which this class does not read")
             arrays = {name: _read_array(path, zf, name, meta, mmap) for name, meta in manifest["arrays"].items()}
         return build(kind, manifest, arrays)
     except (FileFormatError, SpecificationError):

@@ -28,7 +28,7 @@ from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 
-from symcontrol.core.checks import float_array, integer, show
+from symcontrol.core.checks import float_array, integer, sampling_time, show
 from symcontrol.core.errors import ArgumentTypeError, BoundError
 from symcontrol.dynamics.deltafc import DeltaFCBound
 from symcontrol.dynamics.radii import Radii
@@ -68,10 +68,11 @@ class GrowthBound:
         self.description = description or "user-supplied growth bound"
 
     def __call__(self, r0: np.ndarray, inputs: np.ndarray, tau: float) -> np.ndarray:
+        tau = sampling_time(tau)
         r0 = np.asarray(r0, dtype=float)
         inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
         try:
-            raw = self._func(r0, inputs, float(tau))
+            raw = self._func(r0, inputs, tau)
         except Exception as error:  # noqa: BLE001 -- the user's function: say which one failed, and how
             raise BoundError(
                 f"growth bound {self.description!r} failed when called as r(r0, inputs, tau) with r0 of shape "

@@ -16,7 +16,8 @@ from typing import Sequence
 import numpy as np
 
 from symcontrol.core.errors import InvalidSetError
-from symcontrol.space.sets import SetLike, as_union
+from symcontrol.space.region import Region
+from symcontrol.space.sets import SetLike, as_region
 
 __all__ = ["plot_workspace", "plot_inputs", "plot_winning_set", "save_figure"]
 
@@ -47,13 +48,25 @@ def _check_dims(function: str, ndim: int, dims, what: str) -> tuple[int, int]:
     return pair
 
 
-def _draw_boxes(ax, region: SetLike | None, dims: tuple[int, int], color: str, label: str, alpha: float) -> None:
+def _outline(region, n: int, dims: tuple[int, int], limits):
+    """What a figure draws of ``region``: boxes over ``dims``, cut to the figure's ``limits``, whose
+    union holds the region's projection (:meth:`~symcontrol.space.region.Region.projected_boxes`);
+    ``None`` for nothing to draw (no region, or one with no such outline: an inequality)."""
+    if region is None:
+        return None
+    lower, upper = np.full(n, -np.inf), np.full(n, np.inf)
+    for d, (lo, hi) in zip(dims, limits):
+        lower[d], upper[d] = lo, hi
+    return as_region(region).projected_boxes(lower, upper, dims)
+
+
+def _draw_boxes(ax, outline, dims: tuple[int, int], color: str, label: str, alpha: float) -> None:
     from matplotlib.patches import Rectangle  # lazy: matplotlib
 
-    if region is None:
+    if outline is None:
         return
     first = True
-    for box in as_union(region):
+    for box in outline:
         lo, hi = box.bounds_in(max(max(box.constrained_dims) + 1, max(dims) + 1))
         (x0, y0), (x1, y1) = lo[list(dims)], hi[list(dims)]
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, facecolor=color, edgecolor=color, alpha=alpha,
@@ -92,8 +105,8 @@ def matplotlib_colours(count: int) -> list:
 def plot_workspace(
     trajectory,
     *,
-    obstacles: SetLike | None = None,
-    target: SetLike | None = None,
+    obstacles: SetLike | Region | None = None,
+    target: SetLike | Region | None = None,
     contacts: Sequence | None = None,
     labels: dict | None = None,
     automaton_states: Sequence[str] | None = None,
@@ -108,7 +121,9 @@ def plot_workspace(
     over the path, with a cross where each goes deepest. When no period was simulated
     there is no closed loop to draw: only ``x0``, and, when ``x0`` is losing, a text
     saying so. ``note`` is added under the title (e.g. how long the path stayed in the
-    target). ``labels`` (name -> box) are a mission's regions, drawn in green with their names.
+    target). ``labels`` (name -> region) are a mission's regions, drawn in green with their names.
+    Any region is drawn by its outline of boxes cut to ``limits`` (an inequality, which has none,
+    is not drawn).
     ``automaton_states`` (the names of a mission's automaton states) colours each period of
     the path by the automaton state it was driven in (:attr:`Trajectory.automaton_states`).
 
@@ -118,16 +133,18 @@ def plot_workspace(
         For a system with fewer than two state dimensions, or ``dims`` that are not two
         of its dimensions.
     """
-    dims = _check_dims("plot_workspace", trajectory.states.shape[1], dims, "trajectory")
+    n = trajectory.states.shape[1]
+    dims = _check_dims("plot_workspace", n, dims, "trajectory")
     fig = _figure()
     ax = fig.add_subplot()
-    _draw_boxes(ax, obstacles, dims, "tab:blue", "obstacles", 0.85)
-    _draw_boxes(ax, target, dims, "tab:red", "target W", 0.85)
+    _draw_boxes(ax, _outline(obstacles, n, dims, limits), dims, "tab:blue", "obstacles", 0.85)
+    _draw_boxes(ax, _outline(target, n, dims, limits), dims, "tab:red", "target W", 0.85)
     for k, (name, region) in enumerate((labels or {}).items()):
-        if region is target:
+        outline = _outline(region, n, dims, limits)
+        if region is target or outline is None:
             continue
-        _draw_boxes(ax, region, dims, "tab:green", "mission regions" if k == 0 else None, 0.35)
-        lo, hi = as_union(region).bounding_box(max(dims) + 1)
+        _draw_boxes(ax, outline, dims, "tab:green", "mission regions" if k == 0 else None, 0.35)
+        lo, hi = outline.bounding_box(max(dims) + 1)
         ax.annotate(name, ((lo[dims[0]] + hi[dims[0]]) / 2, hi[dims[1]]), ha="center", va="bottom",
                     fontsize=10, color="darkgreen", weight="bold")
     pts = trajectory.states[:, list(dims)]
@@ -219,8 +236,8 @@ def plot_winning_set(
     result,
     *,
     dims: tuple[int, int] = (0, 1),
-    obstacles: SetLike | None = None,
-    target: SetLike | None = None,
+    obstacles: SetLike | Region | None = None,
+    target: SetLike | Region | None = None,
     title: str | None = None,
 ):
     """The winning set projected on two dimensions: the share of the other
@@ -249,8 +266,9 @@ def plot_winning_set(
     image = ax.imshow(share.T, origin="lower", cmap="Greens", vmin=0, vmax=1, interpolation="nearest",
                       extent=(ax0[0] - e0, ax0[-1] + e0, ax1[0] - e1, ax1[-1] + e1))
     fig.colorbar(image, ax=ax, shrink=0.8, label="share of winning states")
-    _draw_boxes(ax, obstacles, dims, "tab:blue", "obstacles", 0.9)
-    _draw_boxes(ax, target, dims, "tab:red", "target", 0.9)
+    limits = [(ax0[0] - e0, ax0[-1] + e0), (ax1[0] - e1, ax1[-1] + e1)]
+    _draw_boxes(ax, _outline(obstacles, grid.ndim, dims, limits), dims, "tab:blue", "obstacles", 0.9)
+    _draw_boxes(ax, _outline(target, grid.ndim, dims, limits), dims, "tab:red", "target", 0.9)
     ax.set_aspect("equal")
     ax.set_xlabel(f"x{dims[0]}" if dims != (0, 1) else "x")
     ax.set_ylabel(f"x{dims[1]}" if dims != (0, 1) else "y")

@@ -15,17 +15,17 @@ and their order are the same). What a round costs on the network is in
 ``result.statistics`` (``rounds_on_workers``, ``bytes_sent``, ``bytes_received``) and
 ``docs/cluster.md``.
 
-A ``dask.distributed.Client`` passed as ``executor=client`` is a plain
-``concurrent.futures`` executor (:mod:`symcontrol.abstraction.executors`): its workers
-compute the chunks, which come back here (:class:`ChunkExecutor` does the same without
-caching results on the scheduler).
+``executor=ChunkExecutor(client)`` uses the workers as a plain ``concurrent.futures``
+executor (:mod:`symcontrol.abstraction.executors`): they compute the chunks, which come back
+here. A raw ``Client`` is refused with both choices (it meant a :class:`DistributedModel`
+before 0.2); :func:`local_cluster` and :func:`connect` return a :class:`DaskExecutor`.
 
 For example (``tests/test_distributed.py`` runs this on a LocalCluster)::
 
     import symcontrol as sc
-    client = sc.distributed.local_cluster(n_workers=2, memory_limit="6GB")
-    model = sc.SymbolicModel.growth_bound(..., executor=sc.distributed.DaskExecutor(client))
-    result = sc.synthesize(model, sc.Reach(target))                   # rounds on the workers
+    with sc.distributed.local_cluster(n_workers=2, memory_limit="6GB") as cluster:
+        model = sc.SymbolicModel.growth_bound(..., executor=cluster)  # boxes on the workers
+        result = sc.synthesize(model, sc.Reach(target))               # rounds on the workers
 
 This is the only module of symcontrol that knows Dask.
 """
@@ -40,29 +40,58 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from symcontrol.abstraction.boxtests import BoxTester, ascending, in_given_order
-from symcontrol.abstraction.executors import ModelExecutor, Placement
+from symcontrol.abstraction.executors import ModelExecutor, Placement, is_dask_client, map_ranges
 from symcontrol.abstraction.model import SymbolicModel
 from symcontrol.abstraction.plan import PLANS, BuildPlan, BuildRecipe, Tally
-from symcontrol.abstraction.poststore import CHUNK_BYTES, PostChunks, PostSink
+from symcontrol.abstraction import poststore
+from symcontrol.abstraction.poststore import PostChunks, PostSink
 from symcontrol.abstraction.sizing import check_cells_fit, chunk_bytes, storage_for
 from symcontrol.core.errors import ArgumentTypeError, ModelSizeError
 from symcontrol.core.progress import Progress
 from symcontrol.core.resources import format_bytes, memory_budget
 
 __all__ = ["DaskExecutor", "ChunkExecutor", "DistributedModel", "PostChunk", "WorkerChunk", "connect",
-           "local_cluster", "worker_peak_memory", "workers_info"]
+           "local_cluster", "worker_peak_memory", "workers_info", "WORKER_SHARE",
+           # the executors' own names, here as before 0.2 (sc.distributed is this module)
+           "BuildRecipe", "is_dask_client", "map_ranges"]
 
 log = logging.getLogger(__name__)
 
 
 class DaskExecutor(ModelExecutor):
     """``executor=DaskExecutor(client)``: the chunks are computed on the workers of a Dask ``client``
-    and stay there (a :class:`DistributedModel`, solved in rounds on the workers)."""
+    and stay there (a :class:`DistributedModel`, solved in rounds on the workers).
 
-    def __init__(self, client) -> None:
+    :func:`local_cluster` and :func:`connect` return one, so that what they give can be passed
+    as ``executor=`` directly. Anything else is the client's (``executor.run(...)``,
+    ``executor.scheduler_info()``, ``executor.cluster``); :meth:`close` (or ``with``) closes
+    the client and the local cluster it started, if any."""
+
+    def __init__(self, client, *, owned_cluster=None) -> None:
+        if isinstance(client, DaskExecutor):
+            client = client.client
         if not callable(getattr(client, "scheduler_info", None)):
             raise ArgumentTypeError(f"DaskExecutor needs a dask.distributed.Client, got {type(client).__name__}")
         self.client = client
+        self._owned_cluster = owned_cluster
+
+    def __getattr__(self, name: str):
+        if name.startswith("__") or name in ("client", "_owned_cluster"):
+            raise AttributeError(name)
+        return getattr(self.client, name)
+
+    def close(self) -> None:
+        """Close the client and the local cluster this executor started (if any)."""
+        self.client.close()
+        if self._owned_cluster is not None:
+            self._owned_cluster.close()
+            self._owned_cluster = None
+
+    def __enter__(self) -> "DaskExecutor":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def place(self, grid, n_inputs: int, storage, chunk_pairs: int) -> Placement:
         if storage is not None:
@@ -94,6 +123,8 @@ class ChunkExecutor:
     the tasks' results on the scheduler (``pure=False``)."""
 
     def __init__(self, client) -> None:
+        if isinstance(client, DaskExecutor):
+            client = client.client
         self.client = client
 
     def submit(self, fn, *args):
@@ -113,30 +144,31 @@ def _require_dask():
 
 
 def local_cluster(n_workers: int = 2, *, memory_limit: str | int | None = "auto", threads_per_worker: int = 1,
-                  **kwargs):
-    """A ``Client`` of a new ``LocalCluster`` on this machine (``n_workers`` processes, each with
-    ``memory_limit``); close it with ``client.close(); client.cluster.close()`` or use it as a
-    context manager."""
+                  **kwargs) -> DaskExecutor:
+    """A :class:`DaskExecutor` on a new ``LocalCluster`` on this machine (``n_workers``
+    processes, each with ``memory_limit``): pass it as ``executor=``; its ``close()`` (or
+    ``with``) closes the client and the cluster. ``.client`` is the ``dask.distributed.Client``."""
     distributed = _require_dask()
     cluster = distributed.LocalCluster(n_workers=n_workers, threads_per_worker=threads_per_worker,
                                        memory_limit=memory_limit, processes=True, dashboard_address=None,
                                        **kwargs)
-    return distributed.Client(cluster)
+    return DaskExecutor(distributed.Client(cluster), owned_cluster=cluster)
 
 
-def connect(scheduler: str, *, n_workers: int = 2, memory_limit: str | int | None = "auto"):
-    """A ``Client`` of a running Dask scheduler (``"tcp://host:8786"``); ``"local"`` starts a
-    :func:`local_cluster` of ``n_workers`` workers with ``memory_limit`` each."""
+def connect(scheduler: str, *, n_workers: int = 2, memory_limit: str | int | None = "auto") -> DaskExecutor:
+    """A :class:`DaskExecutor` on a running Dask scheduler (``"tcp://host:8786"``); ``"local"``
+    starts a :func:`local_cluster` of ``n_workers`` workers with ``memory_limit`` each (closed
+    with the executor)."""
     if scheduler == "local":
         return local_cluster(n_workers, memory_limit=memory_limit)
     distributed = _require_dask()
-    return distributed.Client(scheduler)
+    return DaskExecutor(distributed.Client(scheduler))
 
 
 def _peak_rss() -> int:
-    # runs on a worker (sent by client.run): it imports what it needs there
-    import resource
-    import sys
+    # runs on a worker (sent by client.run)
+    import resource  # lazy: POSIX only, so importing this module works everywhere
+    import sys  # lazy: with resource, on the worker
 
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return peak if sys.platform == "darwin" else peak * 1024
@@ -334,7 +366,7 @@ class DistributedModel(SymbolicModel):
         remote = RemotePosts(self)
         sink = PostSink(remote.shape, remote.dtype, directory, temporary=storage is None)
         row_bytes = max(1, math.prod(remote.shape[1:]) * remote.dtype.itemsize)
-        step = max(1, min(CHUNK_BYTES, memory_budget() // 16) // row_bytes)
+        step = max(1, min(poststore.CHUNK_BYTES, memory_budget() // 16) // row_bytes)
         try:
             for chunk in self.chunks:
                 for b in range(chunk.begin, chunk.end, step):   # a piece at a time: never a worker's share here
@@ -352,6 +384,12 @@ class DistributedModel(SymbolicModel):
     def save(self, path, **kwargs):
         raise ModelSizeError("a DistributedModel's post boxes stay on the workers; save model.gather() "
                              "(model.gather(storage=directory) keeps them on disk)")
+
+    @classmethod
+    def load(cls, path, *, mmap: bool = False):
+        """Refused: a file holds a model whose boxes are here (``SymbolicModel.load``)."""
+        raise ArgumentTypeError("a DistributedModel is made on a cluster, not read from a file: "
+                                "SymbolicModel.load(path) reads the model")
 
     def __reduce__(self):
         raise TypeError("a DistributedModel refers to actors of a running cluster and cannot be pickled; "

@@ -49,7 +49,7 @@ import numpy as np
 from symcontrol.core.checks import float_array, show
 from symcontrol.core.errors import FileFormatError, InvalidSetError, ModelSizeError
 from symcontrol.core.resources import check_memory
-from symcontrol.space.region import Reading, region_from_record
+from symcontrol.space.region import Reading, as_reading, region_from_record
 from symcontrol.space.sets import LATTICE_TOL, BoxUnion, SetLike, as_region, as_union, lattice_range
 
 __all__ = ["Grid"]
@@ -441,7 +441,7 @@ class Grid:
         warnings.warn("Grid.cell_mask(region, relation) is deprecated and will be removed: use "
                       "region.cells(grid, Reading(relation), grow) (symcontrol.space.region.Reading)",
                       DeprecationWarning, stacklevel=2)
-        return as_region(region).cells(self, Reading(relation), grow)
+        return as_region(region).cells(self, as_reading(relation), grow)
 
     def half_widths(self, grow: Sequence[float] | None) -> np.ndarray:
         """Half-widths of the cells in grid spacings, per dimension: 0.5, plus ``grow / eta`` (a cell

@@ -36,7 +36,8 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from symcontrol.core.errors import FileFormatError, SpecificationError
+from symcontrol.core.errors import FileFormatError, InvalidSetError, SpecificationError
+from symcontrol.core.registry import register
 
 __all__ = ["Region", "Truth", "Reading", "region_from_record"]
 
@@ -71,6 +72,17 @@ class Reading(str, enum.Enum):
         return self in (Reading.SCOTS_INNER, Reading.SCOTS_OUTER)
 
 
+def as_reading(reading) -> Reading:
+    """``reading`` as a :class:`Reading` (the enum or its text); an
+    :class:`~symcontrol.core.errors.InvalidSetError` naming the readings otherwise."""
+    try:
+        return Reading(reading)
+    except ValueError:
+        names = ", ".join(repr(r.value) for r in Reading)
+        raise InvalidSetError(f"{reading!r} is not a way to read a region on a grid: use one of {names} "
+                              "(symcontrol.space.region.Reading)") from None
+
+
 _TYPES: dict[str, type["Region"]] = {}
 
 
@@ -91,8 +103,8 @@ class Region(abc.ABC):
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        if cls.record_key:
-            _TYPES[cls.record_key] = cls
+        if cls.__dict__.get("record_key"):       # its own key: a subclass of a Box is still read as a box
+            register(_TYPES, cls.record_key, cls, "the region record key")
 
     @abc.abstractmethod
     def contains(self, points, period: np.ndarray | None = None) -> np.ndarray:
@@ -134,7 +146,7 @@ class Region(abc.ABC):
 
     def cells(self, grid, reading: Reading, grow=None) -> np.ndarray:
         """Boolean array over ``grid.shape``: the cells of ``reading`` (inner, outer or centre)."""
-        reading = Reading(reading)
+        reading = as_reading(reading)
         if reading == Reading.INNER:
             return (self.cell_truth(grid, grow) == Truth.INSIDE).reshape(grid.shape)
         if reading == Reading.OUTER:

@@ -39,7 +39,6 @@ import numpy as np
 
 from symcontrol.core.checks import integer
 from symcontrol.core.errors import ArgumentTypeError, InvalidSetError, SpecificationError
-from symcontrol.lang.expressions import scalar_function
 from symcontrol.lang.tracing import _rebind, trace
 from symcontrol.space.region import Region, Truth, region_from_record
 from symcontrol.space.sets import Box, BoxUnion, as_region
@@ -100,6 +99,8 @@ class Inequality(Region):
         """
         names = [str(n) for n in state_names]
         values = {str(k): float(v) for k, v in (parameters or {}).items()}
+        from symcontrol.lang.expressions import scalar_function  # lazy: the parser loads for text regions only
+
         region = cls(scalar_function(text, names, values, what), len(names), description=text)
         region.expression = {"text": text, "state_names": names, "parameters": values, "what": what}
         return region

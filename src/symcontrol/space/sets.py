@@ -43,7 +43,7 @@ import numpy as np
 from symcontrol.core.checks import float_array, integer, show
 from symcontrol.core.errors import InvalidSetError
 from symcontrol.core.resources import check_memory
-from symcontrol.space.region import Reading, Region, Truth
+from symcontrol.space.region import Reading, Region, Truth, as_reading
 
 __all__ = [
     "LATTICE_TOL",
@@ -192,7 +192,7 @@ class Box(_FaceDecided):
         """Boolean array over ``grid.shape``: the cells of ``reading``, exactly, as the product of the
         grid's per-axis readings of the box's faces (:meth:`~symcontrol.space.grid.Grid.axis_cells`;
         periodic axes, grown cells and SCOTS's floating-point rules included)."""
-        return self._cells_at(grid, Reading(reading), grid.half_widths(grow))
+        return self._cells_at(grid, as_reading(reading), grid.half_widths(grow))
 
     def _cells_at(self, grid, reading: Reading, half: np.ndarray) -> np.ndarray:
         """:meth:`cells` for cells of half-widths ``half`` (in grid spacings)."""
@@ -271,7 +271,7 @@ class BoxUnion(_FaceDecided):
     def cells(self, grid, reading: Reading, grow=None) -> np.ndarray:
         """Boolean array over ``grid.shape``: the cells of ``reading``. The inner reading is exact for
         unions too: a cell covered only jointly by several boxes counts as inside."""
-        reading = Reading(reading)
+        reading = as_reading(reading)
         half = grid.half_widths(grow)
         mask = np.zeros(grid.shape, dtype=bool)
         for b in self._boxes:

@@ -44,8 +44,8 @@ class Mission(Specification):
         must be defined.
     """
 
-    automaton: Automaton
-    labels: Mapping[str, Region]
+    automaton: Automaton = None          # defaults only so that Mission() says what it needs
+    labels: Mapping[str, Region] = field(default_factory=dict)
     safe: Region | None = field(default=None, kw_only=True)
     obstacles: Region | None = field(default=None, kw_only=True)
 

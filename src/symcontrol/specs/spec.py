@@ -29,6 +29,7 @@ from typing import Any, ClassVar, Sequence
 import numpy as np
 
 from symcontrol.core.errors import FileFormatError, InvalidSetError, SpecificationError
+from symcontrol.core.registry import register
 from symcontrol.space.region import Region, region_from_record
 from symcontrol.space.sets import SetLike, as_region
 from symcontrol.specs.semantics import Role, Semantics, as_semantics, read
@@ -71,8 +72,8 @@ class Specification:
 
     def __init_subclass__(cls, **kwargs: Any) -> None:
         super().__init_subclass__(**kwargs)
-        if cls.kind and not cls.__name__.startswith("_"):
-            _KINDS[cls.kind] = cls
+        if cls.__dict__.get("kind") and not cls.__name__.startswith("_"):
+            register(_KINDS, cls.kind, cls, "the specification kind")
 
     def __init__(self, *args, **kwargs) -> None:
         raise SpecificationError(

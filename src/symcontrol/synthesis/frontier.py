@@ -15,7 +15,8 @@ import math
 
 import numpy as np
 
-from symcontrol.abstraction.boxtests import PARALLEL_CELLS, SWEEP_CHUNK, split_shape
+from symcontrol.abstraction import boxtests
+from symcontrol.abstraction.boxtests import split_shape
 from symcontrol.core.progress import Progress
 from symcontrol.kernels import fixpoint as _fp
 from symcontrol.kernels.threads import run_split
@@ -68,13 +69,14 @@ class FrontierSolver:
                                         self.period, False)
         cells = math.prod(int(v) for v in ext)
         self.work += cells
-        if cells < PARALLEL_CELLS:
+        if cells < boxtests.PARALLEL_CELLS:
             return _fp.candidates_serial(frontier, self.strides, origin, ext, self.reach_lo, self.reach_hi,
-                                         self.period, flag, SWEEP_CHUNK)
+                                         self.period, flag, boxtests.SWEEP_CHUNK)
         mark = _fp.mark_frontier(frontier, self.strides, origin, ext)
         for axis in range(self.n):
             outer, length, inner = split_shape(ext, axis)
-            run_split(_fp.dilate_axis, outer * -(-inner // SWEEP_CHUNK), mark, outer, length, inner, SWEEP_CHUNK,
+            chunk = boxtests.SWEEP_CHUNK
+            run_split(_fp.dilate_axis, outer * -(-inner // chunk), mark, outer, length, inner, chunk,
                       self.reach_lo[axis], self.reach_hi[axis], bool(self.period[axis] > 0), min_items=1)
         return _fp.collect_marked(mark, self.strides, origin, ext, flag)
 

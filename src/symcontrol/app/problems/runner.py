@@ -134,12 +134,6 @@ def _json_default(value):
     raise TypeError(f"{type(value).__name__} is not JSON")
 
 
-def _drawable(region, domain, dims: tuple[int, int]):
-    """The boxes of ``region`` a figure can draw, projected on the figure's ``dims`` and cut to the domain
-    box (:meth:`~symcontrol.space.region.Region.projected_boxes`), or ``None`` (an inequality)."""
-    return region.projected_boxes(np.asarray(domain.lower), np.asarray(domain.upper), dims)
-
-
 def write_outputs(out: Path, problem: Problem, model, result, trajectory, summary, controller=None) -> list[Path]:
     """Write the controller, the run and the figures into ``out``; lists them in ``summary["files"]``
     (``summary.json`` itself is the caller's). ``model`` is ``result.model``."""
@@ -158,16 +152,14 @@ def write_outputs(out: Path, problem: Problem, model, result, trajectory, summar
         lo, hi = problem.domain.bounds_in(len(problem.state_names))
         limits = ((lo[dims[0]], hi[dims[0]]), (lo[dims[1]], hi[dims[1]]))
         mission = isinstance(result, MissionResult)
-        obstacles = None if problem.spec.obstacles is None else _drawable(problem.spec.obstacles, problem.domain, dims)
+        obstacles = problem.spec.obstacles
         target = getattr(problem.spec, "target_set", None)
         labels = automaton_states = None
         if mission and problem.kind in ("reach", "reach-avoid"):   # the mission "visit the target": draw a target
             target = next(iter(problem.spec.labels.values()))
         elif mission:
-            labels = {k: v for k, v in ((k, _drawable(v, problem.domain, dims)) for k, v in problem.spec.labels.items())
-                      if v is not None}
+            labels = dict(problem.spec.labels)
             automaton_states = list(result.automaton.states)
-        target = None if target is None else _drawable(target, problem.domain, dims)
         square = math.isclose(limits[0][1] - limits[0][0], limits[1][1] - limits[1][0], rel_tol=0.5)
         if trajectory is not None:
             fig = plot_workspace(trajectory, obstacles=obstacles, target=target, labels=labels,
