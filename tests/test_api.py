@@ -124,6 +124,26 @@ def test_registries_take_a_type_once():
     assert type(region_from_record(sc.Box([0], [1]).record())) is sc.Box
 
 
+def test_a_result_type_of_ones_own_gets_its_controller_and_subclasses_their_bases():
+    class Certified(sc.SynthesisResult):
+        pass
+
+    class CertifiedController(sc.ConcreteController, result_type=Certified):
+        pass
+
+    class Logged(sc.MissionResult):
+        pass
+
+    result = sc.synthesize(line_model(), sc.ReachAndStay(sc.Box([2.5], [5.5])))
+    object.__setattr__(result, "__class__", Certified)     # a frozen dataclass: made one of ours
+    controller = sc.ConcreteController(result, choose="least-norm")
+    assert type(controller) is CertifiedController and controller.choose == sc.Choice.LEAST_NORM
+    assert controller([1.3]).tolist() == [1.0]
+    mission = sc.synthesize(line_model(), sc.Mission(sequence("A"), {"A": sc.Box([3.5], [6.5])}))
+    object.__setattr__(mission, "__class__", Logged)
+    assert type(sc.ConcreteController(mission)) is MissionController     # the nearest base's controller
+
+
 def test_missions_honour_or_refuse_the_solver():
     mission = sc.Mission(sequence("A", "B"), {"A": sc.Box([4.5], [5.5]), "B": sc.Box([0.5], [1.5])})
     default = sc.synthesize(line_model(), mission)

@@ -88,7 +88,7 @@ def test_a_raw_client_is_refused_with_both_choices(client, vehicle_inputs):
     """A raw dask Client meant "boxes on the workers" before 0.2; a plain pool would bring them
     back silently, so it is refused, naming DaskExecutor and ChunkExecutor."""
     assert isinstance(client, sc.distributed.DaskExecutor) and type(client.client).__name__ == "Client"
-    with pytest.raises(sc.ArgumentTypeError, match=r"raw dask.distributed client.*DaskExecutor\(client\).*"
+    with pytest.raises(sc.ArgumentTypeError, match=r"raw dask.distributed object.*DaskExecutor\(client\).*"
                                                    r"ChunkExecutor\(client\)"):
         sc.SymbolicModel.growth_bound(vehicle.system(), vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2,
                                       inputs=vehicle_inputs, tau=0.3, executor=client.client)

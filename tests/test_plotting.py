@@ -136,6 +136,10 @@ def test_any_region_is_drawn_by_its_outline_cut_to_the_limits():
     (obstacle, label), ax = fig.axes[0].patches, fig.axes[0]
     assert (obstacle.get_x(), obstacle.get_y(), obstacle.get_width(), obstacle.get_height()) == (0.0, 2.0, 3.0, 2.0)
     assert (label.get_x(), label.get_y(), label.get_width(), label.get_height()) == (6.0, 6.0, 1.0, 4.0)
-    assert [t.get_text() for t in ax.texts] == ["B"]
+    assert [t.get_text() for t in ax.texts] == ["B"] and "mission regions" in legend_labels(fig)
+    flipped = plot_workspace(traj, obstacles=sc.Box([1.0, 2.0], [3.0, 4.0], dims=(0, 1)), limits=((10, 0), (0, 10)))
+    (box,) = flipped.axes[0].patches            # reversed limits (a flipped axis) cut nothing away
+    assert (box.get_x(), box.get_y(), box.get_width(), box.get_height()) == (1.0, 2.0, 2.0, 2.0)
+    assert flipped.axes[0].get_xlim() == (10.0, 0.0)
     with pytest.raises(sc.InvalidSetError, match="contacts are found on the faces of boxes"):
         traj.contacts(disc)

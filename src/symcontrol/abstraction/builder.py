@@ -23,7 +23,8 @@ import numpy as np
 
 from symcontrol.abstraction.constructions import Construction
 from symcontrol.abstraction.executors import as_executor
-from symcontrol.abstraction.plan import BuildPlan, BuildRecipe, NonFinite, check_nonfinite
+from symcontrol.abstraction.plan import BuildPlan, BuildRecipe
+from symcontrol.core.checks import NonFinite, check_nonfinite
 from symcontrol.core.progress import Progress
 from symcontrol.core.version import __version__
 from symcontrol.dynamics.system import SampledSystem

@@ -120,17 +120,19 @@ def as_executor(executor) -> ModelExecutor:
         return executor
     if is_dask_client(executor):
         raise ArgumentTypeError(
-            f"executor={type(executor).__name__}(...) is a raw dask.distributed client: say where the post boxes "
+            f"executor={type(executor).__name__}(...) is a raw dask.distributed object: say where the post boxes "
             "go. executor=sc.distributed.DaskExecutor(client) keeps them on the workers (what executor=client "
             "meant before 0.2; sc.distributed.local_cluster() and connect() return one); "
-            "executor=sc.distributed.ChunkExecutor(client) brings them back here")
+            "executor=sc.distributed.ChunkExecutor(client) brings them back here "
+            "(for a cluster, client = dask.distributed.Client(cluster))")
     return Pool(executor)
 
 
 def is_dask_client(executor) -> bool:
-    """Whether ``executor`` is a ``dask.distributed.Client`` (by its type's module: this layer
-    does not import Dask)."""
-    return type(executor).__module__.split(".")[0] == "distributed" and hasattr(executor, "scheduler_info")
+    """Whether ``executor`` is a ``dask.distributed`` client or cluster, or of a subclass of one (by
+    the modules of its type and bases: this layer does not import Dask)."""
+    return any(kind.__module__.split(".")[0] == "distributed" for kind in type(executor).__mro__) and \
+        hasattr(executor, "scheduler_info")
 
 
 def serialize(recipe: BuildRecipe) -> bytes:

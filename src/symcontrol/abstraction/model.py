@@ -48,7 +48,7 @@ import numpy as np
 
 from symcontrol.abstraction.offsets import narrow
 from symcontrol.core.archive import Record, Stored, plain
-from symcontrol.core.checks import float_array, sampling_time, show
+from symcontrol.core.checks import NonFinite, float_array, sampling_time, show
 from symcontrol.core.errors import ArgumentTypeError, InvalidSetError
 from symcontrol.core.mapped import on_disk
 from symcontrol.core.progress import Progress
@@ -64,8 +64,6 @@ from symcontrol.specs.spec import Specification
 
 if TYPE_CHECKING:
     from symcontrol.abstraction.boxtests import BoxTests
-    from symcontrol.abstraction.constructions import ScotsProfile
-    from symcontrol.abstraction.plan import NonFinite
 
 __all__ = ["SymbolicModel"]
 
@@ -384,10 +382,11 @@ class SymbolicModel(Stored):
             memory budget, else out of core in a temporary file; ``"memory"``; or a
             directory to write them to (see :mod:`symcontrol.abstraction.poststore`). Same model either way.
         executor
-            Computes the chunks elsewhere: any ``concurrent.futures``-style executor (a
-            ``dask.distributed.Client`` too), or :class:`symcontrol.distributed.DaskExecutor`
-            whose workers then keep them (:mod:`symcontrol.abstraction.executors`). Same model
-            either way.
+            Computes the chunks elsewhere: any ``concurrent.futures``-style executor
+            (``sc.distributed.ChunkExecutor(client)`` for a Dask client), or a
+            ``sc.distributed.DaskExecutor`` (``sc.distributed.local_cluster()``, ``connect()``)
+            whose workers then keep them (:mod:`symcontrol.abstraction.executors`); a raw Dask
+            ``Client`` is refused, naming both. Same model either way.
 
         Examples
         --------
@@ -427,7 +426,7 @@ class SymbolicModel(Stored):
         eta: float | Sequence[float] | None = None,
         inputs: np.ndarray | None = None,
         tau: float | None = None,
-        profile: ScotsProfile | None = None,
+        profile=None,
         measurement_error: float | Sequence[float] | None = None,
         integration_margin: IntegrationMargin | None = None,
         integrator: Integrator | None = None,

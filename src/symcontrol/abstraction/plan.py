@@ -25,7 +25,7 @@ import time
 import uuid
 import zlib
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Literal
+from typing import Any, Callable, Iterator
 
 import numpy as np
 
@@ -35,16 +35,13 @@ from symcontrol.abstraction.flows import ReducedFlows, chunk_flows, invariant_po
 from symcontrol.abstraction.offsets import fitting_dtype
 from symcontrol.abstraction.poststore import PostSink
 from symcontrol.abstraction.sizing import check_model_size
-from symcontrol.core.errors import ArgumentTypeError, DynamicsError, InvalidSetError, ModelSizeError
+from symcontrol.core.checks import NonFinite, check_nonfinite
+from symcontrol.core.errors import DynamicsError, InvalidSetError, ModelSizeError
 from symcontrol.core.progress import Progress
 from symcontrol.kernels.rules import RULE_SCOTS
 from symcontrol.space.grid import Grid
 
-__all__ = ["BuildPlan", "BuildRecipe", "BuildResult", "Tally", "NonFinite", "NONFINITE_CHOICES", "check_nonfinite"]
-
-#: What a pair whose nominal successor is not finite does: stop the build, or become unsafe (disabled).
-NonFinite = Literal["error", "unsafe"]
-NONFINITE_CHOICES: tuple[str, ...] = ("error", "unsafe")
+__all__ = ["BuildPlan", "BuildRecipe", "BuildResult", "Tally"]
 
 #: Ranges of states, computed: ``(begin, (rows, tally, n_nonfinite))`` in order (an executor's output).
 ComputedRanges = Iterator[tuple[int, tuple]]
@@ -60,16 +57,6 @@ class BuildResult:
     seconds: float
     path: str
     n_nonfinite: int = 0
-
-
-def check_nonfinite(value) -> str:
-    """``value`` if it is one of :data:`NONFINITE_CHOICES`, else :class:`ArgumentTypeError`."""
-    if not isinstance(value, str) or value not in NONFINITE_CHOICES:
-        raise ArgumentTypeError(
-            f"nonfinite must be 'error' (stop at a successor that is not finite) or 'unsafe' (disable those "
-            f"pairs), got {value!r}"
-        )
-    return value
 
 
 class BuildPlan:

@@ -216,7 +216,7 @@ def _check_memoryless(choose: Choice, what: str) -> None:
 
 
 class Controller(Stored):
-    """What every refined controller is: made from a synthesis result (``result``, its ``model``
+    """What every controller refined from a result is: made from a synthesis result (``result``, its ``model``
     and ``grid``), it measures ``x`` and answers :meth:`decide` (a :class:`Decision`) and
     :meth:`__call__` (the input to hold for ``tau``; ``None`` once the specification is met),
     and :meth:`reset` forgets its memory. Saved with the result it refines.
@@ -235,7 +235,17 @@ class Controller(Stored):
     def __init_subclass__(cls, result_type: type | None = None, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
         if result_type is not None:
-            register(Controller._by_result, result_type, cls, "the controller of")
+            cls._result_type = result_type    # kept, so that a class made again (slots=True) registers again
+        if cls.__dict__.get("_result_type") is not None:
+            register(Controller._by_result, cls._result_type, cls, "the controller of")
+
+    @staticmethod
+    def registered_for(result) -> type | None:
+        """The controller class registered for ``result``'s type or the nearest of its bases."""
+        for kind in type(result).__mro__:
+            if kind in Controller._by_result:
+                return Controller._by_result[kind]
+        return None
 
     def __init__(self, result, *, choose: "Choice | str | Callable" = "least-value") -> None:
         self.result = result
@@ -307,9 +317,10 @@ class ConcreteController(Controller):
         # One way to get a controller: ConcreteController(result), and the result decides which one.
         # Another class's instance is returned made (Python then skips this class's __init__).
         if cls is ConcreteController:
-            other = Controller._by_result.get(type(result))
+            other = Controller.registered_for(result)
             if other is not None and not issubclass(other, ConcreteController):
                 return other(result, *args, **kwargs)
+            cls = other or cls                # a ConcreteController of its own: Python runs its __init__
         return super().__new__(cls)
 
     def __init__(self, result, *, choose: "Choice | str | Callable" = "least-value") -> None:

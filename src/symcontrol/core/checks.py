@@ -18,12 +18,18 @@ from __future__ import annotations
 
 import numbers
 import operator
+from typing import Literal
 
 import numpy as np
 
 from symcontrol.core.errors import ArgumentTypeError, QuantizationError, SymcontrolError
 
-__all__ = ["show", "float_array", "integer", "number", "sampling_time"]
+__all__ = ["show", "float_array", "integer", "number", "sampling_time", "NonFinite", "NONFINITE_CHOICES",
+           "check_nonfinite"]
+
+#: What a pair whose nominal successor is not finite does: stop the build, or become unsafe (disabled).
+NonFinite = Literal["error", "unsafe"]
+NONFINITE_CHOICES: tuple[str, ...] = ("error", "unsafe")
 
 
 def show(value, limit: int = 80) -> str:
@@ -84,3 +90,13 @@ def sampling_time(tau, name: str = "tau") -> float:
     the first quantization parameter of Section 4) unless it is a finite positive number. Every
     entry point that takes a sampling time checks it here, with this one error class."""
     return number(tau, f"the sampling time {name}", positive=True, error=QuantizationError)
+
+
+def check_nonfinite(value) -> str:
+    """``nonfinite=`` if it is one of :data:`NONFINITE_CHOICES`, else :class:`ArgumentTypeError`."""
+    if not isinstance(value, str) or value not in NONFINITE_CHOICES:
+        raise ArgumentTypeError(
+            f"nonfinite must be 'error' (stop at a successor that is not finite) or 'unsafe' (disable those "
+            f"pairs), got {value!r}"
+        )
+    return value

@@ -56,7 +56,7 @@ def _outline(region, n: int, dims: tuple[int, int], limits):
         return None
     lower, upper = np.full(n, -np.inf), np.full(n, np.inf)
     for d, (lo, hi) in zip(dims, limits):
-        lower[d], upper[d] = lo, hi
+        lower[d], upper[d] = min(lo, hi), max(lo, hi)     # limits may be given reversed (a flipped axis)
     return as_region(region).projected_boxes(lower, upper, dims)
 
 
@@ -139,11 +139,13 @@ def plot_workspace(
     ax = fig.add_subplot()
     _draw_boxes(ax, _outline(obstacles, n, dims, limits), dims, "tab:blue", "obstacles", 0.85)
     _draw_boxes(ax, _outline(target, n, dims, limits), dims, "tab:red", "target W", 0.85)
-    for k, (name, region) in enumerate((labels or {}).items()):
+    legend = "mission regions"                # on the first label drawn
+    for name, region in (labels or {}).items():
         outline = _outline(region, n, dims, limits)
         if region is target or outline is None:
             continue
-        _draw_boxes(ax, outline, dims, "tab:green", "mission regions" if k == 0 else None, 0.35)
+        _draw_boxes(ax, outline, dims, "tab:green", legend, 0.35)
+        legend = None
         lo, hi = outline.bounding_box(max(dims) + 1)
         ax.annotate(name, ((lo[dims[0]] + hi[dims[0]]) / 2, hi[dims[1]]), ha="center", va="bottom",
                     fontsize=10, color="darkgreen", weight="bold")

@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import logging
 import math
+import sys
 import time
 from typing import Any, NamedTuple
 
@@ -68,7 +69,8 @@ class DaskExecutor(ModelExecutor):
     the client and the local cluster it started, if any."""
 
     def __init__(self, client, *, owned_cluster=None) -> None:
-        if isinstance(client, DaskExecutor):
+        if isinstance(client, DaskExecutor):        # the same client, and the cluster it closes
+            owned_cluster = owned_cluster or client._owned_cluster
             client = client.client
         if not callable(getattr(client, "scheduler_info", None)):
             raise ArgumentTypeError(f"DaskExecutor needs a dask.distributed.Client, got {type(client).__name__}")
@@ -82,10 +84,12 @@ class DaskExecutor(ModelExecutor):
 
     def close(self) -> None:
         """Close the client and the local cluster this executor started (if any)."""
-        self.client.close()
-        if self._owned_cluster is not None:
-            self._owned_cluster.close()
-            self._owned_cluster = None
+        try:
+            self.client.close()
+        finally:
+            if self._owned_cluster is not None:
+                cluster, self._owned_cluster = self._owned_cluster, None
+                cluster.close()
 
     def __enter__(self) -> "DaskExecutor":
         return self
@@ -119,8 +123,8 @@ class DaskExecutor(ModelExecutor):
 
 class ChunkExecutor:
     """A Dask ``Client`` seen as a plain executor: chunks are computed on its workers and come
-    back (``executor=ChunkExecutor(client)``), as with ``executor=client``, but without caching
-    the tasks' results on the scheduler (``pure=False``)."""
+    back (``executor=ChunkExecutor(client)``), without caching the tasks' results on the
+    scheduler (``pure=False``)."""
 
     def __init__(self, client) -> None:
         if isinstance(client, DaskExecutor):
@@ -168,7 +172,6 @@ def connect(scheduler: str, *, n_workers: int = 2, memory_limit: str | int | Non
 def _peak_rss() -> int:
     # runs on a worker (sent by client.run)
     import resource  # lazy: POSIX only, so importing this module works everywhere
-    import sys  # lazy: with resource, on the worker
 
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     return peak if sys.platform == "darwin" else peak * 1024
