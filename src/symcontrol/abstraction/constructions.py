@@ -24,7 +24,7 @@ from typing import Sequence
 
 import numpy as np
 
-from symcontrol.core.checks import show
+from symcontrol.core.checks import member, show
 from symcontrol.core.errors import ArgumentTypeError, BoundError, InvalidSetError
 from symcontrol.dynamics.deltafc import DeltaFCBound
 from symcontrol.dynamics.margins import IntegrationMargin, NoMargin, default_margin
@@ -154,10 +154,7 @@ class Cover(str, enum.Enum):
 
 
 def as_cover(value: "Cover | str") -> Cover:
-    try:
-        return Cover(value)
-    except ValueError:
-        raise InvalidSetError(f"cover must be 'exact' or 'scots', got {value!r}") from None
+    return member(Cover, value, InvalidSetError, "cover must be 'exact' or 'scots', got {value}")
 
 
 @dataclass(frozen=True)

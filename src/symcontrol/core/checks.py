@@ -24,7 +24,7 @@ import numpy as np
 
 from symcontrol.core.errors import ArgumentTypeError, QuantizationError, SymcontrolError
 
-__all__ = ["show", "float_array", "integer", "number", "sampling_time", "NonFinite", "NONFINITE_CHOICES",
+__all__ = ["show", "float_array", "integer", "number", "sampling_time", "member", "NonFinite", "NONFINITE_CHOICES",
            "check_nonfinite"]
 
 #: What a pair whose nominal successor is not finite does: stop the build, or become unsafe (disabled).
@@ -90,6 +90,16 @@ def sampling_time(tau, name: str = "tau") -> float:
     the first quantization parameter of Section 4) unless it is a finite positive number. Every
     entry point that takes a sampling time checks it here, with this one error class."""
     return number(tau, f"the sampling time {name}", positive=True, error=QuantizationError)
+
+
+def member(kind, value, error: type[SymcontrolError], message: str):
+    """``kind(value)`` (an enum member, from itself or its value); ``error(message)`` otherwise, with
+    ``{value}`` the value's repr and ``{names}`` the members' values in the message."""
+    try:
+        return kind(value)
+    except ValueError:
+        names = ", ".join(repr(m.value) for m in kind)
+        raise error(message.format(value=repr(value), names=names)) from None
 
 
 def check_nonfinite(value) -> str:

@@ -36,6 +36,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from symcontrol.core.checks import member
 from symcontrol.core.errors import FileFormatError, InvalidSetError, SpecificationError
 from symcontrol.core.registry import register
 
@@ -75,12 +76,8 @@ class Reading(str, enum.Enum):
 def as_reading(reading) -> Reading:
     """``reading`` as a :class:`Reading` (the enum or its text); an
     :class:`~symcontrol.core.errors.InvalidSetError` naming the readings otherwise."""
-    try:
-        return Reading(reading)
-    except ValueError:
-        names = ", ".join(repr(r.value) for r in Reading)
-        raise InvalidSetError(f"{reading!r} is not a way to read a region on a grid: use one of {names} "
-                              "(symcontrol.space.region.Reading)") from None
+    return member(Reading, reading, InvalidSetError, "{value} is not a way to read a region on a grid: use one of "
+                  "{names} (symcontrol.space.region.Reading)")
 
 
 _TYPES: dict[str, type["Region"]] = {}

@@ -33,6 +33,7 @@ import enum
 
 import numpy as np
 
+from symcontrol.core.checks import member
 from symcontrol.core.errors import SpecificationError
 from symcontrol.space.region import Reading
 from symcontrol.space.sets import as_region
@@ -50,11 +51,7 @@ class Semantics(str, enum.Enum):
 
 def as_semantics(value: Semantics | str) -> Semantics:
     """A :class:`Semantics` from itself or its name; a clear error otherwise."""
-    try:
-        return Semantics(value)
-    except ValueError:
-        names = ", ".join(repr(m.value) for m in Semantics)
-        raise SpecificationError(f"semantics must be one of {names}, got {value!r}") from None
+    return member(Semantics, value, SpecificationError, "semantics must be one of {names}, got {value}")
 
 
 class Role(enum.Enum):

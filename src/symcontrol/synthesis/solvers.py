@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from symcontrol.core.checks import member
 from symcontrol.core.errors import ArgumentTypeError
 from symcontrol.core.progress import Progress
 from symcontrol.synthesis.auto import AutoSolver
@@ -29,11 +30,7 @@ SOLVERS = {SynthesisKernel.FRONTIER: FrontierSolver, SynthesisKernel.COUNTERS: C
 
 def as_kernel(value: SynthesisKernel | str) -> SynthesisKernel:
     """A :class:`SynthesisKernel` from itself or its name; a clear error otherwise."""
-    try:
-        return SynthesisKernel(value)
-    except ValueError:
-        names = ", ".join(repr(k.value) for k in SynthesisKernel)
-        raise ArgumentTypeError(f"solver must be a SynthesisKernel ({names}), got {value!r}") from None
+    return member(SynthesisKernel, value, ArgumentTypeError, "solver must be a SynthesisKernel ({names}), got {value}")
 
 
 def make_solver(model, kernel: SynthesisKernel, controllable: np.ndarray, progress: Progress | None) -> FrontierSolver:
