@@ -86,6 +86,17 @@ class BoxTester:
         self.reach_hi = np.asarray(reach_hi, dtype=np.int64)
         self.n = self.strides.shape[0]
 
+    @staticmethod
+    def arguments(model) -> tuple:
+        """What the tester of ``model`` is made of: its grid's strides, shape and periods and the
+        model's reach window (sent as they are to the workers that hold a chunk)."""
+        grid = model.grid
+        return grid.strides, grid.shape, grid.period_cells, model.reach_lower, model.reach_upper
+
+    @classmethod
+    def of(cls, model) -> "BoxTester":
+        return cls(*cls.arguments(model))
+
     def sat(self, bad: np.ndarray, origin: np.ndarray, ext: np.ndarray):
         """Padded summed-area table of ``bad`` over the region ``[origin, origin + ext)``."""
         padded = ext + 1
@@ -123,8 +134,7 @@ class LocalBoxTests:
     """:class:`BoxTests` on post boxes in this process: in memory, or mapped from disk a chunk at a time."""
 
     def __init__(self, model) -> None:
-        grid = model.grid
-        self.tester = BoxTester(grid.strides, grid.shape, grid.period_cells, model.reach_lower, model.reach_upper)
+        self.tester = BoxTester.of(model)
         #: The post boxes chunk by chunk (one chunk in memory; mapped a chunk at a time on disk).
         self.posts = PostChunks(model.post)
         self.storage = "disk" if self.posts.disk else "memory"

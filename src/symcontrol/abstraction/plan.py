@@ -121,10 +121,13 @@ class BuildPlan:
         detected = " detected" if self.sampled.system.invariance_detected else ""
         return f"numpy (translation invariant in {list(self.sampled.system.translation_invariant)}{detected})"
 
+    def chunk_states(self, chunk_pairs: int) -> int:
+        """States per chunk of about ``chunk_pairs`` pairs."""
+        return max(1, min(self.grid.n_cells, chunk_pairs // self.inputs.shape[0]))
+
     def ranges(self, chunk_pairs: int) -> tuple[list[tuple[int, int]], int]:
         """The build's ranges of states, about ``chunk_pairs`` pairs each, and their number of states."""
-        N, M = self.grid.n_cells, self.inputs.shape[0]
-        chunk_states = max(1, min(N, chunk_pairs // M))
+        N, chunk_states = self.grid.n_cells, self.chunk_states(chunk_pairs)
         return [(b, min(N, b + chunk_states)) for b in range(0, N, chunk_states)], chunk_states
 
     def run(self, compute: Callable[["BuildPlan", list, int], ComputedRanges], *, progress: Progress | None = None,

@@ -108,7 +108,7 @@ class DaskExecutor(ModelExecutor):
     def build(self, plan: BuildPlan, recipe: BuildRecipe, placement: Placement, *, progress: Progress | None,
               model_class: type, fields: dict) -> "DistributedModel":
         grid = plan.grid
-        chunk_states = max(1, min(grid.n_cells, placement.chunk_pairs // plan.inputs.shape[0]))
+        chunk_states = plan.chunk_states(placement.chunk_pairs)
         chunks, futures, statistics, n_nonfinite, seconds = build_on_dask(self.client, plan, recipe, chunk_states,
                                                                           progress=progress)
         fields["parameters"]["n_nonfinite_pairs"] = n_nonfinite
@@ -422,9 +422,7 @@ class RemoteBoxTests:
         grid = model.grid
         self.chunks = model.chunks
         self.N = grid.n_cells
-        self.tester_args = (np.asarray(grid.strides, dtype=np.int64), np.asarray(grid.shape, dtype=np.int64),
-                            np.ascontiguousarray(grid.period_cells, dtype=np.int64), model.reach_lower,
-                            model.reach_upper)
+        self.tester_args = BoxTester.arguments(model)
         self.storage = f"{len(self.chunks)} dask workers"
         self.sent: np.ndarray | None = None
         self.bytes_sent = 0

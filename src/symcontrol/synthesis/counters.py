@@ -50,7 +50,7 @@ class CounterSolver(FrontierSolver):
     def __init__(self, model, progress: Progress | None, controllable: np.ndarray) -> None:
         super().__init__(model, progress)
         self.post = model.post
-        self.tester = BoxTester(self.strides, self.grid_shape, self.period, self.reach_lo, self.reach_hi)
+        self.tester = BoxTester.of(model)
         self.controllable = controllable
         self.M = model.n_inputs
         self.n_controllable = int(np.count_nonzero(controllable))

@@ -38,7 +38,9 @@ class FrontierSolver:
     #: for counters, pair slots counted, CSR entries written and predecessor pairs visited.
     work = 0
 
-    def __init__(self, model, progress: Progress | None) -> None:
+    def __init__(self, model, progress: Progress | None, controllable: np.ndarray | None = None) -> None:
+        # every solver takes the controllable states (SOLVERS[kernel](model, progress, controllable)); the
+        # frontier finds its candidates from the boxes and needs none
         self.model = model
         self.M = model.n_inputs
         #: The box test of this solve, where the model keeps its post boxes.

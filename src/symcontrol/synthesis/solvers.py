@@ -48,7 +48,4 @@ def make_solver(model, kernel: SynthesisKernel, controllable: np.ndarray, progre
                                 "'frontier'), or gather() it first")
     if kernel == SynthesisKernel.AUTO and storage != "memory":
         kernel = SynthesisKernel.FRONTIER
-    solver = SOLVERS[kernel]
-    if solver is FrontierSolver:
-        return solver(model, progress)
-    return solver(model, progress, controllable)
+    return SOLVERS[kernel](model, progress, controllable)
