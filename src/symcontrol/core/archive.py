@@ -201,8 +201,7 @@ def read(path: str | Path, build: Callable[[str, dict, dict], Any], *,
             kind = manifest["kind"]
             wanted = (expect,) if isinstance(expect, str) else expect
             if wanted is not None and kind not in wanted:
-                raise FileFormatError(f"{path} holds a {kind}, not a {' or a '.join(wanted)}" if wanted else
-                                      f"{path} holds a {kind}, which this class does not read")
+                raise FileFormatError(f"{path} holds a {kind}, not a {' or a '.join(wanted) or 'kind this class reads'}")
             arrays = {name: _read_array(path, zf, name, meta, mmap) for name, meta in manifest["arrays"].items()}
         return build(kind, manifest, arrays)
     except (FileFormatError, SpecificationError):

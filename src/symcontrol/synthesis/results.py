@@ -39,13 +39,24 @@ class Status(str, enum.Enum):
 
 
 class _Result(Stored):
-    """What both kinds of result share: their file record, and the answer to the old spelling
-    ``result.concrete_controller()``."""
+    """What both kinds of result share: frozen arrays, ``realizable`` and ``n_winning``, their file
+    record, and the answer to the old spelling ``result.concrete_controller()``."""
 
-    #: The result's own arrays, written under ``result/`` (set by each kind of result).
+    #: The result's own arrays, written under ``result/`` and frozen (set by each kind of result).
     _arrays = ()
-    #: The file kind of this result.
-    _kind = ""
+
+    def __post_init__(self) -> None:
+        freeze(self, self._arrays + ("x0",))
+
+    @property
+    def realizable(self) -> bool:
+        return self.status == Status.REALIZABLE
+
+    @property
+    def n_winning(self) -> int:
+        """Winning abstract states outside the target (all winning states for safety); for a
+        mission, winning product states outside the accepting automaton states."""
+        return int(self.statistics["n_winning"])
 
     def __getattr__(self, name: str):
         if name == "concrete_controller":
@@ -70,7 +81,7 @@ class _Result(Stored):
                 "cells": {"kind": self.cells.kind, "semantics": self.cells.semantics.value},
                 "statistics": plain(dict(self.statistics)), "message": self.message,
                 "labels": sorted(truth) if truth is not None else None}
-        return self._kind, info, arrays
+        return self._stored_kinds[0], info, arrays
 
     @classmethod
     def from_record(cls, kind: str, info: dict, arrays: dict):
@@ -112,7 +123,6 @@ class SynthesisResult(_Result):
     """
 
     _stored_kinds = ("result",)
-    _kind = "result"
     _arrays = ("winning", "value", "control", "stay")
 
     status: Status
@@ -126,18 +136,6 @@ class SynthesisResult(_Result):
     statistics: Mapping = field(default_factory=dict)
     message: str = ""
     x0: np.ndarray | None = None
-
-    def __post_init__(self) -> None:
-        freeze(self, ("winning", "value", "control", "stay", "x0"))
-
-    @property
-    def realizable(self) -> bool:
-        return self.status == Status.REALIZABLE
-
-    @property
-    def n_winning(self) -> int:
-        """Winning abstract states outside the target (all winning states for safety)."""
-        return int(self.statistics["n_winning"])
 
     def winning_cells_containing(self, x) -> np.ndarray:
         """Winning abstract states whose cells contain the concrete state ``x`` (decided exactly)."""
@@ -185,7 +183,6 @@ class MissionResult(_Result):
     """
 
     _stored_kinds = ("mission-result",)
-    _kind = "mission-result"
     _arrays = ("winning", "value", "control")
 
     status: Status
@@ -200,20 +197,9 @@ class MissionResult(_Result):
     message: str = ""
     x0: np.ndarray | None = None
 
-    def __post_init__(self) -> None:
-        freeze(self, ("winning", "value", "control", "x0"))
-
     @property
     def automaton(self) -> Automaton:
         return self.spec.automaton
-
-    @property
-    def realizable(self) -> bool:
-        return self.status.value == "realizable"
-
-    @property
-    def n_winning(self) -> int:
-        return int(self.statistics["n_winning"])
 
     def initial_states(self, x) -> list[tuple[int, int]]:
         """The product states ``(cell, automaton state)`` the run from ``x`` may start in."""
