@@ -123,8 +123,6 @@ class SymbolicModel(Stored):
         statistics: tuple | None = None,
         seconds: float = 0.0,
     ) -> None:
-        from symcontrol.kernels import posts as _posts  # lazy: numba loads only when boxes are counted
-
         inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
         if tau is not None:
             tau = sampling_time(tau)
@@ -139,6 +137,8 @@ class SymbolicModel(Stored):
         self.parameters = dict(parameters or {})
         self.provenance = dict(provenance or {})
         if statistics is None:
+            from symcontrol.kernels import posts as _posts  # lazy: numba loads only when boxes are counted
+
             statistics = _posts.post_statistics(post)
         n_enabled, n_transitions, lower, upper = statistics
         self._n_enabled = int(n_enabled)
