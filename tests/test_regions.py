@@ -14,7 +14,7 @@ import pytest
 
 import symcontrol as sc
 from symcontrol.space.region import Reading, Region, Truth, region_from_record
-from symcontrol.specs.semantics import Role, Semantics, read
+from symcontrol.specs.semantics import Role, Semantics, read, truth
 
 PI = math.pi
 
@@ -140,3 +140,16 @@ def test_an_unknown_reading_names_the_readings(name):
     region = {"box": sc.Box([0], [1]), "inequality": sc.Inequality(lambda x: x[0] - 1.0, 1)}[name]
     with pytest.raises(sc.InvalidSetError, match=r"'insde' is not a way to read a region.*'inside', 'touching'"):
         region.cells(sc.Grid(sc.Box([0], [2]), 1.0), "insde")
+
+
+def test_an_epsilon_close_label_is_read_across_the_seam_like_a_target():
+    """A mission label and a target of the same box, on a grid periodic in y, stand for the same cells:
+    the grid points whose y, read modulo 2 pi, lies in [3.0, 3.5] (the box runs past pi)."""
+    grid = grids()["periodic"]
+    box = sc.Box([3.0], [3.5], dims=(1,))
+    y = grid.all_points()[:, 1]
+    by_hand = np.mod(y - 3.0, 2 * PI) <= 0.5
+    assert by_hand.any() and (y < 0)[by_hand].any()         # some of them only across the seam
+    label = truth(box, grid, Semantics.EPSILON_CLOSE)
+    assert np.array_equal(label == Truth.INSIDE, by_hand) and set(np.unique(label)) <= {Truth.INSIDE, Truth.OUTSIDE}
+    assert np.array_equal(read(box, grid, Semantics.EPSILON_CLOSE, Role.KEEP).reshape(-1), by_hand)

@@ -93,6 +93,6 @@ def truth(region, grid, semantics: Semantics | str, measurement_error=None) -> n
     semantics the truth at the grid point (never across the border)."""
     semantics = as_semantics(semantics)
     region = as_region(region)
-    if semantics == Semantics.EPSILON_CLOSE:
-        return region.contains(grid.all_points()).astype(np.int8)
+    if semantics == Semantics.EPSILON_CLOSE:      # Truth.INSIDE / OUTSIDE at the grid points (the centre reading)
+        return region.cells(grid, reading(semantics, Role.KEEP)).reshape(-1).astype(np.int8)
     return region.cell_truth(grid, _grow(semantics, measurement_error))
