@@ -259,7 +259,7 @@ def _mission_summary(result: MissionResult, trajectory: Trajectory, tau: float) 
     (the sampling instants at which the run entered its region)."""
     first, times = {}, {}
     for name, region in result.spec.labels.items():
-        inside = region.contains(trajectory.states, trajectory.period)
+        inside = trajectory.inside(region)
         entries = np.flatnonzero(inside & ~np.concatenate([[False], inside[:-1]]))
         first[name] = None if entries.size == 0 else {"step": int(entries[0]),
                                                       "time_s": time_of_step(int(entries[0]), tau)}

@@ -244,7 +244,7 @@ def simulate(
     target_union = None if target is None else _target(target, system.state_dim)
     integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
     _check_system(system, controller, integ, tau)
-    grid = controller.grid if isinstance(controller, TableController) else controller.model.grid
+    grid = controller.grid                        # every controller has its grid (a Controller's is its model's)
     period = grid.period if grid.periodic else None
     if grid.periodic:
         x = grid.wrap(x)

@@ -119,7 +119,7 @@ def export_c(controller, directory: str | Path, *, prefix: str = "symcontrol") -
     if not re.fullmatch(r"[A-Za-z_][A-Za-z0-9_]*", prefix):
         raise ArgumentTypeError(f"prefix must be a C identifier, got {prefix!r}")
     winning, inputs, value = controller_table(controller)
-    grid = controller.grid if getattr(controller, "model", None) is None else controller.model.grid
+    grid = controller.grid
     all_inputs = controller.inputs if getattr(controller, "model", None) is None else controller.model.inputs
     if np.any(value[winning] < 0):
         raise SpecificationError("a winning cell has a negative value")

@@ -97,10 +97,9 @@ def solve(problem: Problem, out_dir: str | Path | None = None, *, progress: Prog
 def _closed_loop(problem: Problem, result, trajectory) -> dict[str, Any]:
     """What the simulated run shows at its sampling instants, per kind of specification."""
     spec = problem.spec
-    states, period = trajectory.states, trajectory.period
     out: dict[str, Any] = {"closed_loop_status": trajectory.status, "steps_simulated": trajectory.n_steps,
                            "arrival_step": trajectory.arrival_index}
-    safe = np.ones(len(states), dtype=bool)
+    safe = np.ones(len(trajectory.states), dtype=bool)
     if spec.obstacles is not None:
         safe &= ~trajectory.inside(spec.obstacles)
         out["collision_free"] = not trajectory.collides(spec.obstacles)
@@ -108,7 +107,7 @@ def _closed_loop(problem: Problem, result, trajectory) -> dict[str, Any]:
         safe &= trajectory.inside(spec.safe)
     out["closed_loop_safe"] = bool(safe.all())
     if isinstance(result, MissionResult):
-        visits = {name: np.flatnonzero(region.contains(states, period)) for name, region in spec.labels.items()}
+        visits = {name: np.flatnonzero(trajectory.inside(region)) for name, region in spec.labels.items()}
         out["visit_steps"] = {name: steps.tolist()[:50] for name, steps in visits.items()}
         accepting = np.asarray(result.automaton.accepting_mask)[np.maximum(trajectory.automaton_states, 0)]
         entered = int(np.sum(accepting[1:] & ~accepting[:-1]) + accepting[0])
