@@ -86,6 +86,4 @@ class Mission(Specification):
     @classmethod
     def from_record(cls, data: dict) -> "Mission":
         labels = {name: region_from_record(region) for name, region in data["labels"].items()}
-        return cls(Automaton.from_record(data["automaton"]), labels,
-                   safe=None if data["safe"] is None else region_from_record(data["safe"]),
-                   obstacles=None if data["obstacles"] is None else region_from_record(data["obstacles"]))
+        return cls(Automaton.from_record(data["automaton"]), labels, **cls._sets_of_record(data))

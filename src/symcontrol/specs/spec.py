@@ -142,9 +142,14 @@ class Specification:
             out["target"] = _record(self.target_set)
         return out
 
+    @staticmethod
+    def _sets_of_record(data: dict) -> dict:
+        """``safe=`` and ``obstacles=`` of a :meth:`record` (a mission's too)."""
+        return {"safe": _region(data["safe"]), "obstacles": _region(data["obstacles"])}
+
     @classmethod
     def from_record(cls, data: dict) -> "Specification":
-        common = {"safe": _region(data["safe"]), "obstacles": _region(data["obstacles"])}
+        common = cls._sets_of_record(data)
         if "target" in data:
             return cls(_region(data["target"]), **common)
         return cls(**common)
@@ -208,10 +213,6 @@ class Reach(_WithTarget):
                 "use ReachAvoid(target, obstacles=...) to avoid them on the way"
             )
         super().__post_init__()
-
-    @classmethod
-    def from_record(cls, data: dict) -> "Reach":
-        return cls(_region(data["target"]), safe=_region(data["safe"]))
 
 
 @dataclass(frozen=True)
