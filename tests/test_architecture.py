@@ -23,7 +23,7 @@ PACKAGE = ROOT / "src" / "symcontrol"
 #: What may be imported inside a function (start-up laziness): the heavy or optional libraries,
 #: and the modules of the library that load them (numba's kernels, the parser, the builder).
 LAZY = ("numba", "scipy", "matplotlib", "distributed", "cloudpickle", "resource",
-        "symcontrol.kernels", "symcontrol.lang.interval", "symcontrol.lang.expressions",
+        "symcontrol.kernels", "symcontrol.lang.interval", "symcontrol.lang.expressions", "symcontrol.lang.tracing",
         "symcontrol.dynamics.jacobian", "symcontrol.abstraction.boxtests", "symcontrol.abstraction.builder",
         "symcontrol.abstraction.constructions")
 #: The CLI loads the library itself lazily (``symcontrol --help`` loads none of it).

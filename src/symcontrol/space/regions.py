@@ -39,7 +39,6 @@ import numpy as np
 
 from symcontrol.core.checks import integer
 from symcontrol.core.errors import ArgumentTypeError, InvalidSetError, SpecificationError
-from symcontrol.lang.tracing import _rebind, trace
 from symcontrol.space.region import Region, Truth, region_from_record
 from symcontrol.space.sets import Box, BoxUnion, as_region
 
@@ -70,6 +69,8 @@ class Inequality(Region):
     per_cell = True
 
     def __init__(self, g: Callable, state_dim: int, *, description: str = "") -> None:
+        from symcontrol.lang.tracing import _rebind, trace  # lazy: the tracer loads for inequalities only
+
         if not callable(g):
             raise ArgumentTypeError(f"Inequality needs a function g(x) returning one number, got {g!r}")
         self.state_dim = integer(state_dim, "state_dim", minimum=1)
