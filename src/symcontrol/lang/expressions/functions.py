@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import math
 from typing import Callable, Mapping, Sequence
 
 import numpy as np
@@ -10,7 +11,7 @@ import numpy as np
 from symcontrol.core.errors import SpecificationError
 from symcontrol.kernels.interpreter import LOAD_U, LOAD_X
 from symcontrol.lang.expressions.compile import compile_trees
-from symcontrol.lang.expressions.parse import _kinds, _names, _parameters, _strings, parse_expression
+from symcontrol.lang.expressions.parse import parse_expression
 from symcontrol.lang.expressions.run import INTERPRETER
 
 __all__ = ["dynamics_function", "scalar_function", "matrix_function", "distinct_name"]
@@ -202,3 +203,47 @@ def matrix_function(
 
     L.__doc__ = f"L(u) of {what}"
     return L
+
+
+# -- the arguments, checked -------------------------------------------------------------------
+
+def _kinds(what: str, **groups: Sequence[str]) -> dict[str, str]:
+    """Names by kind, as one mapping; a name in two groups is refused naming both."""
+    kinds: dict[str, str] = {}
+    for kind, names in groups.items():
+        for name in names:
+            if name in kinds:
+                raise SpecificationError(f"{what}: the name {name!r} is declared twice ({kinds[name]} and {kind})")
+            kinds[name] = kind
+    return kinds
+
+
+def _strings(values, label: str) -> list[str]:
+    if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
+        raise SpecificationError(f"{label} must be a list of strings, got {values!r:.80}")
+    return list(values)
+
+
+def _names(values, label: str) -> list[str]:
+    names = _strings(values, label)
+    for name in names:
+        if not isinstance(name, str):
+            raise SpecificationError(f"{label} must be strings, got {name!r:.80}")
+    return names
+
+
+def _parameters(parameters, what: str) -> dict[str, float]:
+    if not isinstance(parameters, Mapping):
+        raise SpecificationError(f"{what}: parameters must be a mapping from name to number, got {parameters!r:.80}")
+    constants = {}
+    for name, value in parameters.items():
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise SpecificationError(f"{what}: parameter {name!r} must be a number, got {value!r:.80}")
+        try:
+            number = float(value)
+        except OverflowError:
+            number = math.inf
+        if not math.isfinite(number):
+            raise SpecificationError(f"{what}: parameter {name!r} must be finite, got {value!r:.80}")
+        constants[name] = number
+    return constants

@@ -4,15 +4,12 @@ from __future__ import annotations
 
 import ast
 import keyword
-import math
 import unicodedata
 import warnings
 from dataclasses import dataclass, field
 from functools import cached_property
 from types import MappingProxyType
 from typing import Mapping, Sequence
-
-import numpy as np
 
 from symcontrol.core.errors import SpecificationError
 from symcontrol.kernels.interpreter import LOAD_X
@@ -219,45 +216,3 @@ def _check_name(name, kind, what: str) -> None:
         role = "function" if name in _CALLS else "constant"
         raise SpecificationError(f"{what}: {kind} name {name!r} is the name of the {role} {name} of the "
                                  "expression language; choose another name")
-
-
-def _kinds(what: str, **groups: Sequence[str]) -> dict[str, str]:
-    """Names by kind, as one mapping; a name in two groups is refused naming both."""
-    kinds: dict[str, str] = {}
-    for kind, names in groups.items():
-        for name in names:
-            if name in kinds:
-                raise SpecificationError(f"{what}: the name {name!r} is declared twice ({kinds[name]} and {kind})")
-            kinds[name] = kind
-    return kinds
-
-
-def _strings(values, label: str) -> list[str]:
-    if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
-        raise SpecificationError(f"{label} must be a list of strings, got {values!r:.80}")
-    return list(values)
-
-
-def _names(values, label: str) -> list[str]:
-    names = _strings(values, label)
-    for name in names:
-        if not isinstance(name, str):
-            raise SpecificationError(f"{label} must be strings, got {name!r:.80}")
-    return names
-
-
-def _parameters(parameters, what: str) -> dict[str, float]:
-    if not isinstance(parameters, Mapping):
-        raise SpecificationError(f"{what}: parameters must be a mapping from name to number, got {parameters!r:.80}")
-    constants = {}
-    for name, value in parameters.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
-            raise SpecificationError(f"{what}: parameter {name!r} must be a number, got {value!r:.80}")
-        try:
-            number = float(value)
-        except OverflowError:
-            number = math.inf
-        if not math.isfinite(number):
-            raise SpecificationError(f"{what}: parameter {name!r} must be finite, got {value!r:.80}")
-        constants[name] = number
-    return constants
