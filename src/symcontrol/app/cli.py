@@ -8,7 +8,7 @@ import os
 from contextlib import contextmanager
 from enum import Enum
 from pathlib import Path
-from typing import Optional
+from typing import NoReturn, Optional
 
 import typer
 from rich.console import Console
@@ -149,9 +149,14 @@ def demo_vehicle(
     except (SymcontrolError, _OutputError) as exc:
         if out_dir is not None and not existed and not any(out_dir.iterdir()):
             out_dir.rmdir()  # created for this run, which wrote nothing: leave no trace
-        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
-        raise typer.Exit(2) from None
+        _fail(str(exc))
     _print_summary(result.summary, out_dir)
+
+
+def _fail(message: str) -> NoReturn:
+    """Say what went wrong, in the user's terms (long lines wrap as the terminal does), and exit with 2."""
+    console.print(f"[red]error:[/] {escape(message)}", soft_wrap=True)
+    raise typer.Exit(2) from None
 
 
 class _OutputError(Exception):
@@ -252,8 +257,7 @@ def info(
         try:
             manifest = read_manifest(file)
         except SymcontrolError as exc:
-            console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
-            raise typer.Exit(2) from None
+            _fail(str(exc))
         model = manifest["model"]
         grid = model["grid"]
         console.print(json.dumps({
@@ -302,8 +306,7 @@ def verify(
         with console.status("auditing"):
             report = audit(result, true_system, n_pairs=pairs, n_runs=runs, max_steps=max_steps, seed=seed)
     except SymcontrolError as exc:
-        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
-        raise typer.Exit(2) from None
+        _fail(str(exc))
     table = Table(title=f"symcontrol verify {escape(str(file))}", show_header=False)
     table.add_row("integrator", escape(report.integrator))
     table.add_row("posts checked", f"{report.n_pairs:,}")
@@ -366,11 +369,9 @@ def solve_command(
             solution = solve(problem, out_dir, progress=bars, executor=client,
                              storage=storage)
     except (SymcontrolError, _OutputError) as exc:
-        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
-        raise typer.Exit(2) from None
+        _fail(str(exc))
     except (ImportError, OSError) as exc:   # no dask, or a scheduler that does not answer
-        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
-        raise typer.Exit(2) from None
+        _fail(str(exc))
     finally:
         if budget is not None:
             set_memory_budget(None)          # the option is this command's, not the process's
@@ -429,8 +430,7 @@ def simulate_command(
         write_outputs(out_dir, problem, result.model, result, trajectory, summary)
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     except (SymcontrolError, _OutputError, ValueError) as exc:
-        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
-        raise typer.Exit(2) from None
+        _fail(str(exc))
     console.print(f"{escape(trajectory.status)} after {trajectory.n_steps} sampling periods; wrote "
                   f"{', '.join(summary['files'])} to {escape(str(out_dir))}/")
 
@@ -456,8 +456,7 @@ def plot_command(
                                   title=f"winning set of {file.name} ({result.spec.kind})")
         files = save_figure(figure, out_dir / "winning_set")
     except (SymcontrolError, _OutputError, ValueError) as exc:
-        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
-        raise typer.Exit(2) from None
+        _fail(str(exc))
     console.print(f"wrote {', '.join(p.name for p in files)} to {escape(str(out_dir))}/")
 
 
@@ -477,16 +476,14 @@ def export(
     from symcontrol.io.files import load
 
     if c is None:
-        console.print("[red]error:[/] say what to export: --c DIR (C99 source)")
-        raise typer.Exit(2)
+        _fail("say what to export: --c DIR (C99 source)")
     try:
         saved = load(file, expect=("result", "controller"))
         result = getattr(saved, "result", saved)
         choice = choose.value if choose is not None else getattr(saved, "choose", None) or "least-value"
         report = export_c(ConcreteController(result, choose=choice), c, prefix=prefix)
     except SymcontrolError as exc:
-        console.print(f"[red]error:[/] {escape(str(exc))}", soft_wrap=True)
-        raise typer.Exit(2) from None
+        _fail(str(exc))
     console.print(json.dumps(report.summary(), indent=2))
 
 
