@@ -41,9 +41,10 @@ import numpy as np
 
 from symcontrol.core.errors import FileFormatError, SpecificationError
 from symcontrol.core.mapped import byte_chunks
+from symcontrol.core.registry import register
 from symcontrol.core.version import __version__
 
-__all__ = ["FORMAT", "FORMAT_VERSION", "Record", "Stored", "write", "read", "read_manifest", "plain"]
+__all__ = ["FORMAT", "FORMAT_VERSION", "KINDS", "Record", "Stored", "write", "read", "read_manifest", "plain"]
 
 #: The format's name, in every manifest.
 FORMAT = "symcontrol"
@@ -61,14 +62,24 @@ _HASH_CHUNK = 1 << 24
 _ALIGN = 64
 
 
+#: The class that rebuilds each kind of file: every :class:`Stored` class that names its own kinds.
+KINDS: dict[str, type] = {}
+
+
 class Stored:
     """``save(path)`` and ``cls.load(path)`` for a class that writes its own record.
 
     A subclass implements :meth:`record` and :meth:`from_record`, and names in
-    ``_stored_kinds`` the kinds of file its ``load`` accepts.
+    ``_stored_kinds`` the kinds of file its ``load`` accepts; the first class to name a kind
+    rebuilds it for :func:`symcontrol.io.files.load` (:data:`KINDS`).
     """
 
     _stored_kinds: tuple[str, ...] = ()
+
+    def __init_subclass__(cls, **kwargs) -> None:
+        super().__init_subclass__(**kwargs)
+        for kind in cls.__dict__.get("_stored_kinds", ()):
+            register(KINDS, kind, cls, "the file kind")
 
     def record(self) -> Record:
         """``(kind, info, arrays)``: what a file of this object holds."""

@@ -27,17 +27,17 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-from symcontrol.abstraction.model import SymbolicModel
-from symcontrol.control.controller import ConcreteController
+# the kinds of file: importing their classes registers each in archive.KINDS
+import symcontrol.abstraction.model  # noqa: F401
+import symcontrol.control.controller  # noqa: F401
+import symcontrol.synthesis.results  # noqa: F401
 from symcontrol.core import archive
 from symcontrol.core.errors import FileFormatError, SpecificationError
-from symcontrol.synthesis.results import MissionResult, SynthesisResult
 
 __all__ = ["load", "save", "KINDS"]
 
-#: The class that rebuilds each kind of file.
-KINDS = {"model": SymbolicModel, "result": SynthesisResult, "mission-result": MissionResult,
-         "controller": ConcreteController}
+#: The class that rebuilds each kind of file (each class registers its kinds: the imports above fill it).
+KINDS = archive.KINDS
 
 
 def _build(kind: str, manifest: dict, arrays: dict):
