@@ -139,7 +139,7 @@ def test_vehicle_model_from_text_is_the_model_of_vehicle_f():
     for f in (vehicle.f, vehicle_f()):
         system = sc.ControlSystem(f, 3, 2, input_set=vehicle.INPUT_SET, detect_invariance=False)
         models.append(sc.SymbolicModel.growth_bound(system, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.5,
-                                                    inputs=inputs, tau=0.3))
+                                                    inputs=inputs, tau=0.3, integrator=sc.RK4(10)))
     written, from_text = models
     assert from_text.provenance["build_path"] == "compiled (traced)" == written.provenance["build_path"]
     np.testing.assert_array_equal(from_text.post, written.post)

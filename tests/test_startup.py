@@ -63,7 +63,7 @@ from symcontrol.kernels import generated
 def f(x, u):
     return (-x[0] + u[0] * x[1], -x[1] * 0.5 + u[0])
 model = sc.SymbolicModel.growth_bound(sc.ControlSystem(f, 2, 1), sc.GrowthBound.metzler(np.array([[0.0, 1.0], [0.0, 0.0]])),
-                                      sc.Box([-1, -1], [1, 1]), 0.1, np.array([[-1.0], [1.0]]), 0.2)
+                                      sc.Box([-1, -1], [1, 1]), 0.1, np.array([[-1.0], [1.0]]), 0.2, integrator=sc.RK4(10))
 (module,) = generated._MODULES.values()
 print(json.dumps({"hits": sum(module.posts.stats.cache_hits.values()),
                   "misses": sum(module.posts.stats.cache_misses.values()), "file": module.__file__}))

@@ -53,7 +53,7 @@ def post_part(x, u, tau):             # a CompiledFlow: compiled into the kernel
 
 
 BUILD_PATH = {"compiled-direct": "compiled (direct)", "compiled-traced": "compiled (traced)",
-              "compiled-flow": "compiled (flow)", "numpy": "numpy", "closed-form": "numpy"}
+              "compiled-flow": "compiled (flow)", "numpy": "numpy", "closed-form": "numpy", "validated": "numpy"}
 PATHS = list(BUILD_PATH)
 
 
@@ -62,7 +62,8 @@ def system_with_a_hole(path):
     system and the integrator (``None`` for the default)."""
     return {
         "compiled-direct": (sc.ControlSystem(part_direct, 1, 1), None),
-        "compiled-traced": (sc.ControlSystem(part_traced, 1, 1), None),
+        "compiled-traced": (sc.ControlSystem(part_traced, 1, 1), sc.RK4(10)),
+        "validated": (sc.ControlSystem(part_traced, 1, 1), None),    # the default for an f that traces: Taylor
         "compiled-flow": (sc.ControlSystem(part_direct, 1, 1), sc.CompiledFlow(post_part)),
         "numpy": (sc.ControlSystem(sc.Vectorized(part_numpy), 1, 1), None),
         "closed-form": (sc.ControlSystem(part_direct, 1, 1, flow=flow_part), None),
@@ -266,7 +267,8 @@ def test_a_pointwise_f_with_math_functions_runs_from_abstraction_to_simulation()
     # |d/dx 0.2 sin x| <= 0.2: cells grow by at most e^(0.2 tau).
     grow = sc.GrowthBound(lambda r0, u, t: np.tile(r0 * math.exp(0.2 * t), (len(u), 1)))
     target = sc.Box([3.0], [4.0])
-    model = sc.SymbolicModel.growth_bound(system, grow, sc.Box([0], [4]), eta=0.2, inputs=np.array([[-1.0], [0.0], [1.0]]), tau=0.5)
+    model = sc.SymbolicModel.growth_bound(system, grow, sc.Box([0], [4]), eta=0.2, inputs=np.array([[-1.0], [0.0], [1.0]]),
+                                          tau=0.5, integrator=sc.RK4(10))
     assert model.provenance["build_path"].startswith("compiled")
     result = synthesize(model, Reach(target))
     run = simulate(system, result, [0.5], target=target)

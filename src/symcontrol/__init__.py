@@ -53,6 +53,7 @@ _EXPORTS = {
     "ClosedForm": "dynamics.integrators",
     "SolveIVP": "dynamics.integrators",
     "CompiledFlow": "dynamics.integrators",
+    "Taylor": "dynamics.taylor",
     "DeltaFCBound": "dynamics.deltafc",
     "GrowthBound": "dynamics.growth",
     "PointwiseGrowthBound": "dynamics.growth",
@@ -150,6 +151,7 @@ if TYPE_CHECKING:  # pragma: no cover - for type checkers and IDEs
     from symcontrol.dynamics.falsification import FalsificationReport, falsify
     from symcontrol.dynamics.growth import GrowthBound, PointwiseGrowthBound
     from symcontrol.dynamics.integrators import RK4, ClosedForm, CompiledFlow, SolveIVP
+    from symcontrol.dynamics.taylor import Taylor
     from symcontrol.dynamics.margins import AbsoluteMargin, NoMargin, StepDoublingMargin, ToleranceMargin
     from symcontrol.dynamics.system import ControlSystem, SampledSystem, Vectorized
     from symcontrol.io import export, plotting

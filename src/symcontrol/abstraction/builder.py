@@ -100,11 +100,20 @@ def build_symbolic_model(
     return model
 
 
-def _provenance(sampled: SampledSystem, construction: Construction, path: str) -> dict[str, str]:
+def _provenance(sampled: SampledSystem, construction: Construction, path: str) -> dict:
+    """Where the model came from, and whether it is proven: ``verified`` is true when no ingredient
+    is an estimate (``unverified`` lists those); ``assumed`` lists what the user claims and
+    symcontrol takes as given, beyond the model ``f`` itself (docs/guarantees.md)."""
+    rigour = getattr(construction, "rigour", None)
+    estimated, assumed = rigour(sampled) if rigour is not None else (
+        [f"the construction {construction.name!r} (it does not say what it proves)"], [])
     return {
         "symcontrol": __version__,
         "system": sampled.system.name,
         "integrator": repr(sampled.integrator),
         "construction": construction.name,
         "build_path": path,
+        "verified": not estimated,
+        "unverified": estimated,
+        "assumed": assumed,
     }

@@ -94,6 +94,12 @@ class PaperConstruction:
     integration_margin: IntegrationMargin | None = None
     name: str = field(default="paper", init=False)
 
+    def rigour(self, sampled: SampledSystem) -> tuple[list[str], list[str]]:
+        """What is estimated (not bounded) and what is assumed in this construction's models."""
+        estimated, assumed = _integration_rigour(sampled)
+        assumed.append(f"the delta-FC bound beta, gamma given by hand ({self.bound.description})")
+        return estimated, assumed
+
     def margin_for(self, sampled: SampledSystem) -> IntegrationMargin:
         """Theorem 4.1 assumes exact ``xi``; an approximate flow gets :func:`default_margin`."""
         return self.integration_margin if self.integration_margin is not None else default_margin(sampled)
@@ -209,6 +215,21 @@ class GrowthBoundConstruction:
             raise BoundError(f"measurement_error must be finite and >= 0, got {self.measurement_error}")
         return z
 
+    def rigour(self, sampled: SampledSystem) -> tuple[list[str], list[str]]:
+        """What is estimated (not bounded) and what is assumed in this construction's models."""
+        estimated, assumed = _integration_rigour(sampled)
+        bound = self.growth_bound
+        default = f"the growth bound {getattr(bound, 'description', type(bound).__name__)!r} (assumed sound)"
+        for kind, items, fallback in (("estimated", estimated, None), ("assumed", assumed, default)):
+            text = getattr(bound, kind, fallback)
+            if text:
+                items.append(text)
+        if self.cover == Cover.SCOTS:
+            estimated.append("SCOTS's cover (floating-point faces, not rounded outward)")
+        if self.measurement_error is not None and np.any(np.asarray(self.measurement_error, dtype=float) > 0):
+            assumed.append(f"the measurement error is at most {show(self.measurement_error)}")
+        return estimated, assumed
+
     def margin_for(self, sampled: SampledSystem) -> IntegrationMargin:
         if self.integration_margin is not None:
             return self.integration_margin
@@ -240,6 +261,17 @@ class GrowthBoundConstruction:
 
 
 Construction = PaperConstruction | GrowthBoundConstruction
+
+
+def _integration_rigour(sampled: SampledSystem) -> tuple[list[str], list[str]]:
+    """The integrator's estimated and assumed parts, and the structure the system declares."""
+    integ, system = sampled.integrator, sampled.system
+    estimated = [text for text in [getattr(integ, "estimated", f"the integrator {integ!r} (no error bound)")] if text]
+    assumed = [text for text in [getattr(integ, "assumed", None)] if text]
+    if system.translation_invariant and not getattr(system, "invariance_detected", False):
+        assumed.append(f"f does not read the coordinates {list(system.translation_invariant)} (declared, "
+                       "checked at samples)")
+    return estimated, assumed
 
 
 def grid_point_rounding(grid: Grid) -> np.ndarray:

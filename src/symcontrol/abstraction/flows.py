@@ -23,10 +23,11 @@ from symcontrol.abstraction.constructions import Covering
 from symcontrol.dynamics.integrators import RK4
 from symcontrol.dynamics.margins import IntegrationMargin
 from symcontrol.dynamics.system import SampledSystem
+from symcontrol.dynamics.taylor import Taylor, midpoint_radius
 from symcontrol.kernels.rules import RULE_SCOTS
 from symcontrol.space.grid import Grid
 
-__all__ = ["INVARIANCE_GAIN", "ReducedFlows", "chunk_flows", "invariant_positions", "with_detected_invariance"]
+__all__ = ["INVARIANCE_GAIN", "ReducedFlows", "chunk_flows", "successors", "invariant_positions", "with_detected_invariance"]
 
 log = logging.getLogger(__name__)
 
@@ -47,7 +48,8 @@ def with_detected_invariance(sampled: SampledSystem, grid: Grid, inputs: np.ndar
     """
     system = sampled.system
     if (not system.detect_invariance or system.translation_invariant or system.pointwise is None
-            or not isinstance(sampled.integrator, RK4) or covering.rule == RULE_SCOTS or covering.radius is None):
+            or not isinstance(sampled.integrator, (RK4, Taylor)) or covering.rule == RULE_SCOTS
+            or covering.radius is None):
         return sampled
     traces = trace_inputs(system, inputs)
     if traces is None:
@@ -70,6 +72,39 @@ def invariant_positions(sampled: SampledSystem, n: int) -> np.ndarray:
     return inv_pos
 
 
+def successors(sampled: SampledSystem, x: np.ndarray, u: np.ndarray,
+               margin_fn: IntegrationMargin) -> tuple[np.ndarray, np.ndarray]:
+    """Nominal successors ``(P, n)`` of the pairs and their margins (``(P, n)`` or ``(1, n)``).
+
+    A validated integrator's enclosure ``[lo, hi]`` becomes its midpoint and a margin of its radius
+    (rounded up) on top of ``margin_fn``'s; a pair without an enclosure keeps its state as the
+    successor with an infinite margin, so it gets no transitions (never an estimate).
+    """
+    enclose = getattr(sampled.integrator, "enclose", None)
+    if enclose is None:
+        computed = sampled.post(x, u)
+        return computed, np.asarray(margin_fn(sampled, x, u, computed), dtype=float)
+    lo, hi = enclose(sampled.system, x, u, sampled.tau)
+    computed, radius = midpoint_radius(lo, hi)
+    missing = np.flatnonzero(~np.all(np.isfinite(lo) & np.isfinite(hi), axis=1))
+    if missing.size:
+        # Where f itself is not finite on the way (RK4 says so), the successor is not finite, as on
+        # every other path (an error unless nonfinite="unsafe"); elsewhere only the proof failed.
+        with np.errstate(all="ignore"):
+            estimate = RK4(10).flow(sampled.system, x[missing], u[missing], sampled.tau)
+        undefined = ~np.all(np.isfinite(estimate), axis=1)
+        computed[missing[undefined]] = np.nan
+        unproven = missing[~undefined]
+        if unproven.size:
+            log.warning("%d of %d (state, input) pairs of %r have no validated enclosure of their successor "
+                        "(f not smooth there, or the step too long); they get no transitions",
+                        unproven.size, x.shape[0], sampled.system.name)
+            computed[unproven] = x[unproven]
+            radius[unproven] = np.inf
+    extra = np.asarray(margin_fn(sampled, x, u, computed), dtype=float)
+    return computed, radius + extra
+
+
 def chunk_flows(
     sampled: SampledSystem, grid: Grid, inputs: np.ndarray, multi: np.ndarray, active: np.ndarray,
     margin_fn: IntegrationMargin,
@@ -84,9 +119,8 @@ def chunk_flows(
     final = np.full((S, M, n), np.nan)
     margin = np.zeros((S, M, n))
     if rows.size:
-        computed = sampled.post(x_pairs, u_pairs)
+        computed, pair_margin = successors(sampled, x_pairs, u_pairs, margin_fn)
         final[rows] = computed.reshape(rows.size, M, n)
-        pair_margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, computed), dtype=float)
         if pair_margin.shape[0] == rows.size * M:
             margin[rows] = pair_margin.reshape(rows.size, M, n)
         else:
@@ -121,8 +155,15 @@ class ReducedFlows:
         x = grid.points_of_multi(reduced_multi)
         x_pairs = np.repeat(x, M, axis=0)
         u_pairs = np.tile(inputs, (R, 1))
-        final, inc = sampled.post_increments(x_pairs, u_pairs)
-        margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, final), dtype=float)
+        if getattr(sampled.integrator, "enclose", None) is not None:
+            final, margin = successors(sampled, x_pairs, u_pairs, margin_fn)
+            dims = list(invariant)
+            # xi_d = x_d + (xi_d - x_d): the subtraction here and the addition of the cover round once each.
+            inc = (final[:, dims] - x_pairs[:, dims])[:, None, :]
+            margin[:, dims] += 2.0**-52 * (np.abs(final[:, dims]) + np.abs(x_pairs[:, dims]))
+        else:
+            final, inc = sampled.post_increments(x_pairs, u_pairs)
+            margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, final), dtype=float)
         margin = margin.reshape(R, M, n) if margin.shape[0] == R * M else margin.reshape(1, 1, n).repeat(M, axis=1)
         strides = np.ones(len(other), dtype=np.int64)
         for k in range(len(other) - 2, -1, -1):

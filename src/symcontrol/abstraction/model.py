@@ -49,7 +49,7 @@ import numpy as np
 from symcontrol.abstraction.offsets import narrow
 from symcontrol.core.archive import Record, Stored, plain
 from symcontrol.core.checks import NonFinite, float_array, sampling_time, show
-from symcontrol.core.errors import ArgumentTypeError, InvalidSetError
+from symcontrol.core.errors import ArgumentTypeError, InvalidSetError, NotVerifiedError
 from symcontrol.core.mapped import on_disk
 from symcontrol.core.progress import Progress
 from symcontrol.dynamics.deltafc import DeltaFCBound
@@ -223,7 +223,17 @@ class SymbolicModel(Stored):
             "n_transitions": self.n_transitions,
             "stored_abstraction_mb": self.nbytes / 2**20,
             "abstraction_seconds": self.seconds,
+            **self.verification(),
         }
+
+    def verification(self) -> dict:
+        """``verified`` (no ingredient of the model is an estimate), ``unverified`` (those that are)
+        and ``assumed`` (what the user claims and symcontrol takes as given), from the provenance."""
+        p = self.provenance
+        if "verified" not in p:
+            return {"verified": False, "unverified": ["built by a symcontrol that did not record it"], "assumed": []}
+        return {"verified": bool(p["verified"]), "unverified": list(p.get("unverified", [])),
+                "assumed": list(p.get("assumed", []))}
 
     def __repr__(self) -> str:
         return (
@@ -437,6 +447,7 @@ class SymbolicModel(Stored):
         nonfinite: NonFinite = "error",
         storage=None,
         executor=None,
+        verified: bool = False,
     ) -> "SymbolicModel":
         """Cell abstraction on the grid of spacing ``eta`` over ``domain`` with a growth bound.
 
@@ -472,6 +483,10 @@ class SymbolicModel(Stored):
             disabled, and counted in ``parameters["n_nonfinite_pairs"]``.
         storage, executor
             Where the post boxes live and who computes them, as for :meth:`paper`.
+        verified
+            ``True``: every ingredient must be proven (``provenance["verified"]``), checked before
+            anything is computed; an estimate (RK4, SCOTS's profile, a Metzler bound integrated by
+            RK4) raises :class:`~symcontrol.core.errors.NotVerifiedError` naming it.
 
         Examples
         --------
@@ -500,6 +515,14 @@ class SymbolicModel(Stored):
         sampled = system.sampled(tau, integrator=RK4(profile.substeps) if scots else integrator)
         construction = GrowthBoundConstruction(growth_bound, Cover.SCOTS if scots else Cover.EXACT,
                                                measurement_error, integration_margin)
+        if verified:
+            estimated, _ = construction.rigour(sampled)
+            if estimated:
+                raise NotVerifiedError(
+                    "a verified model was asked for (verified=True), and these ingredients are estimates: "
+                    + "; ".join(estimated) + ". Use the default integrator (validated Taylor) or integrator=sc.Taylor(), "
+                    "an automatic growth bound or GrowthBound.metzler without substeps, and no SCOTS profile",
+                    estimated)
         avoid_mask = _avoided(avoid, grid, Semantics.SCOTS if scots else Semantics.GUARANTEED)
         model = cls.build(sampled, grid, inputs, construction, avoid_mask=avoid_mask, progress=progress,
                           nonfinite=nonfinite, storage=storage, executor=executor)

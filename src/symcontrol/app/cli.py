@@ -1,4 +1,4 @@
-"""Command-line interface: ``symcontrol demo vehicle``, ``solve``, ``verify``, ``export``, ``info``."""
+"""Command-line interface: ``symcontrol demo vehicle``, ``solve``, ``verify``, ``certify``, ``export``, ``info``."""
 
 from __future__ import annotations
 
@@ -268,6 +268,9 @@ def info(
             "n_inputs": manifest["arrays"]["model/inputs"]["shape"][0], "n_transitions": model["n_transitions"],
             "spec": manifest.get("spec", {}).get("kind"), "status": manifest.get("status"),
             "choose": manifest.get("choose"),
+            "verified": model.get("provenance", {}).get("verified", False),
+            "unverified": model.get("provenance", {}).get("unverified", ["not recorded (an earlier symcontrol)"]),
+            "assumed": model.get("provenance", {}).get("assumed", []),
             "arrays": {k: f"{v['dtype']} {v['shape']}" for k, v in manifest["arrays"].items()},
         }, indent=2))
         return
@@ -325,6 +328,85 @@ def verify(
     violated = report.post_violations or report.run_violations
     console.print("[red]violations found[/]" if violated else "[green]no violation found[/]")
     raise typer.Exit(1 if violated else 0)
+
+
+@app.command("certify", cls=_Command)
+def certify_command(
+    file: Path = typer.Argument(..., help="A saved model, result or controller (.scz)."),
+    system: str = typer.Option(..., "--system", metavar="PROBLEM.toml",
+                               help="The problem file the model was built from (its f is the dynamics "
+                                    "certified), or a ControlSystem as module:name."),
+    samples: int = typer.Option(1000, help="Pairs checked, drawn uniformly, when the model has more than 2,000 "
+                                           "enabled pairs (all are checked otherwise)."),
+    seed: int = typer.Option(0, help="Seed of the sampled pairs and of the random points in each cell."),
+    json_out: bool = typer.Option(False, "--json", help="Print the report as one JSON object, nothing else."),
+) -> None:
+    """Re-check the posts of a saved model against certified enclosures of the true successors.
+
+    The successors of each checked cell's centre, corners and two random points are enclosed by
+    interval Taylor series in mpmath at 60 digits (no code shared with the model's integrator) and
+    must lie in the post's cells; a model built with the Taylor integrator must also hold them in
+    its own enclosure. Exits with 0 when every check passed, 1 when one failed (reproducers are
+    printed), 2 on invalid input.
+    """
+    # lazy: `symcontrol --help` loads none of numpy, numba, mpmath and the library
+    from symcontrol.app.certify import certify, load_model
+
+    try:
+        true_system = _problem_system(system) if system.endswith(".toml") else _import_system(system)
+        model = load_model(file)
+        with console.status("certifying", spinner="dots") as status:
+            def progress(stage: str, done: float, total: float | None) -> None:
+                status.update(f"certifying: {done:,} of {total:,} pairs")
+
+            report = certify(model, true_system, samples=samples, seed=seed, progress=None if json_out else progress,
+                             files=(str(file), system))
+    except SymcontrolError as exc:
+        _fail(str(exc))
+    except ImportError as exc:           # mpmath missing from an install without the dependency
+        _fail(f"certify needs mpmath: {exc}")
+    summary = report.summary()
+    if json_out:
+        typer.echo(json.dumps(summary))
+        raise typer.Exit(1 if report.failures else 0)
+    scope = "all enabled pairs" if report.exhaustive else f"a uniform sample (seed {seed}) of {report.enabled_pairs:,}"
+    table = Table(title=f"symcontrol certify {escape(str(file))}", show_header=False)
+    table.add_row("pairs checked", f"{report.pairs:,} ({scope})")
+    table.add_row("starts per pair", f"{report.starts_per_pair} (centre, corners, 2 random points)")
+    table.add_row("arithmetic", f"mpmath intervals, {summary['digits']} digits; Taylor order {summary['taylor_order']}")
+    table.add_row("builder's enclosure", escape(report.builder))
+    table.add_row("failed checks", f"{len(report.failures):,} in {summary['failed_pairs']:,} pairs")
+    table.add_row("undecided pairs (no enclosure found)", f"{len(report.undecided):,}")
+    table.add_row("seconds", f"{report.seconds:.3g} ({summary['pairs_per_second'] or 0:.3g} pairs/s)")
+    console.print(table)
+    for note in report.notes:
+        console.print(f"note: {escape(note)}")
+    for item in report.failures[:5]:
+        console.print(f"[red]failure ({item['kind']}):[/] {escape(_describe_certify_failure(item))}", soft_wrap=True)
+        console.print(escape(item["snippet"]))
+    for item in report.undecided[:3]:
+        console.print(f"[yellow]undecided:[/] state {item['state']}, input {item['input_index']}: "
+                      f"{escape(item['reason'])}", soft_wrap=True)
+    if report.failures:
+        console.print(f"[red]{len(report.failures):,} failed checks[/]")
+        raise typer.Exit(1)
+    console.print("[green]every checked post holds the certified enclosures[/]" + (
+        f" ([yellow]{len(report.undecided):,} pairs undecided[/])" if report.undecided else ""))
+    raise typer.Exit(0)
+
+
+def _describe_certify_failure(item: dict) -> str:
+    where = (f"state {item['state']} (centre {item['centre']}), input {item['input_index']} ({item['input']}), "
+             f"tau {item['tau']}, from the {item['start']}")
+    if "start_point" in item:
+        where += f" {item['start_point']}"
+    if item.get("reason"):
+        return f"{where}: {item['reason']}"
+    against = ("the post box " + str(item["post_box"])) if item["kind"] == "post" else \
+        ("the builder's enclosure " + str(item["builder_enclosure"]))
+    verdict = "proven outside" if item["proven"] else "across a face"
+    return (f"{where}: certified enclosure {item['enclosure']} not in {against} (dimensions "
+            f"{item['dimensions']}, {verdict})")
 
 
 @app.command("solve", cls=_Command)

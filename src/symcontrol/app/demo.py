@@ -53,7 +53,7 @@ from symcontrol.specs.automata import patrol, sequence
 from symcontrol.specs.mission import Mission
 from symcontrol.specs.semantics import as_semantics
 from symcontrol.specs.spec import ReachAndStay, ReachAvoid
-from symcontrol.synthesis.results import MissionResult, SynthesisResult
+from symcontrol.synthesis.results import MissionResult, SynthesisResult, verification
 from symcontrol.synthesis.solve import synthesize
 from symcontrol.systems import vehicle
 
@@ -233,6 +233,7 @@ def run_vehicle_demo(
         ),
         "units": UNITS,
         "input_choice": config.choose,
+        **verification(simulated.model, simulated.cells.semantics),
     }
     if isinstance(result, MissionResult):
         summary.update(_mission_summary(result, trajectory, config.tau))

@@ -19,6 +19,7 @@ __all__ = [
     "ArgumentTypeError",
     "DynamicsError",
     "FileFormatError",
+    "NotVerifiedError",
 ]
 
 
@@ -67,6 +68,15 @@ class DynamicsError(SymcontrolError, ValueError):
 
 
 SymcontrolError.__module__ = "symcontrol"
+
+
+class NotVerifiedError(SymcontrolError, ValueError):
+    """A verified model was required and an ingredient of it is an estimate, not a proof
+    (``estimated`` lists them)."""
+
+    def __init__(self, message: str, estimated: list[str] | None = None) -> None:
+        super().__init__(message)
+        self.estimated = list(estimated or [])
 
 
 class FileFormatError(SymcontrolError, ValueError):

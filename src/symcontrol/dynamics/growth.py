@@ -52,6 +52,11 @@ class GrowthBound:
         shape ``(M, m)``, returning radii of shape ``(M, n)``.
     description
         Shown in reports.
+    assumed, estimated
+        What the model's provenance says of the bound: ``assumed`` is a claim about ``f`` the user
+        makes and symcontrol takes as given (by default, that a function given by hand is sound),
+        ``estimated`` a step that is computed without a bound on its error (which makes a model
+        unverified). Both ``None`` for the bounds symcontrol proves from ``f`` (:meth:`automatic`).
 
     Examples
     --------
@@ -61,11 +66,15 @@ class GrowthBound:
     [[0.2, 0.1]]
     """
 
-    def __init__(self, func: RadiusFunction, *, description: str = "") -> None:
+    def __init__(self, func: RadiusFunction, *, description: str = "",
+                 assumed: str | None = "a growth bound given as a function r(r0, u, tau) (its soundness is assumed)",
+                 estimated: str | None = None) -> None:
         if not callable(func):
             raise ArgumentTypeError(f"GrowthBound needs a function r(r0, inputs, tau), got {show(func)}")
         self._func = func
         self.description = description or "user-supplied growth bound"
+        self.assumed = assumed
+        self.estimated = estimated
 
     def __call__(self, r0: np.ndarray, inputs: np.ndarray, tau: float) -> np.ndarray:
         tau = sampling_time(tau)
@@ -160,7 +169,12 @@ class GrowthBound:
             return metzler_exponential(augmented, np.append(r0, 1.0), tau)[:, :n]
 
         how = "matrix exponential" if substeps is None else f"RK4 with {substeps} substeps"
-        return cls(radius, description=f"Metzler linear growth bound ({how})")
+        # The exponential is bounded rigorously; L itself is the user's claim about f (checked by
+        # falsify_growth, not proven), RK4 of the radius ODE is SCOTS's convention.
+        estimated = ("the Metzler growth bound integrated by RK4 (SCOTS's convention: e^{L tau} is "
+                     "under-approximated, not bounded)" if substeps is not None else None)
+        return cls(radius, description=f"Metzler linear growth bound ({how})", estimated=estimated,
+                   assumed="a Metzler matrix L given by hand bounds the Jacobian of f (its exponential is proven)")
 
     @classmethod
     def from_delta_fc(cls, bound: DeltaFCBound, *, mu: float | None = None) -> "GrowthBound":
@@ -176,7 +190,8 @@ class GrowthBound:
                 value += float(bound.gamma(mu, tau))
             return np.full((inputs.shape[0], r0.shape[0]), value)
 
-        return cls(radius, description=f"from delta-FC bound ({bound.description})")
+        return cls(radius, description=f"from delta-FC bound ({bound.description})",
+                   assumed="a delta-FC bound beta, gamma given by hand (assumed)")
 
 
 def _metzler_matrix(L, u: np.ndarray, n: int) -> np.ndarray:
@@ -234,6 +249,8 @@ class PointwiseGrowthBound:
             raise BoundError(f"a pointwise growth bound must be a function r(x_c, r0, u, tau), got {func!r}")
         self.func = func
         self.description = description or f"pointwise growth bound {getattr(func, '__name__', 'r')}"
+        self.assumed = "a pointwise growth bound given by hand (its soundness is assumed)"
+        self.estimated = None
 
     def radii(self, r0: np.ndarray, inputs: np.ndarray, tau: float) -> Radii:
         return Radii(pointwise=self.func)
@@ -280,4 +297,5 @@ def automatic_growth_bound(f: Callable, state_dim: int, domain: SetLike, *,
     if local:
         return jacobian.LocalGrowthBound(f, state_dim, domain=domain)
     return GrowthBound(jacobian.global_radius(f, state_dim, domain),
-                       description="automatic global growth bound (interval Jacobian over the domain's enclosure)")
+                       description="automatic global growth bound (interval Jacobian over the domain's enclosure)",
+                       assumed=None, estimated=None)

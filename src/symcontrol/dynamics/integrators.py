@@ -37,6 +37,11 @@ class Integrator(Protocol):
 
     #: ``True`` when the result is exact up to floating-point rounding.
     exact: bool
+    #: What is computed without an error bound (``None`` for a validated enclosure): a model built
+    #: with it is not verified.
+    estimated: str | None
+    #: What the user claims and symcontrol takes as given (a closed-form flow is the flow of f).
+    assumed: str | None
 
     def flow(self, system, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray: ...
 
@@ -63,6 +68,9 @@ class RK4:
 
     substeps: int = 10
     exact = False
+    #: What is not proven about the successors (the model's provenance lists it).
+    estimated = "RK4 integration (its truncation error is estimated by step doubling, not bounded)"
+    assumed = None
 
     def __post_init__(self) -> None:
         if isinstance(self.substeps, bool) or not isinstance(self.substeps, (int, np.integer)) or self.substeps < 1:
@@ -103,6 +111,9 @@ class ClosedForm:
     """The system's closed-form flow ``phi(x, u, t)``: exact up to rounding."""
 
     exact = True
+    estimated = None
+    assumed = ("the closed-form flow is the flow of f (checked against f at sample points, not proven; its "
+               "rounding is covered by the cover's relative allowance)")
 
     def flow(self, system, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
         if system.closed_form is None:
@@ -139,6 +150,8 @@ class SolveIVP:
     atol: float = 1e-12
     batch: int = 2048
     exact = False
+    estimated = "solve_ivp integration (its error is estimated from the tolerances, not bounded)"
+    assumed = None
 
     def __post_init__(self) -> None:
         methods = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
@@ -206,6 +219,8 @@ class CompiledFlow:
     """
 
     exact = True
+    estimated = None
+    assumed = "the compiled post function is exact"
 
     def __init__(self, post: Callable) -> None:
         if not callable(post):

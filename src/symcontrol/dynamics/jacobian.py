@@ -267,6 +267,7 @@ class LocalGrowthBound:
         self.state_dim = self.jacobian.state_dim
         self.domain_box = None if domain is None else _bounding_box(domain, self.state_dim)
         self.description = description or "automatic local growth bound (interval Jacobian over each cell's enclosure)"
+        self.assumed = self.estimated = None  # proven: interval Jacobians over a-priori enclosures, outward rounding
 
     def __call__(self, centres: np.ndarray, r0: np.ndarray, inputs: np.ndarray, tau: float) -> np.ndarray:
         n = self.state_dim

@@ -86,11 +86,12 @@ class ToleranceMargin:
 
 
 def default_margin(sampled: SampledSystem) -> IntegrationMargin:
-    """The margin symcontrol adds unless told otherwise: none for exact (closed-form)
-    flows, :class:`StepDoublingMargin` for RK4, :class:`ToleranceMargin` for solve_ivp."""
+    """The margin symcontrol adds unless told otherwise: none for exact (closed-form) flows and
+    for validated enclosures (:class:`~symcontrol.dynamics.taylor.Taylor`: the build covers the
+    enclosure itself), :class:`StepDoublingMargin` for RK4, :class:`ToleranceMargin` for solve_ivp."""
     integ = sampled.integrator
-    if getattr(integ, "exact", False):
-        return NoMargin()
+    if getattr(integ, "exact", False) or getattr(integ, "verified", False):
+        return NoMargin()  # exact, or a validated enclosure whose radius the build adds itself
     if isinstance(integ, RK4):
         return StepDoublingMargin()
     if hasattr(integ, "rtol") and hasattr(integ, "atol"):

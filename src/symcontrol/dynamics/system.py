@@ -52,6 +52,8 @@ from symcontrol.core.checks import sampling_time
 from symcontrol.core.errors import ArgumentTypeError, BoundError, DynamicsError, InvalidSetError
 from symcontrol.dynamics.compiled import CompiledBatch
 from symcontrol.dynamics.integrators import RK4, ClosedForm, Integrator, rk4
+from symcontrol.dynamics.taylor import Taylor
+from symcontrol.lang.tracing import trace
 from symcontrol.space.sets import SetLike, as_union, sample_points
 
 __all__ = ["ControlSystem", "Vectorized", "SampledSystem"]
@@ -63,8 +65,15 @@ FlowFunction = Callable[[np.ndarray, np.ndarray, float], np.ndarray]
 
 #: Largest state or input dimension accepted: far beyond any symbolic model, small enough to probe.
 MAX_DIMENSION = 2**16
-#: Times at which a closed-form flow is compared with an integration of ``f`` at construction.
+#: Spans ``T`` across which a closed-form flow is compared with an integration of ``f`` at construction
+#: (at the points ``k T / FLOW_CHECK_FRACTIONS``, ``k = 1 .. FLOW_CHECK_FRACTIONS``); ``sampled(tau)`` adds tau.
 FLOW_CHECK_TIMES = (0.1, 1.0)
+#: Points of each span: a flow right at the span's end only (tubes and ``Trajectory.contacts`` read the
+#: path inside the sampling period) must fail in between.
+FLOW_CHECK_FRACTIONS = 8
+#: ``flow(x, u, 0)`` must be ``x`` up to rounding: this much relative to ``1 + |x| + max |u|`` (a flow
+#: written ``x + ...`` is exact there; ``(x + c) e^t - c`` is off by an ulp or so).
+FLOW_START_RTOL = 1e-12
 #: Random (state, input) pairs of that comparison (one or two more when that is a dimension).
 FLOW_CHECK_PAIRS = 8
 #: RK4 substeps of the coarse reference integration (the fine one takes twice as many).
@@ -104,13 +113,15 @@ class ControlSystem:
         Optional closed-form flow ``phi(x, u, t) = xi_{x,u}(t)`` for inputs constant
         on ``[0, t]``: numpy code over arrays, ``x`` of shape ``(P, n)``, ``u`` of shape
         ``(P, m)`` and ``t`` a float, returning ``(P, n)``. It is taken as exact, so it
-        is checked against an accurate integration of ``f`` at a few sampled states,
-        inputs and times (:data:`FLOW_CHECK_TIMES`), against RK4 of ``f`` refined until it
-        converges; a disagreement is a :class:`~symcontrol.core.errors.DynamicsError`.
+        is checked at a few sampled states and inputs: at ``t = 0`` it must return ``x``
+        (up to rounding; a NaN there is an error), and at points across ``(0, T]`` for the
+        spans :data:`FLOW_CHECK_TIMES`, and across ``(0, tau]`` when :meth:`sampled` is
+        given a new tau, it must agree with RK4 of ``f`` refined until it converges; a
+        disagreement is a :class:`~symcontrol.core.errors.DynamicsError`.
     check_flow
-        ``False`` skips the comparison of ``flow`` with ``f`` (for a flow that holds only on
-        part of the state space away from the origin, where the check samples). The flow is
-        then trusted as it is.
+        ``False`` skips these checks of ``flow`` (for a flow that holds only on part of the
+        state space away from the origin, where the check samples). The flow is then
+        trusted as it is.
     translation_invariant
         Coordinates ``f`` does not depend on (checked on random samples).
     detect_invariance
@@ -157,6 +168,7 @@ class ControlSystem:
         self.state_dim = int(state_dim)
         self.input_dim = int(input_dim)
         self.input_set = None if input_set is None else as_union(input_set)
+        self._traces: bool | None = None
         self.closed_form = flow
         self.name = name
         inv = _invariant_dimensions(translation_invariant, self.state_dim)
@@ -167,6 +179,10 @@ class ControlSystem:
         rng = np.random.default_rng(0)
         x, u = self._probe_pairs(3, rng)
         self._check_output_shape(x, u)
+        #: The probes the flow was checked on and the spans checked, for ``sampled(tau)``'s own span
+        #: (``None``: no flow, or ``check_flow=False``).
+        self._flow_probes: tuple[np.ndarray, np.ndarray] | None = None
+        self._flow_spans: set[float] = set()
         if flow is not None:
             self._check_flow(*self._probe_pairs(FLOW_CHECK_PAIRS, rng), solves_f=bool(check_flow))
         if inv:
@@ -178,12 +194,37 @@ class ControlSystem:
     def sampled(self, tau: float, *, integrator: "Integrator | None" = None) -> "SampledSystem":
         """The sampled-data system ``S_tau`` (Section 4).
 
-        The default integrator is :class:`ClosedForm` when a flow was given, else
-        :class:`RK4` with 10 substeps.
+        The default integrator is :class:`ClosedForm` when a flow was given, else the validated
+        :class:`~symcontrol.dynamics.taylor.Taylor` when ``f`` is pointwise and traces (a
+        straight-line program of math functions: :mod:`symcontrol.lang.tracing`), else
+        :class:`RK4` with 10 substeps (unverified: the model's provenance says so).
         """
         if integrator is None:
-            integrator = ClosedForm() if self.closed_form is not None else RK4(10)
-        return SampledSystem(self, tau, integrator)
+            integrator = self.default_integrator()
+        sampled = SampledSystem(self, tau, integrator)
+        self._check_flow_across(sampled.tau)
+        return sampled
+
+    def default_integrator(self) -> "Integrator":
+        """:class:`ClosedForm` for a given flow, :class:`~symcontrol.dynamics.taylor.Taylor` for a
+        pointwise ``f`` that traces (tried at one input, the centre of the input set or 0), else
+        :class:`RK4` (10 substeps)."""
+        if self.closed_form is not None:
+            return ClosedForm()
+        if self.pointwise is None:
+            return RK4(10)
+        if self._traces is None:
+            u = np.zeros(self.input_dim)
+            if self.input_set is not None:
+                lower, upper = self.input_set.bounding_box(self.input_dim)
+                u = 0.5 * (np.asarray(lower, dtype=float) + np.asarray(upper, dtype=float))
+            try:
+                trace(self.pointwise, self.state_dim, u)
+                self._traces = True
+            except Exception as exc:  # noqa: BLE001 -- any failure to trace means "integrate as written"
+                log.info("f of %r does not trace (%s): the default integrator is RK4(10), unverified", self.name, exc)
+                self._traces = False
+        return Taylor() if self._traces else RK4(10)
 
     def sample_inputs(self, count: int, rng: np.random.Generator) -> np.ndarray:
         """Uniform samples from ``U`` (from its boxes, in proportion to their volume)."""
@@ -276,10 +317,29 @@ class ControlSystem:
         if out.shape != (rows, n):
             raise InvalidSetError(f"the flow of {self.name!r} {expected}; for P={rows} it returned shape {out.shape}")
         if solves_f:
-            self._check_flow_solves_f(x, u)
+            self._flow_probes = (x, u)
+            self._check_flow_solves_f(x, u, FLOW_CHECK_TIMES, start=True)
+            self._flow_spans.update(FLOW_CHECK_TIMES)
 
-    def _check_flow_solves_f(self, x: np.ndarray, u: np.ndarray) -> None:
-        """Compare ``flow(x, u, t)`` with RK4 of ``f`` at ``k`` and ``2 k`` substeps.
+    def _check_flow_across(self, tau: float) -> None:
+        """The flow against ``f`` across ``(0, tau]``, S_tau's own period, once per tau."""
+        if self._flow_probes is None or tau in self._flow_spans:
+            return
+        self._check_flow_solves_f(*self._flow_probes, (tau,))
+        self._flow_spans.add(tau)
+
+    def _flow_at(self, x: np.ndarray, u: np.ndarray, t: float) -> np.ndarray:
+        try:
+            with np.errstate(all="ignore"):
+                return np.asarray(self.closed_form(x, u, t), dtype=float)
+        except Exception as exc:
+            raise DynamicsError(f"the flow of {self.name!r} failed at t = {t}: {type(exc).__name__}: {exc}; a flow "
+                                "must be defined for every t >= 0, t = 0 included, where it returns x") from exc
+
+    def _check_flow_solves_f(self, x: np.ndarray, u: np.ndarray, spans: Sequence[float], *,
+                             start: bool = False) -> None:
+        """``flow(x, u, 0) = x`` (with ``start``), then ``flow(x, u, t)`` against RK4 of ``f`` at ``k`` and
+        ``2 k`` substeps at the points ``j T / FLOW_CHECK_FRACTIONS`` of each span ``T``.
 
         The tolerance is :data:`FLOW_CHECK_RTOL` relative plus ten times the difference of the two
         integrations (an estimate of the reference's own error, about 15 times that error for RK4),
@@ -287,39 +347,91 @@ class ControlSystem:
         Samples where either side is not finite are skipped (a flow may hold only on a domain).
         """
         rhs = self._python_rhs if self.pointwise is not None else self.rhs
-        for t in FLOW_CHECK_TIMES:
+        grids = [[span * j / FLOW_CHECK_FRACTIONS for j in range(1, FLOW_CHECK_FRACTIONS + 1)] for span in spans]
+        phis = [[self._flow_at(x, u, t) for t in times] for times in grids]
+        if start:
+            defined_later = np.any([np.isfinite(phi) for row in phis for phi in row], axis=0)
+            self._check_flow_starts_at_x(x, u, defined_later)
+        for span, times, flows in zip(spans, grids, phis):
             with np.errstate(all="ignore"):
-                phi = np.asarray(self.closed_form(x, u, t), dtype=float)
-                fine, coarse = self._converged_reference(rhs, x, u, t)
-                gap = np.abs(phi - fine)
-                reference_error = np.abs(fine - coarse)
-                tolerance = FLOW_CHECK_RTOL * (1.0 + np.maximum(np.abs(x), np.abs(fine))) + 10.0 * reference_error
-                # Only where the reference converged (a stiff or fast sample proves nothing), and where both
-                # sides are finite (the flow may hold only on a domain; the builder checks successors).
-                trusted = reference_error <= FLOW_CHECK_RTOL * 1e-2 * (1.0 + np.abs(fine))
-                wrong = (gap > tolerance) & np.isfinite(phi) & trusted
-            if wrong.any():
-                p, d = (int(k) for k in np.argwhere(wrong)[0])
-                raise DynamicsError(
-                    f"the flow of {self.name!r} does not solve x' = f(x, u): at the state x = {_listed(x[p])} with "
-                    f"the input u = {_listed(u[p])} and t = {t}, flow(x, u, t) = {_listed(phi[p])} but integrating f "
-                    f"gives {_listed(fine[p])} (coordinate {d} differs by {gap[p, d]:.3g}, tolerance "
-                    f"{tolerance[p, d]:.3g}); a closed-form flow is taken as exact, so it must be xi_{{x,u}}(t) for "
-                    "the input held constant (if it holds only on part of the state space, which the check "
-                    "samples around the origin, pass check_flow=False and keep the domain inside that part)"
-                )
+                fines, coarses = self._converged_references(rhs, x, u, span)
+            for t, phi, fine, coarse in zip(times, flows, fines, coarses):
+                self._compare_flow(x, u, t, phi, fine, coarse)
+
+    def _check_flow_starts_at_x(self, x: np.ndarray, u: np.ndarray, defined_later: np.ndarray) -> None:
+        """``flow(x, u, 0) = x``: the path of a sampling period starts at its state. A NaN there counts
+        where the flow is finite at later times (elsewhere the flow may hold only on a domain)."""
+        phi = self._flow_at(x, u, 0.0)
+        with np.errstate(all="ignore"):
+            scale = 1.0 + np.abs(x) + np.abs(u).max(axis=1, keepdims=True)
+            gap = np.abs(phi - x)
+        undefined = ~np.isfinite(phi) & defined_later
+        moved = np.isfinite(phi) & (gap > FLOW_START_RTOL * scale)
+        if not (undefined.any() or moved.any()):
+            return
+        p, d = (int(k) for k in np.argwhere(undefined if undefined.any() else moved)[0])
+        where = (f"the flow of {self.name!r} does not start at x: at the state x = {_listed(x[p])} with the input "
+                 f"u = {_listed(u[p])}, flow(x, u, 0) = {_listed(phi[p])}")
+        rule = ("a closed-form flow is xi_{x,u}(t), the path from x, so flow(x, u, 0) must return x (the paths "
+                "between sampling instants, as Trajectory.contacts reads them, start there)")
+        if undefined.any():
+            raise DynamicsError(
+                f"{where}, which is not finite in coordinate {d} although the flow is finite there at later times; "
+                f"{rule}. A 0/0 at t = 0 is usually a guard on the input alone: a sinc "
+                "`sin(omega * t / 2) / (omega * t / 2) if omega != 0 else 1` is NaN at t = 0: guard on "
+                "`omega * t != 0`, the quotient's own argument"
+            )
+        raise DynamicsError(
+            f"{where} (coordinate {d} differs from x by {gap[p, d]:.3g}); {rule}, up to rounding. Look for a term "
+            "that does not vanish at t = 0, such as a constant or a shifted time (if the flow holds only on part of "
+            "the state space, which the check samples around the origin, pass check_flow=False and keep the domain "
+            "inside that part)"
+        )
+
+    def _compare_flow(self, x: np.ndarray, u: np.ndarray, t: float, phi: np.ndarray, fine: np.ndarray,
+                      coarse: np.ndarray) -> None:
+        """``flow(x, u, t)`` against the reference ``fine`` (``coarse``: the same with half the substeps)."""
+        with np.errstate(all="ignore"):
+            gap = np.abs(phi - fine)
+            reference_error = np.abs(fine - coarse)
+            tolerance = FLOW_CHECK_RTOL * (1.0 + np.maximum(np.abs(x), np.abs(fine))) + 10.0 * reference_error
+            # Only where the reference converged (a stiff or fast sample proves nothing), and where both
+            # sides are finite (the flow may hold only on a domain; the builder checks successors).
+            trusted = reference_error <= FLOW_CHECK_RTOL * 1e-2 * (1.0 + np.abs(fine))
+            wrong = (gap > tolerance) & np.isfinite(phi) & trusted
+        if wrong.any():
+            p, d = (int(k) for k in np.argwhere(wrong)[0])
+            raise DynamicsError(
+                f"the flow of {self.name!r} does not solve x' = f(x, u): at the state x = {_listed(x[p])} with "
+                f"the input u = {_listed(u[p])} and t = {t}, flow(x, u, t) = {_listed(phi[p])} but integrating f "
+                f"gives {_listed(fine[p])} (coordinate {d} differs by {gap[p, d]:.3g}, tolerance "
+                f"{tolerance[p, d]:.3g}); a closed-form flow is taken as exact, so it must be xi_{{x,u}}(t) for "
+                "the input held constant (if it holds only on part of the state space, which the check "
+                "samples around the origin, pass check_flow=False and keep the domain inside that part)"
+            )
 
     @staticmethod
-    def _converged_reference(rhs, x, u, t):
-        """RK4 of ``f`` with ``k`` and ``2 k`` substeps, doubling ``k`` (up to 2^12) until they agree."""
-        substeps = FLOW_CHECK_SUBSTEPS
-        coarse = rk4(rhs, x, u, t, substeps)[0]
+    def _converged_references(rhs, x, u, span):
+        """RK4 of ``f`` at the points ``j span / FLOW_CHECK_FRACTIONS`` (one leg each), ``(legs, P, n)``,
+        with ``k`` and ``2 k`` substeps over the span, doubling ``k`` (up to 2^12) until they agree."""
+        legs = FLOW_CHECK_FRACTIONS
+        leg = span / legs
+
+        def march(substeps_per_leg):
+            points, state = [], x
+            for _ in range(legs):
+                state = rk4(rhs, state, u, leg, substeps_per_leg)[0]
+                points.append(state)
+            return np.stack(points)
+
+        per_leg = max(1, FLOW_CHECK_SUBSTEPS // legs)
+        coarse = march(per_leg)
         while True:
-            fine = rk4(rhs, x, u, t, 2 * substeps)[0]
+            fine = march(2 * per_leg)
             converged = np.abs(fine - coarse) <= FLOW_CHECK_RTOL * 1e-2 * (1.0 + np.abs(fine))
-            if converged.all() or 2 * substeps >= 4096:
+            if converged.all() or 2 * per_leg * legs >= 4096:
                 return fine, coarse
-            substeps, coarse = 2 * substeps, fine
+            per_leg, coarse = 2 * per_leg, fine
 
     def _python_rhs(self, x: np.ndarray, u: np.ndarray) -> np.ndarray:
         """The pointwise ``f`` over rows in plain Python (NaN where it raises), for small checks."""

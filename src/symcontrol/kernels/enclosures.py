@@ -70,7 +70,7 @@ def _drift(x_lo, x_hi, f_lo, f_hi, tau):
 
 
 @njit(**NO_REFCOUNT)
-def _enclose_step(codes, first, second, integer, outputs, columns, constants, x_lo, x_hi, h, max_tries,
+def enclose_step(codes, first, second, integer, outputs, columns, constants, x_lo, x_hi, h, max_tries,
                   b_lo, b_hi, t_lo, t_hi, value_lo, value_hi, grad_lo, grad_hi):
     """One a-priori enclosure (read coordinates) of the trajectories from ``[x_lo, x_hi]`` over
     ``[0, h]`` into ``b_lo, b_hi``; ``False`` when no candidate passed. ``t_lo, t_hi``: scratch."""
@@ -121,7 +121,7 @@ def enclose(codes, first, second, integer, outputs, columns, constants, x_lo, x_
             start_hi[c] = b_hi[c] = x_hi[c]
         found = True
         for k in range(substeps):
-            if not _enclose_step(codes, first, second, integer, outputs, columns, constants, start_lo, start_hi,
+            if not enclose_step(codes, first, second, integer, outputs, columns, constants, start_lo, start_hi,
                                  h, max_tries, step_lo, step_hi, t_lo, t_hi, value_lo, value_hi, grad_lo, grad_hi):
                 found = False
                 break

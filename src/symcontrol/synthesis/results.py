@@ -154,7 +154,24 @@ class SynthesisResult(_Result):
     def summary(self) -> dict:
         """Status, specification, semantics, statistics and message, as plain values."""
         return {"status": self.status.value, "spec": self.spec.kind, "semantics": self.cells.semantics.value,
-                **self.statistics, "message": self.message}
+                **self.statistics, "message": self.message, **verification(self.model, self.cells.semantics)}
+
+
+#: What each semantics' set readings fall short of (guaranteed semantics proves its readings).
+_READINGS_UNVERIFIED = {
+    Semantics.SCOTS: "SCOTS's set readings (floating-point tests with a 1e-10 tolerance)",
+    Semantics.EPSILON_CLOSE: "epsilon-close set readings (the real state is only within eta/2 of a correct run)",
+}
+
+
+def verification(model, semantics: Semantics) -> dict:
+    """The model's ``verified`` / ``unverified`` / ``assumed``, with the set readings of ``semantics``:
+    a result is verified when its model is and its sets are read under guaranteed semantics."""
+    report = model.verification()
+    reading = _READINGS_UNVERIFIED.get(semantics)
+    if reading is not None:
+        report = {**report, "verified": False, "unverified": report["unverified"] + [reading]}
+    return report
 
 
 def freeze(result, arrays: tuple[str, ...]) -> None:
@@ -231,7 +248,8 @@ class MissionResult(_Result):
 
     def summary(self) -> dict:
         return {"status": self.status.value, "spec": self.spec.kind, "semantics": self.cells.semantics.value,
-                "automaton_states": list(self.automaton.states), **self.statistics, "message": self.message}
+                "automaton_states": list(self.automaton.states), **self.statistics, "message": self.message,
+                **verification(self.model, self.cells.semantics)}
 
 
 

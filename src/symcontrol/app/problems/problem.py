@@ -10,7 +10,7 @@ import numpy as np
 
 from symcontrol.abstraction.model import SymbolicModel
 from symcontrol.app.problems.reader import read_problem
-from symcontrol.core.errors import SpecificationError
+from symcontrol.core.errors import NotVerifiedError, SpecificationError
 from symcontrol.core.progress import Progress
 from symcontrol.synthesis.solve import synthesize
 
@@ -52,6 +52,8 @@ class Problem:
     figures: bool = True
     description: str = ""
     citation: str = ""
+    #: ``[problem] verified = true``: every ingredient of the model must be proven (an error otherwise).
+    verified: bool = False
 
     # -- reading -----------------------------------------------------------------------------
     @classmethod
@@ -83,10 +85,17 @@ class Problem:
         (see :mod:`symcontrol.abstraction.executors`).
         """
         skip = self.spec if avoid and self.spec.obstacles is not None else None
-        return SymbolicModel.growth_bound(self.system, self.growth_bound, self.domain, eta=self.eta, inputs=self.inputs,
-                                          tau=self.tau, profile=self.profile, measurement_error=self.measurement_error,
-                                          periodic=self.periodic, avoid=skip, progress=progress, storage=storage,
-                                          executor=executor)
+        try:
+            return SymbolicModel.growth_bound(
+                self.system, self.growth_bound, self.domain, eta=self.eta, inputs=self.inputs, tau=self.tau,
+                profile=self.profile, measurement_error=self.measurement_error, periodic=self.periodic, avoid=skip,
+                progress=progress, storage=storage, executor=executor, verified=self.verified)
+        except NotVerifiedError as exc:
+            reasons = "; ".join(exc.estimated)
+            raise SpecificationError(
+                f"{self.source}: [problem] verified = true, and these ingredients are estimates: {reasons}. "
+                "Remove [growth_bound] profile = \"scots\" and [growth_bound] radius_substeps (the matrix exponential "
+                "is proven), or use [growth_bound] kind = \"automatic\"; or set verified = false") from exc
 
     def synthesize(self, model, progress: Progress | None = None):
         """The controller for the specification on ``model`` (with x0, the status says whether x0 wins)."""

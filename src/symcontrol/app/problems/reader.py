@@ -32,7 +32,7 @@ from symcontrol.specs.spec import Reach, ReachAndStay, ReachAvoid, Safety
 __all__ = ["read_problem", "TIME"]
 
 _SECTIONS = {
-    "problem": {"name", "description", "source"},
+    "problem": {"name", "description", "source", "verified"},
     "parameters": None,
     "states": {"names", "lower", "upper", "eta", "periodic", "measurement_error"},
     "inputs": {"names", "lower", "upper", "mu"},
@@ -242,6 +242,7 @@ def _parse(r: _Reader, default_name: str) -> dict[str, Any]:
         audit_pairs=integer("output", "audit_pairs", 2000), audit_runs=integer("output", "audit_runs", 10),
         plot_dims=plot_dims, figures=r.get("output", "figures", True, kind=bool),
         description=r.get("problem", "description", "", kind=str), citation=r.get("problem", "source", "", kind=str),
+        verified=r.get("problem", "verified", False, kind=bool),
     )
 
 

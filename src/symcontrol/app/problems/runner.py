@@ -18,7 +18,7 @@ from symcontrol.control.simulation import simulate
 from symcontrol.core.progress import Progress
 from symcontrol.core.resources import Stopwatch, peak_memory_mb
 from symcontrol.io.plotting import plot_inputs, plot_winning_set, plot_workspace, save_figure
-from symcontrol.synthesis.results import MissionResult
+from symcontrol.synthesis.results import MissionResult, verification
 
 __all__ = ["Solution", "solve", "write_outputs"]
 
@@ -73,6 +73,7 @@ def solve(problem: Problem, out_dir: str | Path | None = None, *, progress: Prog
         "synthesis_seconds": watch.seconds["synthesis"], "status": result.status.value, "message": result.message,
         "n_winning": result.n_winning, "x0": None if problem.x0 is None else problem.x0.tolist(),
         "x0_winning": bool(problem.x0 is not None and result.realizable), "input_choice": problem.choose,
+        **verification(result.model, result.cells.semantics),
     }
     if mission:
         summary["automaton_states"] = list(result.automaton.states)
