@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import enum
 import math
+from fractions import Fraction
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -283,7 +284,26 @@ def grid_point_rounding(grid: Grid) -> np.ndarray:
     below the cover's guard)."""
     extent = np.maximum(np.maximum(np.abs(grid.first), np.abs(grid.last)),
                         (np.asarray(grid.shape) - 1) * grid.eta)
-    return extent * 2.0**-49 + 2.0 * grid.seam
+    return np.where(exact_lattice(grid), 0.0, extent * 2.0**-49 + 2.0 * grid.seam)
+
+
+def exact_lattice(grid: Grid) -> np.ndarray:
+    """Per dimension, whether every stored grid point ``first + i eta`` is computed exactly and
+    equals its lattice point ``k eta`` (dyadic spacing and first point, and few enough bits), so
+    that no rounding of the grid point needs to travel through the dynamics. Never on a
+    periodic dimension (its seam)."""
+    out = np.zeros(grid.ndim, dtype=bool)
+    for d in range(grid.ndim):
+        eta, first = Fraction(float(grid.eta[d])), Fraction(float(grid.first[d]))
+        k0 = int(grid.first_index[d])
+        dyadic = all(v.denominator & (v.denominator - 1) == 0 for v in (eta, first))
+        if d in grid.periodic or not dyadic or first != k0 * eta:
+            continue
+        # first + i eta for i < shape: multiples of the finer denominator below 2^53 of it are exact
+        unit = Fraction(1, max(eta.denominator, first.denominator))
+        largest = (abs(first) + (grid.shape[d] - 1) * eta) / unit
+        out[d] = largest < 2**52
+    return out
 
 
 def covering(construction: Construction, grid: Grid, inputs: np.ndarray, sampled: SampledSystem) -> Covering:

@@ -159,8 +159,14 @@ class ReducedFlows:
             final, margin = successors(sampled, x_pairs, u_pairs, margin_fn)
             dims = list(invariant)
             # xi_d = x_d + (xi_d - x_d): the subtraction here and the addition of the cover round once each.
-            inc = (final[:, dims] - x_pairs[:, dims])[:, None, :]
-            margin[:, dims] += 2.0**-52 * (np.abs(final[:, dims]) + np.abs(x_pairs[:, dims]))
+            inc = final[:, dims] - x_pairs[:, dims]
+            # The subtraction rounds at most half an ulp where it is not exact (TwoSum error), and
+            # the cover's replay x_d + inc is checked for exactness there (kernels.posts).
+            back = inc - final[:, dims]
+            error = (final[:, dims] - (inc - back)) + (-x_pairs[:, dims] - back)
+            margin = np.array(np.broadcast_to(margin, final.shape))
+            margin[:, dims] += np.where(error == 0, 0.0, 2.0**-52 * (np.abs(final[:, dims]) + np.abs(x_pairs[:, dims])))
+            inc = inc[:, None, :]
         else:
             final, inc = sampled.post_increments(x_pairs, u_pairs)
             margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, final), dtype=float)

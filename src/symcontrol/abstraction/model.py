@@ -136,6 +136,8 @@ class SymbolicModel(Stored):
         self.construction = construction
         self.parameters = dict(parameters or {})
         self.provenance = dict(provenance or {})
+        #: :class:`~symcontrol.abstraction.tubes.Tubes` when built with ``tubes=True``, else ``None``.
+        self.tubes = None
         if statistics is None:
             from symcontrol.kernels import posts as _posts  # lazy: numba loads only when boxes are counted
 
@@ -448,6 +450,7 @@ class SymbolicModel(Stored):
         storage=None,
         executor=None,
         verified: bool = False,
+        tubes: bool = False,
     ) -> "SymbolicModel":
         """Cell abstraction on the grid of spacing ``eta`` over ``domain`` with a growth bound.
 
@@ -487,6 +490,13 @@ class SymbolicModel(Stored):
             ``True``: every ingredient must be proven (``provenance["verified"]``), checked before
             anything is computed; an estimate (RK4, SCOTS's profile, a Metzler bound integrated by
             RK4) raises :class:`~symcontrol.core.errors.NotVerifiedError` naming it.
+        tubes
+            ``True``: also enclose, per pair, every path from the cell over ``[0, tau]``
+            (:class:`~symcontrol.abstraction.tubes.Tubes`, validated Taylor integration of ``f``
+            from the whole cell), so that a specification with ``between_instants=True`` can be
+            solved on the model (obstacles avoided at every time). Off by default: it costs one
+            more integration per pair (per value of the coordinates ``f`` reads, for a
+            translation-invariant system).
 
         Examples
         --------
@@ -498,7 +508,7 @@ class SymbolicModel(Stored):
         ([1], [1, 2])
         """
         # lazy: the constructions load when a model is built, not when one is read
-        from symcontrol.abstraction.constructions import Cover, GrowthBoundConstruction, ScotsProfile
+        from symcontrol.abstraction.constructions import Cover, GrowthBoundConstruction, ScotsProfile, grid_point_rounding
 
         _check_types(system=(system, ControlSystem))
         eta, inputs, tau = _keywords("SymbolicModel.growth_bound", deprecated_positional, eta=eta, inputs=inputs,
@@ -529,6 +539,11 @@ class SymbolicModel(Stored):
         if scots:
             model.parameters["profile"] = profile.name
             model.parameters["substeps"] = profile.substeps
+        if tubes:
+            from symcontrol.abstraction.tubes import Tubes  # lazy: the validated integrator's kernels load numba
+
+            r0 = grid.eta / 2.0 + construction.measurement(grid.eta) + grid_point_rounding(grid)
+            model.tubes = Tubes.compute(sampled, grid, inputs, r0)
         return model
 
 

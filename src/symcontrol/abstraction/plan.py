@@ -30,7 +30,7 @@ from typing import Any, Callable, Iterator
 import numpy as np
 
 from symcontrol.abstraction.compiled import CompiledDynamics
-from symcontrol.abstraction.constructions import Covering
+from symcontrol.abstraction.constructions import Covering, exact_lattice
 from symcontrol.abstraction.flows import ReducedFlows, chunk_flows, invariant_positions, with_detected_invariance
 from symcontrol.abstraction.offsets import fitting_dtype
 from symcontrol.abstraction.poststore import PostSink
@@ -77,6 +77,10 @@ class BuildPlan:
         self.eta = np.ascontiguousarray(grid.eta, dtype=float)
         self.shape = np.asarray(grid.shape, dtype=np.int64)
         self.period = np.ascontiguousarray(grid.period_cells, dtype=np.int64)
+        # A validated enclosure that is a point is the successor itself: where the grid points are
+        # exact too, the exact cover may drop its guard (kernels.posts.exact_faces).
+        proven = getattr(sampled.integrator, "verified", False) and covering.rule != RULE_SCOTS
+        self.exact_dims = (exact_lattice(grid) if proven else np.zeros(grid.ndim, dtype=bool)).astype(np.uint8)
         self.compiled = CompiledDynamics.prepare(sampled, inputs, covering, margin)
         self.reduced = None
         self._reduced_bad_rows: np.ndarray | None = None
@@ -216,7 +220,7 @@ class BuildPlan:
             multi, rep_row, self.active_u8[begin:end], final, inc, invariant_positions(self.sampled, n),
             radius, margin, 0 if margin.shape[0] == 1 else 1,
             self.first, self.eta, self.shape, self.period, cov.rule, cov.z, self.domain_sat,
-            self.domain_sat_strides, out, stats, min_items=256,
+            self.domain_sat_strides, out, stats, self.exact_dims, min_items=256,
         )
         return stats, nonfinite
 

@@ -123,6 +123,7 @@ def demo_vehicle(
     choose: ChoiceKind = typer.Option(ChoiceKind.smooth, help="Which admissible input the controller applies: smooth (closest to the previous one), least-value (the synthesized one), least-norm."),
     audit_pairs: int = typer.Option(2000, help="sc.audit: (state, input) pairs whose real successors are checked against their posts; 0 skips."),
     audit_runs: int = typer.Option(10, help="sc.audit: closed-loop runs from random winning states checked against the specification; 0 skips."),
+    between_instants: bool = typer.Option(False, "--between-instants", help="Avoid the obstacles at every time, not only at the sampling instants: pairs whose tube (every path from the cell over [0, tau], proven) meets an obstacle are not used."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
 ) -> None:
     """The vehicle of Section 5: reach W avoiding the obstacles, then stay in W.
@@ -139,7 +140,7 @@ def demo_vehicle(
         config = VehicleDemoConfig(
             construction=construction.value, spec=spec.value, eta=eta, theta=theta, epsilon=epsilon,
             tau=tau, semantics=semantics.value, steps_after_arrival=steps_after_arrival,
-            audit_pairs=audit_pairs, audit_runs=audit_runs, choose=choose.value,
+            audit_pairs=audit_pairs, audit_runs=audit_runs, choose=choose.value, between_instants=between_instants,
         )
         out_dir = _output_directory(out)
         console.print(f"[bold]symcontrol demo vehicle[/]: {config.construction} construction, eta={config.eta}, "
@@ -381,9 +382,14 @@ def certify_command(
     console.print(table)
     for note in report.notes:
         console.print(f"note: {escape(note)}")
-    for item in report.failures[:5]:
-        console.print(f"[red]failure ({item['kind']}):[/] {escape(_describe_certify_failure(item))}", soft_wrap=True)
-        console.print(escape(item["snippet"]))
+    by_pair: dict[tuple[int, int], list[dict]] = {}
+    for item in report.failures:
+        by_pair.setdefault((item["state"], item["input_index"]), []).append(item)
+    for items in list(by_pair.values())[:5]:          # the first pairs, each with its reproducer once
+        for item in items:
+            console.print(f"[red]failure ({item['kind']}):[/] {escape(_describe_certify_failure(item))}",
+                          soft_wrap=True)
+        console.print(escape(items[0]["snippet"]), soft_wrap=True)   # unbroken: it is to be copied and run
     for item in report.undecided[:3]:
         console.print(f"[yellow]undecided:[/] state {item['state']}, input {item['input_index']}: "
                       f"{escape(item['reason'])}", soft_wrap=True)

@@ -87,6 +87,8 @@ class VehicleDemoConfig:
     audit_pairs: int = 2000
     audit_runs: int = 10
     choose: str = "smooth"
+    #: Avoid the obstacles at every time, not only at the sampling instants (tubes, --between-instants).
+    between_instants: bool = False
 
     def __post_init__(self) -> None:
         for name, flag in (("steps_after_arrival", " (--steps-after-arrival)"), ("max_steps", ""),
@@ -104,6 +106,10 @@ class VehicleDemoConfig:
         if self.choose not in ("least-value", "least-norm", "smooth"):
             raise SpecificationError(
                 f"choose (--choose) must be 'least-value', 'least-norm' or 'smooth', got {self.choose!r}")
+        if self.between_instants and (self.construction != "growth-bound" or self.spec in ("sequence", "patrol")):
+            raise SpecificationError(
+                "--between-instants reads the tubes of the growth-bound construction, for reach-and-stay and "
+                f"reach-avoid; got --construction {self.construction} --spec {self.spec}")
         if self.construction == "growth-bound" and (self.theta is not None or self.epsilon is not None):
             raise SpecificationError(
                 "theta and epsilon belong to the paper's construction (--construction paper); the "
@@ -123,7 +129,7 @@ class VehicleDemoResult:
     files: list[Path] = field(default_factory=list)
 
 
-def _spec(kind: str):
+def _spec(kind: str, between_instants: bool = False):
     """The paper's specification: reach W avoiding the obstacles (and, for reach-and-stay, remain in W).
 
     The workspace boundary is not an obstacle in the paper; the abstraction's domain
@@ -135,7 +141,7 @@ def _spec(kind: str):
     if kind == "patrol":
         return Mission(patrol("A", "W"), {k: MISSION_LABELS[k] for k in ("A", "W")}, obstacles=vehicle.OBSTACLES)
     cls = ReachAndStay if kind == "reach-and-stay" else ReachAvoid
-    return cls(vehicle.TARGET, obstacles=vehicle.OBSTACLES)
+    return cls(vehicle.TARGET, obstacles=vehicle.OBSTACLES, between_instants=between_instants)
 
 
 #: The regions of the demo's sequence mission ("visit A, then B, then W, avoiding the obstacles").
@@ -168,7 +174,7 @@ def build_model(config: VehicleDemoConfig, progress: Progress | None = None) -> 
     problem.eta = [config.eta] * len(problem.state_names)
     problem.tau = config.tau
     problem.inputs = lattice_points(vehicle.INPUT_SET, config.mu)
-    return problem.build(progress, avoid=False)
+    return problem.build(progress, avoid=False, tubes=config.between_instants)
 
 
 def run_vehicle_demo(
@@ -191,11 +197,13 @@ def run_vehicle_demo(
     semantics = as_semantics(config.semantics)
     x0 = np.asarray(config.x0, dtype=float)
     with watch("synthesis"):
-        result = synthesize(model, _spec(config.spec), semantics=semantics, x0=x0, progress=progress)
+        result = synthesize(model, _spec(config.spec, config.between_instants), semantics=semantics, x0=x0,
+                            progress=progress)
     simulated, fallback_reason = result, None
     if not result.realizable and config.spec == "reach-and-stay":
         with watch("synthesis"):
-            simulated = synthesize(model, _spec("reach-avoid"), semantics=semantics, x0=x0, progress=progress)
+            simulated = synthesize(model, _spec("reach-avoid", config.between_instants), semantics=semantics, x0=x0,
+                                   progress=progress)
         fallback_reason = "reach-and-stay has no controller from x0 (see message); " + (
             "the reach-avoid part was solved and simulated instead" if simulated.realizable
             else "nor has its reach-avoid part (see simulated_message)"
@@ -229,8 +237,11 @@ def run_vehicle_demo(
         "guarantee": (
             f"{semantics.value} semantics at the sampling instants: the real state stays in the cell "
             "(radius eta/2) of a winning abstract state"
+            + ("; between the instants every path stays in its pair's tube, which meets no obstacle"
+               if config.between_instants else "")
             if simulated.realizable else "none: x0 is not related to a winning abstract state"
         ),
+        "between_instants": config.between_instants,
         "units": UNITS,
         "input_choice": config.choose,
         **verification(simulated.model, simulated.cells.semantics),

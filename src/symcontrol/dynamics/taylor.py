@@ -245,6 +245,11 @@ class Taylor:
                 whole[chosen] = piece
         return tuple(out) if tube else tuple(out[:2])
 
+    def groups(self, system, inputs: np.ndarray) -> list[_Group]:
+        """The traced tapes of ``f``, one per structure, with the inputs they serve (``.tape.columns``:
+        the coordinates ``f`` reads); :class:`NotVerifiable` when ``f`` does not trace."""
+        return self._groups(system, np.unique(np.atleast_2d(np.asarray(inputs, dtype=float)), axis=0))
+
     def _groups(self, system, inputs: np.ndarray) -> list[_Group]:
         f = getattr(system, "pointwise", None)
         key = (id(f), getattr(system, "state_dim", 0), inputs.shape[1], inputs.tobytes())

@@ -318,6 +318,13 @@ def exp_radius(L, r0, tau, A, T, W, P, w, total, out):
     for i in range(n):
         if not out[i] < INF:  # overflow, or inf * 0
             out[i] = INF
+        # A zero row of L: r_i' = 0, so r_i(tau) = r0_i exactly (no rounding to add). This keeps a
+        # stationary coordinate's radius the cell radius bit for bit (kernels.posts' stationary rule).
+        zero = True
+        for j in range(n):
+            zero = zero and L[i, j] == 0.0
+        if zero:
+            out[i] = r0[i]
 
 
 @njit(**NO_REFCOUNT)

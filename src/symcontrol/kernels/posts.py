@@ -85,6 +85,7 @@ def compute_post_boxes(
     domain_sat_strides,
     out,
     state_stats,
+    exact_dims,
 ):
     """Post box of every (state, input) pair of the chunk's states ``begin .. end - 1``.
 
@@ -122,6 +123,11 @@ def compute_post_boxes(
     state_stats : int64 (S, 2 + 2 n)
         Output per state: enabled inputs, successors summed over them, then the
         least lower and the largest upper offset per dimension (0 when none is enabled).
+    exact_dims : uint8 (n,)
+        ``RULE_EXACT_COVER`` with a proven successor (a validated enclosure): the dimensions
+        whose grid points are exact lattice points. A pair whose margin there is 0 (its
+        enclosure a point) and whose cover arithmetic is exact gets no guard (:func:`exact_faces`).
+        All 0 otherwise.
     """
     n = states_multi.shape[1]
     check_domain = domain_sat.shape[0] > 0
@@ -130,13 +136,13 @@ def compute_post_boxes(
     for p in range(begin, end):
         _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, margin, margin_rows,
                      first, eta, shape, period, rule, z, domain_sat, domain_sat_strides, out, state_stats,
-                     check_domain, lo, hi)
+                     check_domain, lo, hi, exact_dims)
 
 
 @njit(cache=True)
 def _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, margin, margin_rows,
                  first, eta, shape, period, rule, z, domain_sat, domain_sat_strides, out, state_stats,
-                 check_domain, lo, hi):
+                 check_domain, lo, hi, exact_dims):
     """Post boxes of all inputs at one state (see :func:`compute_post_boxes`)."""
     M = radius.shape[0]
     n = states_multi.shape[1]
@@ -145,6 +151,7 @@ def _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, 
     mrow = row * margin_rows
     xi = np.empty(n)
     r = np.empty(n)
+    exact = np.zeros(n, dtype=np.uint8)
     scratch_lo = np.empty(n, dtype=np.int64)
     scratch_hi = np.empty(n, dtype=np.int64)
     begin_state(p, state_stats, n)
@@ -153,18 +160,85 @@ def _state_posts(p, states_multi, rep_row, active, final, inc, inv_pos, radius, 
         if enabled:
             for d in range(n):
                 pos = inv_pos[d]
+                exact[d] = exact_dims[d] if margin[mrow, j, d] == 0.0 else 0
                 if pos >= 0:
                     value = first[d] + states_multi[p, d] * eta[d]
                     for k in range(K):
-                        value = value + inc[row, j, k, pos]
+                        step = value + inc[row, j, k, pos]
+                        if not _sum_exact(value, inc[row, j, k, pos], step):
+                            exact[d] = 0
+                        value = step
                     xi[d] = value
                 else:
                     xi[d] = final[row, j, d]
                 r[d] = radius[j, d] + margin[mrow, j, d]
-            enabled = cover_pair(rule, states_multi[p], xi, r, first, eta, shape, period, z, lo, hi)
+            enabled = True
+            for d in range(n):
+                # a proven point successor on an exact grid: the real faces (kernels.posts.exact_faces)
+                if not (exact[d] and rule == RULE_EXACT_COVER
+                        and exact_faces(d, states_multi[p], xi, r, first, eta, shape, lo, hi)):
+                    enabled = cover_dim(rule, d, states_multi[p], xi, r, first, eta, shape, period, z, lo, hi)
+                if not enabled:
+                    break
         if enabled and check_domain:
             enabled = in_domain(domain_sat, domain_sat_strides, lo, hi, period, scratch_lo, scratch_hi)
         record_pair(p, j, enabled, states_multi[p], lo, hi, out, state_stats)
+
+
+@njit(cache=True)
+def _sum_exact(a, b, s):
+    """Whether ``a + b == s`` exactly (Knuth's TwoSum error is 0)."""
+    bb = s - a
+    return math.isfinite(s) and (a - (s - bb)) + (b - bb) == 0.0
+
+
+@njit(cache=True)
+def _product_exact(a, b, p):
+    """Whether ``a * b == p`` exactly (Dekker's TwoProduct error is 0; magnitudes kept safe)."""
+    if a == 0.0 or b == 0.0:
+        return p == 0.0
+    if not (2.0**-900 < abs(a) < 2.0**500 and 2.0**-900 < abs(b) < 2.0**500 and abs(p) > 2.0**-900):
+        return False
+    c = 134217729.0 * a
+    a1 = c - (c - a)
+    a2 = a - a1
+    c = 134217729.0 * b
+    b1 = c - (c - b)
+    b2 = b - b1
+    return a2 * b2 - (((p - a1 * b1) - a2 * b1) - a1 * b2) == 0.0
+
+
+@njit(cache=True)
+def exact_faces(d, i_multi, xi, r, first, eta, shape, lo, hi):
+    """Dimension ``d`` of the exact cover without its outward guard, into ``lo[d], hi[d]``: for a
+    successor ``xi`` proven to be a point there, on a grid whose points are their lattice points.
+    When every operation of the face computation is exact in floating point (checked: TwoSum,
+    TwoProduct), the faces ``(xi -/+ r - x_c) / eta +/- 1/2`` are the real ones, so the fewest
+    closed cells covering the box are ``floor`` and ``ceil`` of them, no cell more. ``True`` when
+    that holds and the box is in the grid; ``False`` (the guarded rule decides) otherwise. ``r``
+    is the growth bound's radius, proven, whatever its bits; periodic dimensions are never exact."""
+    i_d = i_multi[d]
+    step = i_d * eta[d]
+    x_c = first[d] + step
+    disp = xi[d] - x_c
+    a = disp - r[d]
+    b = disp + r[d]
+    qa = a / eta[d]
+    qb = b / eta[d]
+    v = qa + 0.5
+    w = qb - 0.5
+    if not (_product_exact(float(i_d), eta[d], step) and _sum_exact(first[d], step, x_c)
+            and _sum_exact(xi[d], -x_c, disp) and _sum_exact(disp, -r[d], a) and _sum_exact(disp, r[d], b)
+            and _product_exact(qa, eta[d], a) and _product_exact(qb, eta[d], b)
+            and _sum_exact(qa, 0.5, v) and _sum_exact(qb, -0.5, w) and abs(v) < 2.0**52 and abs(w) < 2.0**52):
+        return False
+    low = i_d + np.int64(math.floor(v))
+    high = i_d + np.int64(math.ceil(w))
+    if low < 0 or high > shape[d] - 1 or low > high:
+        return False
+    lo[d] = low
+    hi[d] = high
+    return True
 
 
 @njit(cache=True)
@@ -172,6 +246,66 @@ def begin_state(p, state_stats, n):
     """Reset the per-state figures of ``state_stats[p]`` before its inputs are recorded."""
     for k in range(2 + 2 * n):
         state_stats[p, k] = 0
+
+
+@njit(cache=True)
+def cover_dim(rule, d, i_multi, xi, r, first, eta, shape, period, z, lo, hi):
+    """Dimension ``d`` of :func:`cover_pair` into ``lo[d], hi[d]``; ``False`` as there."""
+    i_d = i_multi[d]
+    x_c = first[d] + i_d * eta[d]
+    if not (math.isfinite(xi[d]) and math.isfinite(r[d])):
+        return False
+    if rule == RULE_LATTICE or rule == RULE_EXACT_COVER:
+        disp = xi[d] - x_c
+        if rule == RULE_LATTICE:
+            lower_steps = math.ceil((disp - r[d]) / eta[d] - LATTICE_TOL)
+            upper_steps = math.floor((disp + r[d]) / eta[d] + LATTICE_TOL)
+        else:
+            v = (disp - r[d]) / eta[d] + 0.5
+            w = (disp + r[d]) / eta[d] - 0.5
+            if rule == RULE_EXACT_COVER and disp == 0.0 and r[d] == z[d]:
+                # A stationary dimension: the successor equals the grid point bit for bit and the
+                # growth bound left the source radius z[d] unchanged (no motion, no coupling): the
+                # coordinate does not move, so the cell holding the state still holds it.
+                lower_steps = 0.0
+                upper_steps = 0.0
+            else:
+                # Round both box ends outward, always: by GUARD cells, plus ROUNDING relative to
+                # the magnitudes involved (the rounding of xi, of the centre and of the divisions).
+                slack = GUARD + ROUNDING * (abs(xi[d]) + abs(x_c) + r[d]) / eta[d]
+                lower_steps = math.floor(v - slack)
+                upper_steps = math.ceil(w + slack)
+        if period[d] > 0:
+            # A turn: indices wrap modulo period[d]. A box a turn wide or more is the whole turn;
+            # otherwise its offsets are kept as computed (small, so the reach stays local),
+            # brought within a turn of the source when the motion wound around.
+            turn = float(period[d])
+            if upper_steps - lower_steps + 1.0 >= turn:
+                lower_steps = 0.0
+                upper_steps = turn - 1.0
+            elif not abs(lower_steps) < 2.0**52:
+                return False
+            elif lower_steps < -turn or lower_steps > turn:
+                shift = math.floor(lower_steps / turn) * turn
+                lower_steps -= shift
+                upper_steps -= shift
+        # Leave the grid in floating point, before an integer conversion could overflow.
+        elif i_d + lower_steps < 0.0 or i_d + upper_steps > shape[d] - 1.0:
+            return False
+        lo[d] = i_d + np.int64(lower_steps)
+        hi[d] = i_d + np.int64(upper_steps)
+    else:
+        half = eta[d] / 2.0
+        left = xi[d] - r[d] - z[d]
+        right = xi[d] + r[d] + z[d]
+        upper = first[d] + (shape[d] - 1) * eta[d]
+        if left <= first[d] - half or right >= upper + half:
+            return False
+        lo[d] = np.int64(math.floor((left - first[d] + half) / eta[d]))
+        hi[d] = np.int64(math.floor((right - first[d] + half) / eta[d]))
+    if lo[d] > hi[d] or (period[d] == 0 and (lo[d] < 0 or hi[d] > shape[d] - 1)):
+        return False
+    return True
 
 
 @njit(cache=True)
@@ -183,59 +317,7 @@ def cover_pair(rule, i_multi, xi, r, first, eta, shape, period, z, lo, hi):
     modulo the period, and it spans at most one turn."""
     n = i_multi.shape[0]
     for d in range(n):
-        i_d = i_multi[d]
-        x_c = first[d] + i_d * eta[d]
-        if not (math.isfinite(xi[d]) and math.isfinite(r[d])):
-            return False
-        if rule == RULE_LATTICE or rule == RULE_EXACT_COVER:
-            disp = xi[d] - x_c
-            if rule == RULE_LATTICE:
-                lower_steps = math.ceil((disp - r[d]) / eta[d] - LATTICE_TOL)
-                upper_steps = math.floor((disp + r[d]) / eta[d] + LATTICE_TOL)
-            else:
-                v = (disp - r[d]) / eta[d] + 0.5
-                w = (disp + r[d]) / eta[d] - 0.5
-                if rule == RULE_EXACT_COVER and disp == 0.0 and r[d] == z[d]:
-                    # A stationary dimension: the successor equals the grid point bit for bit and the
-                    # growth bound left the source radius z[d] unchanged (no motion, no coupling): the
-                    # coordinate does not move, so the cell holding the state still holds it.
-                    lower_steps = 0.0
-                    upper_steps = 0.0
-                else:
-                    # Round both box ends outward, always: by GUARD cells, plus ROUNDING relative to
-                    # the magnitudes involved (the rounding of xi, of the centre and of the divisions).
-                    slack = GUARD + ROUNDING * (abs(xi[d]) + abs(x_c) + r[d]) / eta[d]
-                    lower_steps = math.floor(v - slack)
-                    upper_steps = math.ceil(w + slack)
-            if period[d] > 0:
-                # A turn: indices wrap modulo period[d]. A box a turn wide or more is the whole turn;
-                # otherwise its offsets are kept as computed (small, so the reach stays local),
-                # brought within a turn of the source when the motion wound around.
-                turn = float(period[d])
-                if upper_steps - lower_steps + 1.0 >= turn:
-                    lower_steps = 0.0
-                    upper_steps = turn - 1.0
-                elif not abs(lower_steps) < 2.0**52:
-                    return False
-                elif lower_steps < -turn or lower_steps > turn:
-                    shift = math.floor(lower_steps / turn) * turn
-                    lower_steps -= shift
-                    upper_steps -= shift
-            # Leave the grid in floating point, before an integer conversion could overflow.
-            elif i_d + lower_steps < 0.0 or i_d + upper_steps > shape[d] - 1.0:
-                return False
-            lo[d] = i_d + np.int64(lower_steps)
-            hi[d] = i_d + np.int64(upper_steps)
-        else:
-            half = eta[d] / 2.0
-            left = xi[d] - r[d] - z[d]
-            right = xi[d] + r[d] + z[d]
-            upper = first[d] + (shape[d] - 1) * eta[d]
-            if left <= first[d] - half or right >= upper + half:
-                return False
-            lo[d] = np.int64(math.floor((left - first[d] + half) / eta[d]))
-            hi[d] = np.int64(math.floor((right - first[d] + half) / eta[d]))
-        if lo[d] > hi[d] or (period[d] == 0 and (lo[d] < 0 or hi[d] > shape[d] - 1)):
+        if not cover_dim(rule, d, i_multi, xi, r, first, eta, shape, period, z, lo, hi):
             return False
     return True
 

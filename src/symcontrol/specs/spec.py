@@ -81,6 +81,8 @@ class Specification:
         )
 
     def __post_init__(self) -> None:
+        if not isinstance(getattr(self, "between_instants", False), bool):
+            raise SpecificationError(f"between_instants must be True or False, got {self.between_instants!r}")
         for name in ("safe", "obstacles", "target"):
             value = getattr(self, name, None)
             if value is None:
@@ -140,6 +142,8 @@ class Specification:
         out = {"kind": self.kind, "safe": _record(self.safe), "obstacles": _record(self.obstacles)}
         if self.target_set is not None:
             out["target"] = _record(self.target_set)
+        if getattr(self, "between_instants", False):
+            out["between_instants"] = True
         return out
 
     @staticmethod
@@ -150,6 +154,8 @@ class Specification:
     @classmethod
     def from_record(cls, data: dict) -> "Specification":
         common = cls._sets_of_record(data)
+        if data.get("between_instants"):
+            common["between_instants"] = True
         if "target" in data:
             return cls(_region(data["target"]), **common)
         return cls(**common)
@@ -181,6 +187,9 @@ class Safety(Specification):
 
     safe: Region | None = None
     obstacles: Region | None = field(default=None, kw_only=True)
+    #: ``True``: the obstacles are avoided, and the safe set kept, at every time, not only at the
+    #: sampling instants (synthesis reads the model's tubes: :mod:`symcontrol.abstraction.tubes`).
+    between_instants: bool = field(default=False, kw_only=True)
 
     kind = "safety"
 
@@ -194,6 +203,9 @@ class _WithTarget(Specification):
     target: Region
     safe: Region | None = field(default=None, kw_only=True)
     obstacles: Region | None = field(default=None, kw_only=True)
+    #: ``True``: the obstacles are avoided, and the safe set kept, at every time, not only at the
+    #: sampling instants (synthesis reads the model's tubes: :mod:`symcontrol.abstraction.tubes`).
+    between_instants: bool = field(default=False, kw_only=True)
 
     @property
     def target_set(self) -> Region | None:

@@ -59,6 +59,7 @@ from typing import Sequence
 import numpy as np
 
 from symcontrol.abstraction.model import SymbolicModel
+from symcontrol.abstraction.tubes import restrict_to_safe_tubes
 from symcontrol.core.checks import float_array
 from symcontrol.core.errors import ArgumentTypeError, SpecificationError
 from symcontrol.core.progress import Progress
@@ -163,6 +164,10 @@ def synthesize(
     cells = spec.cells(model.grid, semantics, measurement_error=model.measurement_error)
     safe = cells.safe
     _check_skipped_cells(model, cells)
+    if getattr(spec, "between_instants", False):
+        # A pair whose tube meets an unsafe cell could touch an obstacle between two instants.
+        outside = spec.safe is not None or cells.kind == "safety"
+        model = restrict_to_safe_tubes(model, safe, outside_unsafe=outside)
     if isinstance(spec, Mission):
         return solve_mission(model, spec, cells, progress=progress, x0=x0)
     # States that can take part in Cpre: safe, and with outgoing transitions (in D, not avoided).

@@ -76,7 +76,8 @@ class Problem:
         return cls(**read_problem(text, source, Path(source).stem))
 
     # -- solving -------------------------------------------------------------------------------
-    def build(self, progress: Progress | None = None, *, avoid: bool = True, storage=None, executor=None):
+    def build(self, progress: Progress | None = None, *, avoid: bool = True, storage=None, executor=None,
+              tubes: bool = False):
         """The symbolic model: growth-bound construction, SCOTS's profile when the file asks.
 
         ``avoid``: the cells the specification's obstacles make unsafe get no transitions and
@@ -89,7 +90,7 @@ class Problem:
             return SymbolicModel.growth_bound(
                 self.system, self.growth_bound, self.domain, eta=self.eta, inputs=self.inputs, tau=self.tau,
                 profile=self.profile, measurement_error=self.measurement_error, periodic=self.periodic, avoid=skip,
-                progress=progress, storage=storage, executor=executor, verified=self.verified)
+                progress=progress, storage=storage, executor=executor, verified=self.verified, tubes=tubes)
         except NotVerifiedError as exc:
             reasons = "; ".join(exc.estimated)
             raise SpecificationError(
