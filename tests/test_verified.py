@@ -213,3 +213,25 @@ def test_certify_catches_a_halved_remainder(monkeypatch):
     broken = sc.SymbolicModel.growth_bound(system, bound, sc.Box([1], [4]), **build)
     report = certify(broken, system, samples=20, seed=1)
     assert report.failures and report.pairs == sound.n_enabled_pairs
+
+
+def test_a_cell_enclosure_cuts_posts_and_certify_finds_them_sound():
+    from symcontrol.app.certify import certify
+
+    system = pendulum()
+    domain = sc.Box([-1.5, -2], [1.5, 2])
+    build = dict(eta=0.25, inputs=np.array([[-2.0], [0.0], [2.0]]), tau=0.5)
+    bound = sc.GrowthBound.automatic(system, domain)
+    plain = sc.SymbolicModel.growth_bound(system, bound, domain, **build)
+    cut = sc.SymbolicModel.growth_bound(system, bound, domain, cell_enclosure=True, **build)
+    assert cut.parameters["cell_enclosure"] is True
+    # never wider: every plain post holds its cut one; a pair whose growth-bound box left the grid
+    # may fit once cut (so more pairs can be enabled)
+    both = plain.enabled_mask()
+    assert cut.enabled_mask()[both].all() and cut.enabled_mask().sum() >= both.sum()
+    lower, upper = cut.post[both][:, 0], cut.post[both][:, 1]
+    assert (lower >= plain.post[both][:, 0]).all() and (upper <= plain.post[both][:, 1]).all()
+    assert ((upper - lower) < (plain.post[both][:, 1] - plain.post[both][:, 0])).any()
+    assert not certify(cut, system, samples=60, seed=2).failures
+    with pytest.raises(sc.InvalidSetError, match="Taylor"):
+        sc.SymbolicModel.growth_bound(system, bound, domain, cell_enclosure=True, integrator=sc.RK4(10), **build)

@@ -67,6 +67,9 @@ class Covering:
     r0: np.ndarray
     radii: object = None
     pad: np.ndarray | None = None
+    #: Also enclose each cell's reachable set directly and cover the intersection (see
+    #: :class:`GrowthBoundConstruction`'s ``cell_enclosure``).
+    cell_enclosure: bool = False
 
 
 @dataclass(frozen=True)
@@ -185,12 +188,19 @@ class GrowthBoundConstruction:
         Extra radius for the integration error of the nominal successor; ``None``
         means :func:`~symcontrol.dynamics.growth.default_margin` for ``cover="exact"`` and no
         margin for ``cover="scots"`` (SCOTS adds none).
+    cell_enclosure
+        ``True``: also enclose the reachable set of the whole cell directly, by validated Taylor
+        integration from the cell's box (:meth:`Taylor.enclose(..., upper=)
+        <symcontrol.dynamics.taylor.Taylor.enclose>`), and cover the intersection of that box with
+        the growth-bound box: two sound enclosures intersect to a sound one. Needs a validated
+        integrator and a growth bound per input.
     """
 
     growth_bound: object  # GrowthBound, PointwiseGrowthBound or LocalGrowthBound: anything with .radii()
     cover: Cover | str = Cover.EXACT
     measurement_error: float | Sequence[float] | None = None
     integration_margin: IntegrationMargin | None = None
+    cell_enclosure: bool = False
     name: str = field(default="growth-bound", init=False)
 
     def __post_init__(self) -> None:
@@ -253,12 +263,16 @@ class GrowthBoundConstruction:
             rule, pad, kernel_z = _posts.RULE_EXACT_COVER, z, np.where(z == 0.0, r0, -1.0)
         radii = self.growth_bound.radii(r0, inputs, tau)
         if radii.per_input is None:
+            if self.cell_enclosure:
+                raise InvalidSetError("cell_enclosure=True intersects with a growth bound per input; this growth "
+                                      f"bound ({self.growth_bound!r}) depends on the cell")
             return Covering(rule, None, kernel_z, r0, radii, pad)
         radius = np.ascontiguousarray(radii.per_input + pad)
-        return Covering(rule, radius, kernel_z, r0, radii, pad)
+        return Covering(rule, radius, kernel_z, r0, radii, pad, self.cell_enclosure and rule != _posts.RULE_SCOTS)
 
     def parameters(self) -> dict:
-        return {"cover": self.cover.value, "growth_bound": self.growth_bound.description}
+        return {"cover": self.cover.value, "growth_bound": getattr(self.growth_bound, "description", ""),
+                "cell_enclosure": self.cell_enclosure}
 
 
 Construction = PaperConstruction | GrowthBoundConstruction

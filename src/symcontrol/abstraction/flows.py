@@ -72,19 +72,26 @@ def invariant_positions(sampled: SampledSystem, n: int) -> np.ndarray:
     return inv_pos
 
 
-def successors(sampled: SampledSystem, x: np.ndarray, u: np.ndarray,
-               margin_fn: IntegrationMargin) -> tuple[np.ndarray, np.ndarray]:
+def successors(sampled: SampledSystem, x: np.ndarray, u: np.ndarray, margin_fn: IntegrationMargin,
+               inputs: np.ndarray | None = None, covering: Covering | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Nominal successors ``(P, n)`` of the pairs and their margins (``(P, n)`` or ``(1, n)``).
 
     A validated integrator's enclosure ``[lo, hi]`` becomes its midpoint and a margin of its radius
     (rounded up) on top of ``margin_fn``'s; a pair without an enclosure keeps its state as the
-    successor with an infinite margin, so it gets no transitions (never an estimate).
+    successor with an infinite margin, so it gets no transitions (never an estimate). ``inputs``:
+    the pairs are every state of ``x[::M]`` with each of the ``M`` inputs, in that order.
+    ``covering`` with ``cell_enclosure``: the growth-bound box is intersected with an enclosure of
+    the whole cell's reachable set (:func:`_intersect_cells`).
     """
     enclose = getattr(sampled.integrator, "enclose", None)
     if enclose is None:
         computed = sampled.post(x, u)
         return computed, np.asarray(margin_fn(sampled, x, u, computed), dtype=float)
-    lo, hi = enclose(sampled.system, x, u, sampled.tau)
+    if inputs is None:
+        lo, hi = enclose(sampled.system, x, u, sampled.tau)
+    else:
+        index = np.tile(np.arange(inputs.shape[0]), x.shape[0] // inputs.shape[0])
+        lo, hi = enclose(sampled.system, x, inputs, sampled.tau, input_index=index)
     computed, radius = midpoint_radius(lo, hi)
     missing = np.flatnonzero(~np.all(np.isfinite(lo) & np.isfinite(hi), axis=1))
     if missing.size:
@@ -102,12 +109,42 @@ def successors(sampled: SampledSystem, x: np.ndarray, u: np.ndarray,
             computed[unproven] = x[unproven]
             radius[unproven] = np.inf
     extra = np.asarray(margin_fn(sampled, x, u, computed), dtype=float)
-    return computed, radius + extra
+    margin = radius + extra
+    if covering is not None and covering.cell_enclosure:
+        computed, margin = _intersect_cells(sampled, x, inputs, covering, computed, margin)
+    return computed, margin
+
+
+def _intersect_cells(sampled, x, inputs, covering: Covering, centre, margin):
+    """Per pair and dimension, the growth-bound box ``centre -/+ (radius_u + margin)`` cut by an
+    enclosure of every successor of the cell ``x -/+ r0`` (grown by the cover's pad), where that is
+    tighter; as a centre and a margin over the growth bound's radius. Both boxes are sound, so is
+    their intersection. The growth-bound box is rounded outward before it is cut."""
+    M = inputs.shape[0]
+    index = np.tile(np.arange(M), x.shape[0] // M)
+    r0 = np.asarray(covering.r0, dtype=float)
+    pad = 0.0 if covering.pad is None else np.asarray(covering.pad, dtype=float)
+    lo, hi = sampled.integrator.enclose(sampled.system, x - r0, inputs, sampled.tau, upper=x + r0,
+                                        input_index=index)
+    radius = covering.radius[index]
+    total = radius + margin
+    with np.errstate(invalid="ignore"):
+        box_lo = np.nextafter(centre - total, -np.inf)
+        box_hi = np.nextafter(centre + total, np.inf)
+        cell_lo = np.nextafter(lo - pad, -np.inf)
+        cell_hi = np.nextafter(hi + pad, np.inf)
+        tighter = np.isfinite(cell_lo) & np.isfinite(cell_hi) & ((cell_lo > box_lo) | (cell_hi < box_hi))
+        new_lo = np.maximum(box_lo, cell_lo)
+        new_hi = np.minimum(box_hi, cell_hi)
+    mid, rad = midpoint_radius(new_lo, new_hi)
+    centre = np.where(tighter, mid, centre)
+    margin = np.where(tighter, rad - radius, margin)
+    return centre, margin
 
 
 def chunk_flows(
     sampled: SampledSystem, grid: Grid, inputs: np.ndarray, multi: np.ndarray, active: np.ndarray,
-    margin_fn: IntegrationMargin,
+    margin_fn: IntegrationMargin, covering: Covering | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Nominal successors of the (state, input) pairs of a chunk ``(S, M, n)``, no increments, margins.
 
@@ -119,7 +156,7 @@ def chunk_flows(
     final = np.full((S, M, n), np.nan)
     margin = np.zeros((S, M, n))
     if rows.size:
-        computed, pair_margin = successors(sampled, x_pairs, u_pairs, margin_fn)
+        computed, pair_margin = successors(sampled, x_pairs, u_pairs, margin_fn, inputs, covering)
         final[rows] = computed.reshape(rows.size, M, n)
         if pair_margin.shape[0] == rows.size * M:
             margin[rows] = pair_margin.reshape(rows.size, M, n)
@@ -142,7 +179,7 @@ class ReducedFlows:
     nonfinite: np.ndarray  # (R, M): a successor or increment that is not finite
 
     @classmethod
-    def compute(cls, sampled, grid, inputs, invariant, margin_fn) -> "ReducedFlows":
+    def compute(cls, sampled, grid, inputs, invariant, margin_fn, covering: Covering | None = None) -> "ReducedFlows":
         n, M = grid.ndim, inputs.shape[0]
         other = [d for d in range(n) if d not in invariant]
         other_shape = [grid.shape[d] for d in other]
@@ -156,7 +193,7 @@ class ReducedFlows:
         x_pairs = np.repeat(x, M, axis=0)
         u_pairs = np.tile(inputs, (R, 1))
         if getattr(sampled.integrator, "enclose", None) is not None:
-            final, margin = successors(sampled, x_pairs, u_pairs, margin_fn)
+            final, margin = successors(sampled, x_pairs, u_pairs, margin_fn, inputs, covering)
             dims = list(invariant)
             # xi_d = x_d + (xi_d - x_d): the subtraction here and the addition of the cover round once each.
             inc = final[:, dims] - x_pairs[:, dims]

@@ -451,6 +451,7 @@ class SymbolicModel(Stored):
         executor=None,
         verified: bool = False,
         tubes: bool = False,
+        cell_enclosure: bool = False,
     ) -> "SymbolicModel":
         """Cell abstraction on the grid of spacing ``eta`` over ``domain`` with a growth bound.
 
@@ -497,6 +498,10 @@ class SymbolicModel(Stored):
             solved on the model (obstacles avoided at every time). Off by default: it costs one
             more integration per pair (per value of the coordinates ``f`` reads, for a
             translation-invariant system).
+        cell_enclosure
+            ``True``: each post is the intersection of the growth-bound box with a validated enclosure
+            of the whole cell's reachable set (:class:`~symcontrol.abstraction.constructions.GrowthBoundConstruction`);
+            never larger, one more integration per pair.
 
         Examples
         --------
@@ -524,7 +529,7 @@ class SymbolicModel(Stored):
         grid = Grid(domain, eta, scots_rounding=scots, periodic=periodic)
         sampled = system.sampled(tau, integrator=RK4(profile.substeps) if scots else integrator)
         construction = GrowthBoundConstruction(growth_bound, Cover.SCOTS if scots else Cover.EXACT,
-                                               measurement_error, integration_margin)
+                                               measurement_error, integration_margin, cell_enclosure)
         if verified:
             estimated, _ = construction.rigour(sampled)
             if estimated:

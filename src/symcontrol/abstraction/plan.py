@@ -81,12 +81,15 @@ class BuildPlan:
         # exact too, the exact cover may drop its guard (kernels.posts.exact_faces).
         proven = getattr(sampled.integrator, "verified", False) and covering.rule != RULE_SCOTS
         self.exact_dims = (exact_lattice(grid) if proven else np.zeros(grid.ndim, dtype=bool)).astype(np.uint8)
+        if covering.cell_enclosure and getattr(sampled.integrator, "enclose", None) is None:
+            raise InvalidSetError(f"cell_enclosure=True encloses each cell by validated integration: it needs "
+                                  f"integrator=sc.Taylor() (the default for an f that traces), not {sampled.integrator!r}")
         self.compiled = CompiledDynamics.prepare(sampled, inputs, covering, margin)
         self.reduced = None
         self._reduced_bad_rows: np.ndarray | None = None
         if self.compiled is None and sampled.system.translation_invariant:
             self.reduced = ReducedFlows.compute(sampled, grid, inputs, list(sampled.system.translation_invariant),
-                                                 margin)
+                                                 margin, covering)
         if self.compiled is None and covering.radius is None and covering.radii.pointwise is not None:
             raise InvalidSetError(
                 "a PointwiseGrowthBound is compiled into the kernel of a pointwise f integrated by RK4 (or a "
@@ -274,7 +277,8 @@ class BuildPlan:
             r = self.reduced
             return r.final, r.inc, r.margin, r.rows(multi)
         active = self.active[self.grid.flat_index(multi)]
-        final, inc, margin = chunk_flows(self.sampled, self.grid, self.inputs, multi, active, self.margin)
+        final, inc, margin = chunk_flows(self.sampled, self.grid, self.inputs, multi, active, self.margin,
+                                         self.covering)
         return final, inc, margin, np.arange(multi.shape[0], dtype=np.int64)
 
 

@@ -113,8 +113,9 @@ def midpoint_radius(lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndar
 BLOCK_PAIRS = 64
 
 
-def _blocks(rows: np.ndarray, lo: np.ndarray, size: int) -> list[np.ndarray]:
-    """Pairs binned by input row and by a coarse grid of their starts, about ``size`` per block."""
+def _blocks(rows: np.ndarray, lo: np.ndarray, size: int) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs binned by input row and by a coarse grid of their starts, about ``size`` per block:
+    the pairs in block order, and where each block starts in it (and the end)."""
     P, n = lo.shape
     keys = [rows]
     for d in range(n):
@@ -125,7 +126,7 @@ def _blocks(rows: np.ndarray, lo: np.ndarray, size: int) -> list[np.ndarray]:
     order = np.lexsort(keys[::-1])
     stacked = np.stack([k[order] for k in keys], axis=1)
     cuts = np.flatnonzero(np.any(stacked[1:] != stacked[:-1], axis=1)) + 1
-    return np.split(order, cuts)
+    return order, np.concatenate([[0], cuts, [P]]).astype(np.int64)
 
 
 @dataclass(frozen=True)
@@ -167,9 +168,9 @@ class Taylor:
     True
     """
 
-    order: int = 14
+    order: int = 12
     substeps: int = 1
-    tolerance: float = 1e-8
+    tolerance: float = 1e-6
     exact = False
     verified = True
     estimated = assumed = None  # proven: see the module docstring
@@ -202,11 +203,12 @@ class Taylor:
         return final, inc
 
     def enclose(self, system, x: np.ndarray, u: np.ndarray, t: float, *, upper: np.ndarray | None = None,
-                tube: bool = False):
+                tube: bool = False, input_index: np.ndarray | None = None):
         """Boxes ``(lo, hi)``, shape ``(P, n)``, holding ``xi_{x_p,u_p}(t)`` for the pairs ``(x_p, u_p)``
         (NaN where no enclosure was found). With ``upper`` the starts are the boxes ``[x_p, upper_p]``.
         With ``tube=True`` also the boxes holding the solutions over all of ``[0, t]``:
-        ``(lo, hi, tube_lo, tube_hi)``."""
+        ``(lo, hi, tube_lo, tube_hi)``. With ``input_index`` (``(P,)``), ``u`` holds distinct inputs
+        (``(M, m)``) and pair ``p`` has ``u[input_index[p]]`` (no search for the distinct rows)."""
         from symcontrol.kernels.taylor import flows  # lazy: numba compiles on first use
         from symcontrol.kernels.threads import run_split
 
@@ -214,7 +216,7 @@ class Taylor:
         start_hi = start_lo if upper is None else np.ascontiguousarray(np.atleast_2d(np.asarray(upper, dtype=float)))
         u = np.atleast_2d(np.asarray(u, dtype=float))
         P, n = start_lo.shape
-        if u.shape[0] != P:
+        if input_index is None and u.shape[0] != P:
             u = np.broadcast_to(u, (P, u.shape[1]))
         t = float(t)
         if not (math.isfinite(t) and t >= 0):
@@ -222,8 +224,11 @@ class Taylor:
         out = [np.full((P, n), np.nan) for _ in range(4)]
         if P == 0:
             return tuple(out) if tube else tuple(out[:2])
-        distinct, which = np.unique(u, axis=0, return_inverse=True)
-        which = which.reshape(-1)
+        if input_index is None:
+            distinct, which = np.unique(u, axis=0, return_inverse=True)
+            which = which.reshape(-1)
+        else:
+            distinct, which = u, np.asarray(input_index, dtype=np.int64).reshape(-1)
         for group in self._groups(system, distinct):
             position = np.full(distinct.shape[0], -1, dtype=np.int64)
             position[group.members] = np.arange(group.members.size)
@@ -231,16 +236,14 @@ class Taylor:
             if not pairs.size:
                 continue
             rows = position[which[pairs]]
-            blocks = _blocks(rows, start_lo[pairs], BLOCK_PAIRS)
-            order = np.concatenate(blocks)
-            starts = np.cumsum([0] + [b.size for b in blocks]).astype(np.int64)
+            order, starts = _blocks(rows, start_lo[pairs], BLOCK_PAIRS)
             chosen = pairs[order]
             g = group.tape
             part = [np.empty((chosen.size, n)) for _ in range(4)]
-            run_split(flows, len(blocks), g.codes, g.first, g.second, g.integer, g.outputs, g.columns,
+            run_split(flows, starts.size - 1, g.codes, g.first, g.second, g.integer, g.outputs, g.columns,
                       group.constants, np.ascontiguousarray(rows[order]), starts,
                       np.ascontiguousarray(start_lo[chosen]), np.ascontiguousarray(start_hi[chosen]), t, self.order,
-                      self.substeps, self.tolerance, float(_REMAINDER_SCALE), *part, min_items=4, balance=4)
+                      self.substeps, self.tolerance, float(_REMAINDER_SCALE), bool(tube), *part, min_items=4, balance=4)
             for whole, piece in zip(out, part):
                 whole[chosen] = piece
         return tuple(out) if tube else tuple(out[:2])

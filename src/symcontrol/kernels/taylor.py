@@ -442,7 +442,7 @@ def _remainder(codes, first, second, integer, outputs, columns, constants, row, 
 
 @njit(**NO_REFCOUNT)
 def _advance(p, h, codes, first, second, integer, outputs, constants, row, order, rem_m, rem_r, cur_m, cur_r,
-             tube_lo, tube_hi, s_m, s_r, c_m, c_r, a_m, a_r):
+             tube_lo, tube_hi, s_m, s_r, c_m, c_r, a_m, a_r, want_tube):
     """One Taylor step of length ``h`` of pair ``p`` (the ball ``cur[p]``) with the remainder
     coefficient ``<rem_m, rem_r>``; the arc over the step joins the tube. ``False`` if not finite."""
     n = outputs.shape[0]
@@ -455,15 +455,17 @@ def _advance(p, h, codes, first, second, integer, outputs, constants, row, order
     for d in range(n):
         # x(t + s) = sum_{k<p} x_[k](x(t)) s^k + x_[p](x(t*)) s^p, x(t*) in B, s in [0, h]
         end_m, end_r = rem_m[d], rem_r[d]
-        arc_m, arc_r = rem_m[d], rem_r[d]
         for k in range(order - 1, -1, -1):
             end_m, end_r = b_mul(end_m, end_r, h, 0.0)
             end_m, end_r = b_add(end_m, end_r, s_m[d, k], s_r[d, k])
-            arc_m, arc_r = b_mul(arc_m, arc_r, half, half)
-            arc_m, arc_r = b_add(arc_m, arc_r, s_m[d, k], s_r[d, k])
-        lo, hi = to_interval(arc_m, arc_r)
-        tube_lo[p, d] = min(tube_lo[p, d], lo)
-        tube_hi[p, d] = max(tube_hi[p, d], hi)
+        if want_tube:
+            arc_m, arc_r = rem_m[d], rem_r[d]
+            for k in range(order - 1, -1, -1):
+                arc_m, arc_r = b_mul(arc_m, arc_r, half, half)
+                arc_m, arc_r = b_add(arc_m, arc_r, s_m[d, k], s_r[d, k])
+            lo, hi = to_interval(arc_m, arc_r)
+            tube_lo[p, d] = min(tube_lo[p, d], lo)
+            tube_hi[p, d] = max(tube_hi[p, d], hi)
         good = good and -INF < end_m < INF and end_r < INF
         cur_m[p, d] = end_m
         cur_r[p, d] = end_r
@@ -472,7 +474,7 @@ def _advance(p, h, codes, first, second, integer, outputs, constants, row, order
 
 @njit(**NO_REFCOUNT)
 def _blocks_loop(begin, end, codes, first, second, integer, outputs, columns, constants, rows, starts, x_lo, x_hi,
-                 tau, order, substeps, tolerance, scale, out_lo, out_hi, tube_lo, tube_hi, cur_m, cur_r, alive,
+                 tau, order, substeps, tolerance, scale, want_tube, out_lo, out_hi, tube_lo, tube_hi, cur_m, cur_r, alive,
                  box_lo, box_hi, b_lo, b_hi, t_lo, t_hi, rem_m, rem_r, value_lo, value_hi, grad_lo, grad_hi,
                  s_m, s_r, c_m, c_r, a_m, a_r):
     n = outputs.shape[0]
@@ -527,7 +529,7 @@ def _blocks_loop(begin, end, codes, first, second, integer, outputs, columns, co
                     continue
                 if shared:
                     alive[p] = _advance(p, h, codes, first, second, integer, outputs, constants, row, order,
-                                        rem_m, rem_r, cur_m, cur_r, tube_lo, tube_hi, s_m, s_r, c_m, c_r, a_m, a_r)
+                                        rem_m, rem_r, cur_m, cur_r, tube_lo, tube_hi, s_m, s_r, c_m, c_r, a_m, a_r, want_tube)
                     continue
                 # No enclosure for the block even at the shortest step: this pair's own, over halved
                 # steps where needed (the remainder then as it comes: sound, only wider).
@@ -548,7 +550,7 @@ def _blocks_loop(begin, end, codes, first, second, integer, outputs, columns, co
                         rem_m[d] = scale * s_m[d, order]
                         rem_r[d] = scale * s_r[d, order]
                     alive[p] = _advance(p, step, codes, first, second, integer, outputs, constants, row, order,
-                                        rem_m, rem_r, cur_m, cur_r, tube_lo, tube_hi, s_m, s_r, c_m, c_r, a_m, a_r)
+                                        rem_m, rem_r, cur_m, cur_r, tube_lo, tube_hi, s_m, s_r, c_m, c_r, a_m, a_r, want_tube)
                     sub += 1 << (MAX_HALVINGS - halvings)
             done += 1 << (MAX_HALVINGS - depth)
         for p in range(p0, p1):
@@ -561,7 +563,7 @@ def _blocks_loop(begin, end, codes, first, second, integer, outputs, columns, co
 
 @njit(**_JIT)
 def flows(begin, end, codes, first, second, integer, outputs, columns, constants, rows, starts, x_lo, x_hi, tau,
-          order, substeps, tolerance, scale, out_lo, out_hi, tube_lo, tube_hi):
+          order, substeps, tolerance, scale, want_tube, out_lo, out_hi, tube_lo, tube_hi):
     """Enclosures ``[out_lo, out_hi]`` of ``xi(tau)`` from the boxes ``[x_lo[p], x_hi[p]]``, and hulls
     ``[tube_lo, tube_hi]`` of the solutions over ``[0, tau]``, by ``substeps`` Taylor steps of order
     ``order`` (NaN where there is none), for the blocks ``begin .. end - 1``: block ``b`` is the
@@ -570,14 +572,14 @@ def flows(begin, end, codes, first, second, integer, outputs, columns, constants
     ``tau / substeps`` and are halved (for the rest of the block's way) while the block has no
     enclosure or its remainder term exceeds ``tolerance (1 + |B|)``, :data:`MAX_HALVINGS` times at
     most; past that each pair takes its own enclosures. ``scale`` multiplies the remainder (1 but
-    in a test)."""
+    in a test); ``want_tube=False`` leaves the tubes at the start boxes (not computed)."""
     n = outputs.shape[0]
     size = codes.shape[0]
     cols = max(columns.shape[0], 1)
     width = order + 1
     P = x_lo.shape[0]
     _blocks_loop(begin, end, codes, first, second, integer, outputs, columns, constants, rows, starts, x_lo, x_hi,
-                 tau, order, substeps, tolerance, scale, out_lo, out_hi, tube_lo, tube_hi,
+                 tau, order, substeps, tolerance, scale, want_tube, out_lo, out_hi, tube_lo, tube_hi,
                  np.empty((P, n)), np.empty((P, n)), np.zeros(P, dtype=np.bool_),
                  np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n),
                  np.empty(n), np.empty(size), np.empty(size), np.zeros((size, cols)), np.zeros((size, cols)),
