@@ -7,6 +7,7 @@ import ast
 import json
 import math
 import types
+import zlib
 from pathlib import Path
 
 import mpmath
@@ -227,7 +228,7 @@ FUNCTIONS = [  # (name, series function, mpmath function, lower, upper end of th
 def test_taylor_coefficients_hold_mpmaths_at_random_points(name, function, reference, low, high):
     """The interval coefficients of ``g(x0 + t)`` hold mpmath's Taylor coefficients of ``g`` at ``x0``
     (at 90 digits), and are narrow."""
-    rng = np.random.default_rng(abs(hash(name)) % 2**32)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))   # the same points in every process
     for x0 in rng.uniform(low, high, size=3):
         graph = series.SeriesGraph()
         t = graph.variable()
@@ -239,7 +240,10 @@ def test_taylor_coefficients_hold_mpmaths_at_random_points(name, function, refer
             expected = mpmath.taylor(reference, mpmath.mpf(float(x0)), ORDER)
             for k, (coefficient, value) in enumerate(zip(y.c, expected)):
                 lo, hi = lower_upper(coefficient)
-                assert lo <= value <= hi, (name, float(x0), k)
+                # mpmath.taylor differentiates numerically: right to about 85 of its 90 digits, which
+                # matters where the interval is a point (x0^5 is exact at 60 digits for many floats)
+                slack = mpmath.mpf(10) ** -80 * (1 + abs(value))
+                assert lo - slack <= value <= hi + slack, (name, float(x0), k)
                 assert hi - lo <= 1e-45 * (1 + abs(value)), (name, float(x0), k)
 
 

@@ -316,7 +316,7 @@ def test_the_base_problem_reads_and_solves(tmp_path):
     (("[problem]", "[problems]"), "unknown section [problems] (known: problem, parameters, states, "),
     (("eta = 1.0", "eta = 1.0\netaa = 2"), "[states] etaa: is not a key of [states] (known: eta, lower, "),
     (('kind = "reach-and-stay"', 'kind = "reach-and-stay"\nlabels = ["W"]'),
-     "[specification] labels: is not a key of kind = 'reach-and-stay' (its keys: obstacles, safe, target)"),
+     "[specification] labels: is not a key of kind = 'reach-and-stay' (its keys: between_instants, obstacles, safe, target)"),
     (('L = [[0, 0], [0, 0]]', 'L = [[0, 0], [0, 0]]\nlocal = true'),
      "[growth_bound] local: is not a key of kind = 'metzler' (its keys: L, radius_substeps, w)"),
     (("tau = 1.5", ""), "[dynamics] tau: is required"),

@@ -233,7 +233,7 @@ def run_vehicle_demo(
         "value_at_x0": simulated.value_at(x0),
         "value_at_x0_meaning": VALUE_MEANING[simulated.spec.kind],
         **_closed_loop_summary(trajectory, config.tau),
-        "check_between_instants": _check_summary(trajectory, contacts),
+        "check_between_instants": _check_summary(trajectory, contacts, config.between_instants),
         "guarantee": (
             f"{semantics.value} semantics at the sampling instants: the real state stays in the cell "
             "(radius eta/2) of a winning abstract state"
@@ -358,12 +358,15 @@ def _closed_loop_summary(trajectory: Trajectory, tau: float) -> dict:
     }
 
 
-def _check_summary(trajectory: Trajectory, contacts: list[Contact]) -> dict:
-    """Event detection on the real path between instants: reported as a check of this run only."""
+def _check_summary(trajectory: Trajectory, contacts: list[Contact], between_instants: bool = False) -> dict:
+    """Event detection on the real path between instants: reported as a check of this run only (with
+    ``between_instants`` the tubes guarantee it besides)."""
     ran = trajectory.n_steps > 0
     check = {
-        "kind": "check of this simulated run, not a guarantee (the abstraction guarantees the sampling "
-                "instants only)",
+        "kind": ("check of this simulated run; the tubes (--between-instants) guarantee every path between "
+                 "the instants" if between_instants else
+                 "check of this simulated run, not a guarantee (the abstraction guarantees the sampling "
+                 "instants only; --between-instants guarantees the paths between them too)"),
         "method": (f"signed distance to each obstacle box sampled {CONTACT_SAMPLES} times per sampling period "
                    "on the real path (closed-form flow), entries and exits by brentq, dips between samples by "
                    "bounded minimization"),
@@ -382,8 +385,8 @@ def _check_summary(trajectory: Trajectory, contacts: list[Contact]) -> dict:
         check["note"] = (
             f"the simulated path is inside an obstacle between sampling instants {len(contacts)} "
             f"time{'s' if len(contacts) != 1 else ''} (first at t = {first.entry_time:.3f} s, deepest "
-            f"{check['max_depth']:.3g}); the guarantee covers the sampling instants only. Marked in red on "
-            "Figure 1."
+            f"{check['max_depth']:.3g}); the guarantee covers the sampling instants only "
+            "(--between-instants covers the paths too). Marked in red on Figure 1."
         )
     return check
 

@@ -124,6 +124,8 @@ def b_sub(am, ar, bm, br):
 
 @njit(**NO_REFCOUNT)
 def b_mul(am, ar, bm, br):
+    if (am == 0.0 and ar == 0.0) or (bm == 0.0 and br == 0.0):
+        return 0.0, 0.0  # a factor that is exactly 0: so is the product (a stationary coordinate stays put)
     p = am * bm
     if ar == 0.0 and br == 0.0:
         if am == 0.0 or bm == 0.0:

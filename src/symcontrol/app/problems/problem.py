@@ -54,6 +54,8 @@ class Problem:
     citation: str = ""
     #: ``[problem] verified = true``: every ingredient of the model must be proven (an error otherwise).
     verified: bool = False
+    #: ``[growth_bound] cell_enclosure = true``: posts cut by a validated enclosure of each cell.
+    cell_enclosure: bool = False
 
     # -- reading -----------------------------------------------------------------------------
     @classmethod
@@ -77,7 +79,7 @@ class Problem:
 
     # -- solving -------------------------------------------------------------------------------
     def build(self, progress: Progress | None = None, *, avoid: bool = True, storage=None, executor=None,
-              tubes: bool = False):
+              tubes: bool | None = None):
         """The symbolic model: growth-bound construction, SCOTS's profile when the file asks.
 
         ``avoid``: the cells the specification's obstacles make unsafe get no transitions and
@@ -86,11 +88,14 @@ class Problem:
         (see :mod:`symcontrol.abstraction.executors`).
         """
         skip = self.spec if avoid and self.spec.obstacles is not None else None
+        if tubes is None:   # the specification's between_instants reads them
+            tubes = bool(getattr(self.spec, "between_instants", False))
         try:
             return SymbolicModel.growth_bound(
                 self.system, self.growth_bound, self.domain, eta=self.eta, inputs=self.inputs, tau=self.tau,
                 profile=self.profile, measurement_error=self.measurement_error, periodic=self.periodic, avoid=skip,
-                progress=progress, storage=storage, executor=executor, verified=self.verified, tubes=tubes)
+                progress=progress, storage=storage, executor=executor, verified=self.verified, tubes=tubes,
+                cell_enclosure=self.cell_enclosure)
         except NotVerifiedError as exc:
             reasons = "; ".join(exc.estimated)
             raise SpecificationError(

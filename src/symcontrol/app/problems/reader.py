@@ -37,7 +37,7 @@ _SECTIONS = {
     "states": {"names", "lower", "upper", "eta", "periodic", "measurement_error"},
     "inputs": {"names", "lower", "upper", "mu"},
     "dynamics": {"f", "tau", "translation_invariant", "flow"},
-    "growth_bound": {"kind", "L", "w", "radius_substeps", "profile", "substeps", "local"},
+    "growth_bound": {"kind", "L", "w", "radius_substeps", "profile", "substeps", "local", "cell_enclosure"},
     "regions": None,
     "specification": {"kind", "target", "obstacles", "safe", "labels", "formula"},
     "simulation": {"x0", "max_steps", "steps_after_arrival"},
@@ -45,8 +45,9 @@ _SECTIONS = {
 }
 _REQUIRED = ("states", "inputs", "dynamics", "growth_bound", "specification")
 _GROWTH_KEYS = {"automatic": {"local"}, "metzler": {"L", "w", "radius_substeps"}}
-_SPEC_KEYS = {"safety": {"safe", "obstacles"}, "reach": {"target", "safe"},
-              "reach-avoid": {"target", "safe", "obstacles"}, "reach-and-stay": {"target", "safe", "obstacles"},
+_SPEC_KEYS = {"safety": {"safe", "obstacles", "between_instants"}, "reach": {"target", "safe", "between_instants"},
+              "reach-avoid": {"target", "safe", "obstacles", "between_instants"},
+              "reach-and-stay": {"target", "safe", "obstacles", "between_instants"},
               "sequence": {"labels", "safe", "obstacles"}, "patrol": {"labels", "safe", "obstacles"},
               "ltl": {"formula", "safe", "obstacles"}}
 #: The name of time in closed-form flows.
@@ -209,6 +210,7 @@ def _parse(r: _Reader, default_name: str) -> dict[str, Any]:
         system = ControlSystem(f, n, m, input_set=input_box, translation_invariant=invariant, name=name, flow=flow)
 
     growth, profile = _growth(r, system, domain, state_names, input_names, parameters, number, inputs, tau)
+    cell_enclosure = r.get("growth_bound", "cell_enclosure", False, kind=bool)
     with r.about("[states]"):   # the grid the model will use: eta, the domain and the periodic extents
         Grid(domain, eta, scots_rounding=profile is not None, periodic=periodic)
     regions = _regions(r, state_names, input_names, parameters, number)
@@ -242,7 +244,7 @@ def _parse(r: _Reader, default_name: str) -> dict[str, Any]:
         audit_pairs=integer("output", "audit_pairs", 2000), audit_runs=integer("output", "audit_runs", 10),
         plot_dims=plot_dims, figures=r.get("output", "figures", True, kind=bool),
         description=r.get("problem", "description", "", kind=str), citation=r.get("problem", "source", "", kind=str),
-        verified=r.get("problem", "verified", False, kind=bool),
+        verified=r.get("problem", "verified", False, kind=bool), cell_enclosure=cell_enclosure,
     )
 
 
@@ -425,17 +427,23 @@ def _specification(r: _Reader, regions: dict[str, Any]):
     where = "[specification]"
     _, obstacles = region("obstacles", False, True)
     _, safe = region("safe", False, True)
+    # the paths between sampling instants avoid the obstacles too (the model is built with tubes)
+    between = r.get("specification", "between_instants", False, kind=bool)
     with r.about(where):
         if kind == "safety":
-            return kind, Safety(safe, obstacles=obstacles)
+            return kind, Safety(safe, obstacles=obstacles, between_instants=between)
         if kind in ("reach", "reach-avoid", "reach-and-stay"):
             name, target = region("target", True, kind == "reach-and-stay")
             if not _is_boxes(target):   # a region decided cell by cell: the mission "visit it"
+                if between:
+                    r.fail("[specification] between_instants", f"needs a target of boxes; {name!r} is decided cell "
+                                                               "by cell (a mission), which reads no tubes")
                 return kind, Mission(sequence(name), {name: target}, obstacles=obstacles, safe=safe)
             if kind == "reach":
-                return kind, Reach(target, safe=safe)
+                return kind, Reach(target, safe=safe, between_instants=between)
             return kind, (ReachAvoid if kind == "reach-avoid" else ReachAndStay)(target, safe=safe,
-                                                                              obstacles=obstacles)
+                                                                              obstacles=obstacles,
+                                                                              between_instants=between)
     if kind in ("sequence", "patrol"):
         labels = r.get("specification", "labels", kind=list)
         if not labels or not all(isinstance(v, str) and v in regions for v in labels):
