@@ -282,7 +282,7 @@ def test_detected_invariance_gives_the_declared_hints_model(vehicle_inputs):
     models = [sc.SymbolicModel.growth_bound(s, vehicle.growth_bound(), vehicle.SCOTS_DOMAIN, eta=0.2, inputs=vehicle_inputs, tau=0.3)
               for s in (detected, declared, everywhere)]
     assert models[0].provenance["build_path"] == "numpy (translation invariant in [0, 1] detected)"
-    assert models[2].provenance["build_path"] == "compiled (traced)"
+    assert models[2].provenance["build_path"] == "numpy"     # every cell, validated (Taylor)
     assert np.array_equal(models[0].post, models[1].post)
     # integrating every cell differs at most by rounding: the same cells almost everywhere
     same = np.all(models[0].post == models[2].post, axis=(2, 3)).mean()

@@ -134,8 +134,8 @@ def test_contacts_between_instants_get_a_visible_note(tmp_path, monkeypatch):
     text = one_line(result.output)
     assert "1 contact with obstacles, deepest" in text          # the table row (its cell may wrap)
     assert ("note: the simulated path is inside an obstacle between sampling instants 1 time (first at "
-            "t = 0.500 s, deepest 0.1); the guarantee covers the sampling instants only. Marked in red on "
-            "Figure 1.") in text
+            "t = 0.500 s, deepest 0.1); the guarantee covers the sampling instants only (--between-instants "
+            "covers the paths too). Marked in red on Figure 1.") in text
 
 
 def test_a_failed_run_leaves_no_new_output_directory(tmp_path):
