@@ -235,3 +235,20 @@ def test_a_cell_enclosure_cuts_posts_and_certify_finds_them_sound():
     assert not certify(cut, system, samples=60, seed=2).failures
     with pytest.raises(sc.InvalidSetError, match="Taylor"):
         sc.SymbolicModel.growth_bound(system, bound, domain, cell_enclosure=True, integrator=sc.RK4(10), **build)
+
+
+def test_review_findings_stay_fixed():
+    """Found by review: (1) with a measurement error the cell's radius is rounded to nearest, so the
+    exact-face shortcut must not drop the guard; (2) products that underflow are not exact zeros."""
+    system = sc.ControlSystem(lambda x, u: (u[0],), 1, 1, input_set=sc.Box([-1], [1]))
+    z = 0.25 + 2**-54
+    model = sc.SymbolicModel.growth_bound(system, sc.GrowthBound.automatic(system, sc.Box([0], [10])),
+                                          sc.Box([0], [10]), eta=0.5, inputs=np.array([[0.0]]), tau=1.0,
+                                          measurement_error=z)
+    # measured in the cell of 5.0 grown by z, the real successor grown by z again: down to 5 - 1/4 - 2z
+    lowest = Fraction(5) - Fraction(1, 4) - 2 * Fraction(z)
+    lo, hi = model.post_box(10, 0)
+    assert Fraction(float(model.grid.first[0])) + (int(lo[0]) - Fraction(1, 2)) * Fraction(0.5) <= lowest
+    tiny = sc.ControlSystem(lambda x, u: (x[1] * x[2], 0.0 * x[0], 0.0 * x[0]), 3, 1)
+    lo, hi = sc.Taylor().enclose(tiny, np.array([[1.0, 1e-200, 1e-200]]), np.array([[0.0]]), 1.0)
+    assert Fraction(float(hi[0, 0])) >= 1 + Fraction(1e-200) ** 2 > Fraction(float(lo[0, 0]))

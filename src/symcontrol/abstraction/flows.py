@@ -20,6 +20,7 @@ import numpy as np
 
 from symcontrol.abstraction.compiled import trace_inputs
 from symcontrol.abstraction.constructions import Covering
+from symcontrol.core.errors import BoundError
 from symcontrol.dynamics.integrators import RK4
 from symcontrol.dynamics.margins import IntegrationMargin
 from symcontrol.dynamics.system import SampledSystem
@@ -127,7 +128,7 @@ def _intersect_cells(sampled, x, inputs, covering: Covering, centre, margin):
     lo, hi = sampled.integrator.enclose(sampled.system, x - r0, inputs, sampled.tau, upper=x + r0,
                                         input_index=index)
     radius = covering.radius[index]
-    total = radius + margin
+    total = np.nextafter(radius + margin, np.inf)   # each sum and difference rounded outward once
     with np.errstate(invalid="ignore"):
         box_lo = np.nextafter(centre - total, -np.inf)
         box_hi = np.nextafter(centre + total, np.inf)
@@ -136,7 +137,15 @@ def _intersect_cells(sampled, x, inputs, covering: Covering, centre, margin):
         tighter = np.isfinite(cell_lo) & np.isfinite(cell_hi) & ((cell_lo > box_lo) | (cell_hi < box_hi))
         new_lo = np.maximum(box_lo, cell_lo)
         new_hi = np.minimum(box_hi, cell_hi)
+    disjoint = tighter & ~(new_lo <= new_hi)
+    if disjoint.any():   # both hold the true successors: they cannot miss each other but by a bug
+        p, d = np.argwhere(disjoint)[0]
+        raise BoundError(
+            f"the growth-bound box [{box_lo[p, d]!r}, {box_hi[p, d]!r}] and the cell enclosure [{cell_lo[p, d]!r}, "
+            f"{cell_hi[p, d]!r}] of the cell centred at {x[p].tolist()} (input {inputs[index[p]].tolist()}) do not "
+            f"meet in coordinate {d}: one of them is unsound (a growth bound given by hand that does not hold?)")
     mid, rad = midpoint_radius(new_lo, new_hi)
+    rad = np.nextafter(rad, np.inf)
     centre = np.where(tighter, mid, centre)
     margin = np.where(tighter, rad - radius, margin)
     return centre, margin

@@ -79,8 +79,14 @@ class BuildPlan:
         self.period = np.ascontiguousarray(grid.period_cells, dtype=np.int64)
         # A validated enclosure that is a point is the successor itself: where the grid points are
         # exact too, the exact cover may drop its guard (kernels.posts.exact_faces).
-        proven = getattr(sampled.integrator, "verified", False) and covering.rule != RULE_SCOTS
-        self.exact_dims = (exact_lattice(grid) if proven else np.zeros(grid.ndim, dtype=bool)).astype(np.uint8)
+        # Only for an integrator that encloses (its zero margin is a point proven) and no measurement
+        # error (a cell grown by z has a radius rounded to nearest, not proven exact).
+        integ = sampled.integrator
+        proven = (getattr(integ, "verified", False) and getattr(integ, "enclose", None) is not None
+                  and covering.rule != RULE_SCOTS)
+        no_error = np.ones(grid.ndim, dtype=bool) if covering.pad is None else np.asarray(covering.pad) == 0
+        self.exact_dims = (exact_lattice(grid) & no_error if proven
+                           else np.zeros(grid.ndim, dtype=bool)).astype(np.uint8)
         if covering.cell_enclosure and getattr(sampled.integrator, "enclose", None) is None:
             raise InvalidSetError(f"cell_enclosure=True encloses each cell by validated integration: it needs "
                                   f"integrator=sc.Taylor() (the default for an f that traces), not {sampled.integrator!r}")

@@ -90,7 +90,7 @@ def default_margin(sampled: SampledSystem) -> IntegrationMargin:
     for validated enclosures (:class:`~symcontrol.dynamics.taylor.Taylor`: the build covers the
     enclosure itself), :class:`StepDoublingMargin` for RK4, :class:`ToleranceMargin` for solve_ivp."""
     integ = sampled.integrator
-    if getattr(integ, "exact", False) or getattr(integ, "verified", False):
+    if getattr(integ, "exact", False) or (getattr(integ, "verified", False) and hasattr(integ, "enclose")):
         return NoMargin()  # exact, or a validated enclosure whose radius the build adds itself
     if isinstance(integ, RK4):
         return StepDoublingMargin()

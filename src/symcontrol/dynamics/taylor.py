@@ -18,9 +18,12 @@ or a box over ``[0, tau]``, in ``substeps`` steps of length ``h``, each one
 
 The remainder needs ``f`` to be ``p`` times differentiable on ``B``: where it is not (``abs``
 at 0, ``sqrt`` at 0, ``atan2`` on its cut, a pole of ``tan``) the coefficients are not finite
-and there is no enclosure. Steps chain boxes directly: a box of width ``w`` grows like
-``w e^{||J|| h}`` per step, which for the thin boxes of a nominal successor (rounding, a few
-ulps) stays far below any cell; no QR wrapping control is needed at that size.
+and there is no enclosure. Steps chain boxes directly, without Lohner's QR wrapping control: a
+box of width ``w`` grows like ``w e^{||J||_abs h}`` per step even where the dynamics contract. For
+the thin boxes of a nominal successor over one sampling period (a few ulps to start with) this
+stays far below a cell; over long horizons of strongly contracting or rotating systems
+(``x' = -30 x`` over ``tau = 1``) it does not, and the enclosure is sound but wide (more
+transitions, never fewer).
 
 Sums and products of points that floating point represents exactly stay points (TwoSum and
 TwoProduct errors of 0), so an exact motion (``x + u t`` with dyadic numbers) gets a point

@@ -18,7 +18,7 @@ arithmetic", BIT 39, 1999): in round-to-nearest, ``fl(a op b)`` is within ``u |f
 * ``<a, r> <b, s> = <fl(a b), (|a| s + r |b| + r s + u |fl(a b)|) F + TINY>``,
 
 where the radius is a sum of nonnegative terms computed in floating point (at most five
-roundings, each a factor ``1 + u`` at most), ``F = 1 + 2^-50 >= (1 + u)^8`` covers them and
+roundings, each a factor ``1 + u`` at most), ``F = 1 + 2^-50 = 1 + 8u >= (1 + u)^5`` covers them and
 ``TINY = 2^-1000`` any underflow. Sums and products of two points are checked for exactness
 (Knuth's TwoSum, Dekker's TwoProduct): an exact result keeps radius 0, so exact motions stay
 points. Libm functions, and quotients by a ball, go through the outward-rounded intervals of
@@ -28,6 +28,8 @@ points. Libm functions, and quotients by a ball, go through the outward-rounded 
 from __future__ import annotations
 
 from symcontrol.kernels import startup  # numba's registries, loaded lean, before any kernel
+
+import math
 
 import numpy as np
 from numba import njit
@@ -124,12 +126,13 @@ def b_sub(am, ar, bm, br):
 
 @njit(**NO_REFCOUNT)
 def b_mul(am, ar, bm, br):
-    if (am == 0.0 and ar == 0.0) or (bm == 0.0 and br == 0.0):
-        return 0.0, 0.0  # a factor that is exactly 0: so is the product (a stationary coordinate stays put)
+    # A factor that is exactly 0 makes the product 0 (a stationary coordinate stays put), unless the
+    # other factor is undefined (NaN: f is not defined there, and that must show).
+    if ((am == 0.0 and ar == 0.0 and not (math.isnan(bm) or math.isnan(br)))
+            or (bm == 0.0 and br == 0.0 and not (math.isnan(am) or math.isnan(ar)))):
+        return 0.0, 0.0
     p = am * bm
     if ar == 0.0 and br == 0.0:
-        if am == 0.0 or bm == 0.0:
-            return 0.0, 0.0
         if _exact_product(am, bm, p):
             return p, 0.0
         return p, U * abs(p) * FACTOR + TINY
@@ -186,6 +189,7 @@ def _sum(am, ar, ia, bm, br, ib, j0, j1, k, weighted):
     sm = 0.0
     spread = 0.0
     size = 0.0
+    zero = True  # every term has a factor that is exactly the point 0
     for j in range(j0, j1 + 1):
         a = am[ia, j]
         ra = ar[ia, j]
@@ -195,12 +199,13 @@ def _sum(am, ar, ia, bm, br, ib, j0, j1, k, weighted):
         sm += w * (a * b)
         spread += w * ((abs(a) * rb + ra * abs(b)) + ra * rb)
         size += w * (abs(a) * abs(b))
+        zero = zero and ((a == 0.0 and ra == 0.0) or (b == 0.0 and rb == 0.0))
     # spread and size are sums of L nonnegative terms of a few roundings each, computed low by a
     # factor (1 + u)^(L + 4) at most: (1 + 2 gamma) with gamma = gamma_{L+6} covers them.
     terms = float(j1 - j0 + 7)
     gamma = terms * U / (1.0 - terms * U)
-    if size == 0.0:
-        return sm, spread * (1.0 + 2.0 * gamma)
+    if zero:
+        return sm, spread * (1.0 + 2.0 * gamma)  # exact zeros: no rounding, no underflow
     return sm, (spread + gamma * size) * (1.0 + 2.0 * gamma) + TINY * terms
 
 
@@ -208,7 +213,7 @@ def _sum(am, ar, ia, bm, br, ib, j0, j1, k, weighted):
 def b_divk(am, ar, k):
     """``<am, ar> / k`` for a float ``k > 0``."""
     m = am / k
-    if ar == 0.0 and (m == 0.0 or _exact_product(m, k, am)):
+    if ar == 0.0 and (am == 0.0 or _exact_product(m, k, am)):  # (a quotient that underflowed is not exact)
         return m, 0.0
     return m, (ar / k + U * abs(m)) * FACTOR + TINY
 
@@ -466,8 +471,10 @@ def _advance(p, h, codes, first, second, integer, outputs, constants, row, order
                 arc_m, arc_r = b_mul(arc_m, arc_r, half, half)
                 arc_m, arc_r = b_add(arc_m, arc_r, s_m[d, k], s_r[d, k])
             lo, hi = to_interval(arc_m, arc_r)
-            tube_lo[p, d] = min(tube_lo[p, d], lo)
-            tube_hi[p, d] = max(tube_hi[p, d], hi)
+            if not lo >= tube_lo[p, d]:  # (a NaN end must spread, which min and max would not do)
+                tube_lo[p, d] = lo
+            if not hi <= tube_hi[p, d]:
+                tube_hi[p, d] = hi
         good = good and -INF < end_m < INF and end_r < INF
         cur_m[p, d] = end_m
         cur_r[p, d] = end_r
@@ -507,8 +514,10 @@ def _blocks_loop(begin, end, codes, first, second, integer, outputs, columns, co
                     any_alive = True
                     for d in range(n):
                         lo, hi = to_interval(cur_m[p, d], cur_r[p, d])
-                        box_lo[d] = min(box_lo[d], lo)
-                        box_hi[d] = max(box_hi[d], hi)
+                        if not lo >= box_lo[d]:  # (NaN spreads)
+                            box_lo[d] = lo
+                        if not hi <= box_hi[d]:
+                            box_hi[d] = hi
             if not any_alive:
                 break
             shared = _remainder(codes, first, second, integer, outputs, columns, constants, row, box_lo, box_hi, h,

@@ -166,8 +166,7 @@ def synthesize(
     _check_skipped_cells(model, cells)
     if getattr(spec, "between_instants", False):
         # A pair whose tube meets an unsafe cell could touch an obstacle between two instants.
-        outside = spec.safe is not None or cells.kind == "safety"
-        model = restrict_to_safe_tubes(model, safe, outside_unsafe=outside)
+        model = restrict_to_safe_tubes(model, safe, outside_unsafe=_outside_is_unsafe(spec, model.grid, cells))
     if isinstance(spec, Mission):
         return solve_mission(model, spec, cells, progress=progress, x0=x0)
     # States that can take part in Cpre: safe, and with outgoing transitions (in D, not avoided).
@@ -236,6 +235,24 @@ def _value_unit(kind: str) -> str:
     if kind == "reach-and-stay":
         return "a rank that never increases along the closed loop, 0 in the stay sets"
     return "0 on every winning state of a safety specification"
+
+
+def _outside_is_unsafe(spec, grid, cells) -> bool:
+    """Whether a tube that leaves the grid may meet an unsafe point there: the specification keeps to
+    a safe set (or is a safety one: the domain), or an obstacle reaches beyond the cells of the grid
+    (one given by inequalities may, as far as is known)."""
+    if spec.safe is not None or cells.kind == "safety":
+        return True
+    if spec.obstacles is None:
+        return False
+    boxes = spec.obstacles.as_boxes()
+    if boxes is None:
+        return True
+    low, high = boxes.bounding_box(grid.ndim)
+    inner_lo = grid.first - grid.eta / 2
+    inner_hi = grid.last + grid.eta / 2
+    along = [d for d in range(grid.ndim) if d not in grid.periodic]
+    return bool(np.any(low[along] < inner_lo[along]) or np.any(high[along] > inner_hi[along]))
 
 
 def _initial_state(model: SymbolicModel, x0) -> np.ndarray | None:

@@ -49,7 +49,10 @@ def starts_of(model, state: int, seed: int) -> list[tuple[str, list, list[float]
     multi = grid.multi_index(state)
     centre = grid.points_of_multi(multi)
     k = grid.first_index + multi
-    faces = [[interval(float(e)) * int(2 * kd + side) / 2 for side in (-1, 1)] for kd, e in zip(k, grid.eta)]
+    # a measured state is within z of the real one: the cell grown by the model's measurement error
+    z = [interval(float(v)) for v in model.measurement_error]
+    faces = [[interval(float(e)) * int(2 * kd + side) / 2 + side * zd for side in (-1, 1)]
+             for kd, e, zd in zip(k, grid.eta, z)]
     starts = [("centre", [interval(float(v)) for v in centre], [float(v) for v in centre])]
     for signs in itertools.product((0, 1), repeat=grid.ndim):
         corner = [faces[d][s] for d, s in enumerate(signs)]
@@ -58,7 +61,7 @@ def starts_of(model, state: int, seed: int) -> list[tuple[str, list, list[float]
     rng = np.random.default_rng([seed, int(state)])
     for i in range(INTERIOR_POINTS):
         share = rng.uniform(0.02, 0.98, size=grid.ndim)
-        point = [faces[d][0] + IV.mpf(float(share[d])) * float(grid.eta[d]) for d in range(grid.ndim)]
+        point = [faces[d][0] + IV.mpf(float(share[d])) * (faces[d][1] - faces[d][0]) for d in range(grid.ndim)]
         starts.append((f"interior point {i + 1}", point, [float(v.mid) for v in point]))
     return starts
 
@@ -168,7 +171,10 @@ def check_pair(model, system_or_field, state: int, input_index: int, *, seed: in
         except NoEnclosure as error:
             return [dict(where, kind="undecided", reason=str(error))]
         failures = []
+        grow = [IV.make_mpf((libmp.mpf_neg(upper(zd)), upper(zd))) for zd in
+                (interval(float(v)) for v in model.measurement_error)]
         for (name, _, point), box in zip(starts, boxes):
+            box = [b + g for b, g in zip(box, grow)]     # and the successor is measured within z again
             places = [b and _placement(box[d], *b, periods[d]) for d, b in enumerate(bounds)]
             outside = [d for d, place in enumerate(places) if place not in (None, "inside")]
             if outside:
