@@ -62,6 +62,7 @@ kernels there, or loads them from its on-disk cache, so the timed builds compare
 compilers (the kernels do not depend on the grid).
 
     python benchmarks/verified.py [--cases vehicle,pendulum] [--quick] [--repeat 3] [--certify-samples 200]
+                                  [--order 12] [--tolerance 1e-6]
 """
 
 from __future__ import annotations
@@ -226,12 +227,13 @@ def ratio(a, b):
     return round(a / b, 3) if b else None
 
 
-def child(name: str, quick: bool, repeat: int, certify_samples: int, seed: int) -> dict:
+def child(name: str, quick: bool, repeat: int, certify_samples: int, seed: int, order=None, tolerance=None) -> dict:
     import symcontrol as sc
     from symcontrol.core.resources import peak_memory_mb
 
     case = CASES[name](quick)
-    verified_integrator, unverified_integrator = sc.Taylor(), sc.RK4(10)
+    settings = {k: v for k, v in (("order", order), ("tolerance", tolerance)) if v is not None}
+    verified_integrator, unverified_integrator = sc.Taylor(**settings), sc.RK4(10)
     warm = {"warm_up_seconds": round(warm_up(case, verified_integrator), 3),
             "unverified_warm_up_seconds": round(warm_up(case, unverified_integrator), 3)}
 
@@ -278,9 +280,14 @@ def child(name: str, quick: bool, repeat: int, certify_samples: int, seed: int) 
 
 
 # -- the parent -------------------------------------------------------------------------------------
-def run_child(name: str, quick: bool, repeat: int, certify_samples: int, seed: int) -> dict:
+def run_child(name: str, quick: bool, repeat: int, certify_samples: int, seed: int, order=None,
+              tolerance=None) -> dict:
     args = [sys.executable, __file__, "--child", name, "--repeat", str(repeat), "--certify-samples",
             str(certify_samples), "--seed", str(seed)]
+    if order is not None:
+        args += ["--order", str(order)]
+    if tolerance is not None:
+        args += ["--tolerance", repr(tolerance)]
     if quick:
         args.append("--quick")
     out = subprocess.run(args, capture_output=True, text=True, check=False)
@@ -301,6 +308,8 @@ def main() -> None:
                         help=f"pairs the certificate checks (default {FULL_CERTIFY_SAMPLES}, "
                              f"{QUICK_CERTIFY_SAMPLES} with --quick; 0 skips it)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--order", type=int, default=None, help="the verified build's Taylor order (default: sc.Taylor's)")
+    parser.add_argument("--tolerance", type=float, default=None, help="its step-control tolerance (default: sc.Taylor's)")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     samples = args.certify_samples
@@ -309,7 +318,7 @@ def main() -> None:
 
     if args.child:
         try:
-            record = child(args.child, args.quick, args.repeat, samples, args.seed)
+            record = child(args.child, args.quick, args.repeat, samples, args.seed, args.order, args.tolerance)
         except Exception as exc:  # a case that cannot run (e.g. the integrator not wired in yet) is reported
             traceback.print_exc()
             record = {"case": args.child, "error": f"{type(exc).__name__}: {exc}"}
@@ -323,7 +332,8 @@ def main() -> None:
     if unknown:
         parser.error(f"unknown case(s) {', '.join(unknown)}; known: {', '.join(CASES)}")
     for name in names:
-        print(json.dumps(run_child(name, args.quick, args.repeat, samples, args.seed)), flush=True)
+        print(json.dumps(run_child(name, args.quick, args.repeat, samples, args.seed, args.order, args.tolerance)),
+              flush=True)
 
 
 if __name__ == "__main__":
