@@ -25,7 +25,7 @@ PACKAGE = ROOT / "src" / "symcontrol"
 LAZY = ("numba", "scipy", "matplotlib", "distributed", "cloudpickle", "resource",
         "symcontrol.kernels", "symcontrol.lang.interval", "symcontrol.lang.expressions", "symcontrol.lang.tracing",
         "symcontrol.dynamics.jacobian", "symcontrol.abstraction.boxtests", "symcontrol.abstraction.builder",
-        "symcontrol.abstraction.constructions", "symcontrol.abstraction.tubes", "symcontrol.dynamics.taylor")
+        "symcontrol.abstraction.constructions", "symcontrol.dynamics.taylor")
 #: The CLI loads the library itself lazily (``symcontrol --help`` loads none of it).
 LAZY_ANYTHING = {PACKAGE / "app" / "cli.py"}
 

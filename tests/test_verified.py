@@ -252,3 +252,14 @@ def test_review_findings_stay_fixed():
     tiny = sc.ControlSystem(lambda x, u: (x[1] * x[2], 0.0 * x[0], 0.0 * x[0]), 3, 1)
     lo, hi = sc.Taylor().enclose(tiny, np.array([[1.0, 1e-200, 1e-200]]), np.array([[0.0]]), 1.0)
     assert Fraction(float(hi[0, 0])) >= 1 + Fraction(1e-200) ** 2 > Fraction(float(lo[0, 0]))
+
+
+def test_tubes_travel_with_the_model_file(tmp_path):
+    system = mover()
+    model = sc.SymbolicModel.growth_bound(system, sc.GrowthBound.automatic(system, PLANE), PLANE, eta=0.5,
+                                          inputs=MOVES, tau=1.0, tubes=True)
+    model.save(tmp_path / "m.scz")
+    loaded = sc.load(tmp_path / "m.scz")
+    assert np.array_equal(loaded.tubes.offsets, model.tubes.offsets)
+    spec = ReachAvoid(sc.Box([8, 1], [9, 2]), obstacles=WALL, between_instants=True)
+    assert np.array_equal(sc.synthesize(loaded, spec).winning, sc.synthesize(model, spec).winning)

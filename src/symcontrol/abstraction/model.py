@@ -49,6 +49,7 @@ import numpy as np
 from symcontrol.abstraction.offsets import narrow
 from symcontrol.core.archive import Record, Stored, plain
 from symcontrol.core.checks import NonFinite, float_array, sampling_time, show
+from symcontrol.abstraction.tubes import Tubes
 from symcontrol.core.errors import ArgumentTypeError, InvalidSetError, NotVerifiedError
 from symcontrol.core.mapped import on_disk
 from symcontrol.core.progress import Progress
@@ -269,6 +270,8 @@ class SymbolicModel(Stored):
                 "parameters": plain(self.parameters), "provenance": plain(self.provenance),
                 "n_enabled_pairs": self.n_enabled_pairs, "n_transitions": self.n_transitions,
                 "seconds": self.seconds}
+        if self.tubes is not None:
+            info["tubes"], arrays[f"{prefix}tubes"] = self.tubes.record()
         return "model", {"model": info}, arrays
 
     @classmethod
@@ -277,10 +280,13 @@ class SymbolicModel(Stored):
         grid = Grid.from_record(info["grid"])
         statistics = (info["n_enabled_pairs"], info["n_transitions"], arrays[f"{prefix}reach_lower"],
                       arrays[f"{prefix}reach_upper"])
-        return cls(grid, arrays[f"{prefix}inputs"], arrays[f"{prefix}post"], arrays[f"{prefix}active"],
-                   tau=info["tau"], measurement_error=arrays[f"{prefix}measurement_error"],
-                   construction=info["construction"], parameters=info["parameters"],
-                   provenance=info["provenance"], statistics=statistics, seconds=info["seconds"])
+        model = cls(grid, arrays[f"{prefix}inputs"], arrays[f"{prefix}post"], arrays[f"{prefix}active"],
+                    tau=info["tau"], measurement_error=arrays[f"{prefix}measurement_error"],
+                    construction=info["construction"], parameters=info["parameters"],
+                    provenance=info["provenance"], statistics=statistics, seconds=info["seconds"])
+        if "tubes" in info:
+            model.tubes = Tubes.from_record(info["tubes"], arrays[f"{prefix}tubes"], grid)
+        return model
 
     # -- factories -------------------------------------------------------------------------------
     @classmethod
@@ -545,8 +551,6 @@ class SymbolicModel(Stored):
             model.parameters["profile"] = profile.name
             model.parameters["substeps"] = profile.substeps
         if tubes:
-            from symcontrol.abstraction.tubes import Tubes  # lazy: the validated integrator's kernels load numba
-
             r0 = grid.eta / 2.0 + construction.measurement(grid.eta) + grid_point_rounding(grid)
             model.tubes = Tubes.compute(sampled, grid, inputs, r0)
         return model

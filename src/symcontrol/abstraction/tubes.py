@@ -20,8 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from symcontrol.core.errors import SpecificationError
-from symcontrol.dynamics.taylor import Taylor
+from symcontrol.core.errors import FileFormatError, SpecificationError
 from symcontrol.kernels.rules import GUARD, ROUNDING
 
 __all__ = ["Tubes", "restrict_to_safe_tubes"]
@@ -48,6 +47,8 @@ class Tubes:
         Enclosed by a :class:`~symcontrol.dynamics.taylor.Taylor` integration of ``f`` from the whole
         cell (also when the model's successors come from another integrator): the system must give
         ``f`` pointwise, as a function that traces."""
+        from symcontrol.dynamics.taylor import Taylor  # lazy: the validated integrator's kernels load numba
+
         system = sampled.system
         integrator = sampled.integrator if isinstance(sampled.integrator, Taylor) else Taylor()
         n, M = grid.ndim, inputs.shape[0]
@@ -96,6 +97,21 @@ class Tubes:
     @property
     def nbytes(self) -> int:
         return int(self.offsets.nbytes)
+
+    def record(self) -> tuple[dict, np.ndarray]:
+        """``(info, offsets)`` for a model's file."""
+        return {"other_dims": list(self.other_dims), "other_strides": self.other_strides.tolist(),
+                "integrator": self.integrator}, self.offsets
+
+    @classmethod
+    def from_record(cls, info: dict, offsets: np.ndarray, grid) -> "Tubes":
+        other = [int(d) for d in info["other_dims"]]
+        rows = int(np.prod([grid.shape[d] for d in other])) if other else 1
+        if offsets.shape[0] != rows or offsets.shape[-1] != grid.ndim or offsets.ndim != 4:
+            raise FileFormatError(f"the tubes of this file have shape {offsets.shape}, not ({rows}, M, 2, "
+                                  f"{grid.ndim}) for its grid: the file is damaged")
+        return cls(np.asarray(offsets, dtype=np.int32), other, np.asarray(info["other_strides"], dtype=np.int64),
+                   str(info["integrator"]))
 
 
 def restrict_to_safe_tubes(model, safe: np.ndarray, *, outside_unsafe: bool):
