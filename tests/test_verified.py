@@ -263,3 +263,15 @@ def test_tubes_travel_with_the_model_file(tmp_path):
     assert np.array_equal(loaded.tubes.offsets, model.tubes.offsets)
     spec = ReachAvoid(sc.Box([8, 1], [9, 2]), obstacles=WALL, between_instants=True)
     assert np.array_equal(sc.synthesize(loaded, spec).winning, sc.synthesize(model, spec).winning)
+
+
+def test_a_problem_file_asks_for_tubes_and_cell_enclosures_by_key():
+    text = PROBLEM.format(extra="cell_enclosure = true").replace(
+        'target = "goal"', 'target = "goal"\nobstacles = "wall"\nbetween_instants = true').replace(
+        "[specification]", 'wall = { lower = [4.9, -1], upper = [5.1, 8] }\n[specification]')
+    problem = Problem.from_text(text)
+    assert problem.spec.between_instants and problem.cell_enclosure
+    model = problem.build()
+    assert model.tubes is not None and model.parameters["cell_enclosure"] is True
+    result = problem.synthesize(model)
+    assert result.realizable and result.model.parameters["n_pairs_disabled_by_tubes"] > 0

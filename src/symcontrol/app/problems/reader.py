@@ -39,7 +39,7 @@ _SECTIONS = {
     "dynamics": {"f", "tau", "translation_invariant", "flow"},
     "growth_bound": {"kind", "L", "w", "radius_substeps", "profile", "substeps", "local", "cell_enclosure"},
     "regions": None,
-    "specification": {"kind", "target", "obstacles", "safe", "labels", "formula"},
+    "specification": {"kind", "target", "obstacles", "safe", "labels", "formula", "between_instants"},
     "simulation": {"x0", "max_steps", "steps_after_arrival"},
     "output": {"choose", "audit_pairs", "audit_runs", "plot", "figures"},
 }
