@@ -266,7 +266,7 @@ def test_tubes_travel_with_the_model_file(tmp_path):
 
 
 def test_a_problem_file_asks_for_tubes_and_cell_enclosures_by_key():
-    text = PROBLEM.format(extra="cell_enclosure = true").replace(
+    text = PROBLEM.format(extra="cell_enclosure = true").replace('kind = "reach"', 'kind = "reach-avoid"').replace(
         'target = "goal"', 'target = "goal"\nobstacles = "wall"\nbetween_instants = true').replace(
         "[specification]", 'wall = { lower = [4.9, -1], upper = [5.1, 8] }\n[specification]')
     problem = Problem.from_text(text)
