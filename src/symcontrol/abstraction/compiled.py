@@ -22,7 +22,7 @@ from symcontrol.core.errors import ArgumentTypeError, BoundError, InvalidSetErro
 from symcontrol.dynamics.integrators import RK4, CompiledFlow
 from symcontrol.dynamics.margins import AbsoluteMargin, IntegrationMargin, NoMargin, StepDoublingMargin
 from symcontrol.dynamics.system import SampledSystem
-from symcontrol.lang.tracing import TraceError, trace
+from symcontrol.lang.tracing import TraceError, group_traces
 
 __all__ = ["CompiledDynamics", "trace_inputs"]
 
@@ -144,26 +144,18 @@ def _jit(func):
 def trace_inputs(system, inputs: np.ndarray):
     """Trace ``f`` once per input: representatives per structure, each input's group and constants;
     ``None`` when ``f`` cannot be traced (it is then compiled as written)."""
-    structures: dict[tuple, int] = {}
-    representatives = []
+    try:
+        traced = group_traces(system.pointwise, system.state_dim, inputs)
+    except TraceError as exc:
+        log.info("f of %r is compiled as written (%s)", system.name, exc)
+        return None
     groups = np.empty(inputs.shape[0], dtype=np.int64)
-    rows = []
-    for j, u in enumerate(inputs):
-        try:
-            t = trace(system.pointwise, system.state_dim, u)
-        except TraceError as exc:
-            log.info("f of %r is compiled as written (%s)", system.name, exc)
-            return None
-        g = structures.setdefault(t.structure, len(structures))
-        if g == len(representatives):
-            representatives.append(t)
-        groups[j] = g
-        rows.append(t.constants)
-    width = max(1, max(len(r) for r in rows))
+    width = max(g.constants.shape[1] for g in traced)
     constants = np.zeros((inputs.shape[0], width))
-    for j, r in enumerate(rows):
-        constants[j, : len(r)] = r
-    return representatives, groups, constants
+    for number, g in enumerate(traced):
+        groups[g.members] = number
+        constants[g.members, : g.constants.shape[1]] = g.constants
+    return [g.representative for g in traced], groups, constants
 
 
 def _margin_mode(margin: IntegrationMargin, n: int) -> tuple[int, np.ndarray, float] | None:

@@ -20,6 +20,7 @@ import numpy as np
 
 from symcontrol.abstraction.compiled import trace_inputs
 from symcontrol.abstraction.constructions import Covering
+from symcontrol.abstraction.rows import Rows
 from symcontrol.core.errors import BoundError
 from symcontrol.dynamics.integrators import RK4
 from symcontrol.dynamics.margins import IntegrationMargin
@@ -88,10 +89,10 @@ def successors(sampled: SampledSystem, x: np.ndarray, u: np.ndarray, margin_fn: 
     if enclose is None:
         computed = sampled.post(x, u)
         return computed, np.asarray(margin_fn(sampled, x, u, computed), dtype=float)
-    if inputs is None:
+    index = None if inputs is None else np.tile(np.arange(inputs.shape[0]), x.shape[0] // inputs.shape[0])
+    if index is None:
         lo, hi = enclose(sampled.system, x, u, sampled.tau)
     else:
-        index = np.tile(np.arange(inputs.shape[0]), x.shape[0] // inputs.shape[0])
         lo, hi = enclose(sampled.system, x, inputs, sampled.tau, input_index=index)
     computed, radius = midpoint_radius(lo, hi)
     missing = np.flatnonzero(~np.all(np.isfinite(lo) & np.isfinite(hi), axis=1))
@@ -112,17 +113,15 @@ def successors(sampled: SampledSystem, x: np.ndarray, u: np.ndarray, margin_fn: 
     extra = np.asarray(margin_fn(sampled, x, u, computed), dtype=float)
     margin = radius + extra
     if covering is not None and covering.cell_enclosure:
-        computed, margin = _intersect_cells(sampled, x, inputs, covering, computed, margin)
+        computed, margin = _intersect_cells(sampled, x, inputs, index, covering, computed, margin)
     return computed, margin
 
 
-def _intersect_cells(sampled, x, inputs, covering: Covering, centre, margin):
+def _intersect_cells(sampled, x, inputs, index, covering: Covering, centre, margin):
     """Per pair and dimension, the growth-bound box ``centre -/+ (radius_u + margin)`` cut by an
     enclosure of every successor of the cell ``x -/+ r0`` (grown by the cover's pad), where that is
     tighter; as a centre and a margin over the growth bound's radius. Both boxes are sound, so is
     their intersection. The growth-bound box is rounded outward before it is cut."""
-    M = inputs.shape[0]
-    index = np.tile(np.arange(M), x.shape[0] // M)
     r0 = np.asarray(covering.r0, dtype=float)
     pad = 0.0 if covering.pad is None else np.asarray(covering.pad, dtype=float)
     lo, hi = sampled.integrator.enclose(sampled.system, x - r0, inputs, sampled.tau, upper=x + r0,
@@ -183,21 +182,15 @@ class ReducedFlows:
     inc: np.ndarray  # (R, M, K, n_inv)
     margin: np.ndarray  # (R or 1, M, n)
     x_rep: np.ndarray  # (R, n): the representative states integrated
-    other_dims: list[int]
-    other_strides: np.ndarray
+    index: Rows  # the row of each state: the values of its coordinates that are not invariant
     nonfinite: np.ndarray  # (R, M): a successor or increment that is not finite
 
     @classmethod
     def compute(cls, sampled, grid, inputs, invariant, margin_fn, covering: Covering | None = None) -> "ReducedFlows":
         n, M = grid.ndim, inputs.shape[0]
-        other = [d for d in range(n) if d not in invariant]
-        other_shape = [grid.shape[d] for d in other]
-        R = int(np.prod(other_shape)) if other else 1
-        reduced_multi = np.zeros((R, n), dtype=np.int64)
-        if other:
-            mesh = np.meshgrid(*[np.arange(s) for s in other_shape], indexing="ij")
-            for k, d in enumerate(other):
-                reduced_multi[:, d] = mesh[k].ravel()
+        index = Rows.over(grid, [d for d in range(n) if d not in invariant])
+        R = index.count
+        reduced_multi = index.representatives(0, R, n)
         x = grid.points_of_multi(reduced_multi)
         x_pairs = np.repeat(x, M, axis=0)
         u_pairs = np.tile(inputs, (R, 1))
@@ -217,15 +210,10 @@ class ReducedFlows:
             final, inc = sampled.post_increments(x_pairs, u_pairs)
             margin = np.asarray(margin_fn(sampled, x_pairs, u_pairs, final), dtype=float)
         margin = margin.reshape(R, M, n) if margin.shape[0] == R * M else margin.reshape(1, 1, n).repeat(M, axis=1)
-        strides = np.ones(len(other), dtype=np.int64)
-        for k in range(len(other) - 2, -1, -1):
-            strides[k] = strides[k + 1] * other_shape[k + 1]
         final = np.ascontiguousarray(final.reshape(R, M, n))
         inc = np.ascontiguousarray(inc.reshape(R, M, inc.shape[1], inc.shape[2]))
         nonfinite = ~np.isfinite(final).all(axis=2) | ~np.isfinite(inc).all(axis=(2, 3))
-        return cls(final, inc, np.ascontiguousarray(margin), x, other, strides, nonfinite)
+        return cls(final, inc, np.ascontiguousarray(margin), x, index, nonfinite)
 
     def rows(self, multi: np.ndarray) -> np.ndarray:
-        if not self.other_dims:
-            return np.zeros(multi.shape[0], dtype=np.int64)
-        return np.ascontiguousarray(multi[:, self.other_dims] @ self.other_strides)
+        return self.index.of(multi)

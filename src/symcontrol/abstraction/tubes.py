@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from symcontrol.abstraction.rows import Rows
 from symcontrol.core.errors import FileFormatError, SpecificationError
 from symcontrol.kernels.rules import GUARD, ROUNDING
 
@@ -36,8 +37,7 @@ class Tubes:
     """Per pair, the box of cells (offsets ``(rows, M, 2, n)`` from the cell) its paths may cross."""
 
     offsets: np.ndarray
-    other_dims: list[int]
-    other_strides: np.ndarray
+    index: Rows  # the row of each state: the values of the coordinates f reads
     integrator: str
 
     @classmethod
@@ -56,19 +56,13 @@ class Tubes:
         # value of the others. Declared invariance is the same claim, already checked.
         read = set(np.concatenate([g.tape.columns for g in integrator.groups(system, inputs)]).tolist())
         invariant = set(system.translation_invariant) | {d for d in range(n) if d not in read}
-        other = [d for d in range(n) if d not in invariant]
-        shape = [grid.shape[d] for d in other]
-        rows = int(np.prod(shape)) if other else 1
-        strides = np.ones(len(other), dtype=np.int64)
-        for k in range(len(other) - 2, -1, -1):
-            strides[k] = strides[k + 1] * shape[k + 1]
+        index = Rows.over(grid, [d for d in range(n) if d not in invariant])
+        rows = index.count
         offsets = np.empty((rows, M, 2, n), dtype=np.int32)
         extent = np.maximum(np.abs(grid.first), np.abs(grid.last)) + r0
         for begin in range(0, rows, BATCH_STATES):
             end = min(rows, begin + BATCH_STATES)
-            multi = np.zeros((end - begin, n), dtype=np.int64)
-            if other:
-                multi[:, other] = np.stack(np.unravel_index(np.arange(begin, end), shape), axis=1)
+            multi = index.representatives(begin, end, n)
             centres = grid.points_of_multi(multi)
             lo = np.repeat(centres - r0, M, axis=0)
             hi = np.repeat(centres + r0, M, axis=0)
@@ -86,13 +80,11 @@ class Tubes:
             high = np.clip(high, -NO_TUBE, NO_TUBE)
             offsets[begin:end, :, 0, :] = low.reshape(end - begin, M, n)
             offsets[begin:end, :, 1, :] = high.reshape(end - begin, M, n)
-        return cls(offsets, other, strides, repr(integrator))
+        return cls(offsets, index, repr(integrator))
 
     def rows(self, multi: np.ndarray) -> np.ndarray:
         """The row of ``offsets`` of each state (multi-indices ``(S, n)``)."""
-        if not self.other_dims:
-            return np.zeros(multi.shape[0], dtype=np.int64)
-        return np.ascontiguousarray(multi[:, self.other_dims] @ self.other_strides)
+        return self.index.of(multi)
 
     @property
     def nbytes(self) -> int:
@@ -100,18 +92,15 @@ class Tubes:
 
     def record(self) -> tuple[dict, np.ndarray]:
         """``(info, offsets)`` for a model's file."""
-        return {"other_dims": list(self.other_dims), "other_strides": self.other_strides.tolist(),
-                "integrator": self.integrator}, self.offsets
+        return {"other_dims": list(self.index.dims), "integrator": self.integrator}, self.offsets
 
     @classmethod
     def from_record(cls, info: dict, offsets: np.ndarray, grid) -> "Tubes":
-        other = [int(d) for d in info["other_dims"]]
-        rows = int(np.prod([grid.shape[d] for d in other])) if other else 1
-        if offsets.shape[0] != rows or offsets.shape[-1] != grid.ndim or offsets.ndim != 4:
-            raise FileFormatError(f"the tubes of this file have shape {offsets.shape}, not ({rows}, M, 2, "
+        index = Rows.over(grid, info["other_dims"])
+        if offsets.ndim != 4 or offsets.shape[0] != index.count or offsets.shape[-1] != grid.ndim:
+            raise FileFormatError(f"the tubes of this file have shape {offsets.shape}, not ({index.count}, M, 2, "
                                   f"{grid.ndim}) for its grid: the file is damaged")
-        return cls(np.asarray(offsets, dtype=np.int32), other, np.asarray(info["other_strides"], dtype=np.int64),
-                   str(info["integrator"]))
+        return cls(np.asarray(offsets, dtype=np.int32), index, str(info["integrator"]))
 
 
 def restrict_to_safe_tubes(model, safe: np.ndarray, *, outside_unsafe: bool):

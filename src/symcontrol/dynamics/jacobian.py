@@ -76,7 +76,7 @@ from symcontrol.kernels.enclosures import (
 )
 from symcontrol.kernels.threads import run_split
 from symcontrol.space.sets import SetLike, as_union
-from symcontrol.lang.tracing import TraceError, trace
+from symcontrol.lang.tracing import TraceError, group_traces
 
 __all__ = ["JacobianBound", "LocalGrowthBound", "global_radius", "metzler_exponential"]
 
@@ -137,23 +137,14 @@ class JacobianBound:
         cached = self._cache.get(key)
         if cached is not None:
             return cached
-        by_structure: dict[tuple, list] = {}
-        for j, u in enumerate(inputs):
-            try:
-                t = trace(self.f, self.state_dim, u)
-            except TraceError as exc:
-                raise BoundError(
-                    f"no automatic growth bound: f cannot be traced at the input u={u.tolist()} ({exc}). "
-                    "Write a GrowthBound for this system instead (for example GrowthBound.metzler)."
-                ) from exc
-            entry = by_structure.setdefault(t.structure, [t, [], []])
-            entry[1].append(t.constants)
-            entry[2].append(j)
-        groups = []
-        for first_trace, constants, members in by_structure.values():
-            table = np.zeros((len(members), max(len(first_trace.constants), 1)))
-            table[:, : len(first_trace.constants)] = np.array(constants).reshape(len(members), -1)
-            groups.append(_TapeGroup(IntervalTape.from_trace(first_trace), table, np.asarray(members, dtype=np.int64)))
+        try:
+            traced = group_traces(self.f, self.state_dim, inputs)
+        except TraceError as exc:
+            raise BoundError(
+                f"no automatic growth bound: f cannot be traced at the input u={exc.u.tolist()} ({exc.reason}). "
+                "Write a GrowthBound for this system instead (for example GrowthBound.metzler)."
+            ) from exc
+        groups = [_TapeGroup(IntervalTape.from_trace(g.representative), g.constants, g.members) for g in traced]
         if len(self._cache) >= 8:
             self._cache.pop(next(iter(self._cache)))
         self._cache[key] = groups

@@ -40,7 +40,7 @@ import numpy as np
 from symcontrol.core.checks import integer, number
 from symcontrol.core.errors import BoundError, InvalidSetError
 from symcontrol.lang.interval import IntervalTape
-from symcontrol.lang.tracing import Trace, TraceError, TraceNode, trace
+from symcontrol.lang.tracing import Trace, TraceError, TraceNode, group_traces
 
 __all__ = ["Taylor", "NotVerifiable", "taylor_tape", "midpoint_radius"]
 
@@ -267,26 +267,21 @@ class Taylor:
                 f"Taylor (validated integration) needs f of {getattr(system, 'name', system)!r} as a pointwise "
                 "function f(x, u) that traces; a Vectorized right-hand side cannot be proven. Give f pointwise, "
                 "or ask for RK4(10) by name (unverified)")
-        by_structure: dict[tuple, list] = {}
-        for j, u in enumerate(inputs):
-            try:
-                traced = trace(f, system.state_dim, u)
-            except TraceError as exc:
-                raise NotVerifiable(
-                    f"Taylor (validated integration) cannot trace f of {system.name!r} at the input u={u.tolist()} "
-                    f"({exc}); write f as a straight-line program of math functions, or ask for RK4(10) by name "
-                    "(unverified)") from exc
-            entry = by_structure.setdefault(traced.structure, [traced, [], []])
-            entry[1].append(np.append(np.asarray(traced.constants, float), 1.0))
-            entry[2].append(j)
+        try:
+            # the slot taylor_tape appends holds 1 in every row
+            traced = group_traces(f, system.state_dim, inputs, extra=(1.0,))
+        except TraceError as exc:
+            raise NotVerifiable(
+                f"Taylor (validated integration) cannot trace f of {system.name!r} at the input u={exc.u.tolist()} "
+                f"({exc.reason}); write f as a straight-line program of math functions, or ask for RK4(10) by name "
+                "(unverified)") from exc
         groups = []
-        for first_trace, constants, members in by_structure.values():
+        for g in traced:
             try:
-                tape = IntervalTape.from_trace(taylor_tape(first_trace))
+                tape = IntervalTape.from_trace(taylor_tape(g.representative))
             except BoundError as exc:
                 raise NotVerifiable(f"Taylor (validated integration) of {system.name!r}: {exc}") from exc
-            table = np.ascontiguousarray(np.array(constants, dtype=float).reshape(len(members), -1))
-            groups.append(_Group(tape, table, np.asarray(members, dtype=np.int64)))
+            groups.append(_Group(tape, np.ascontiguousarray(g.constants), g.members))
         if len(self._cache) >= 8:
             self._cache.pop(next(iter(self._cache)))
         self._cache[key] = (f, groups)  # f kept alive with its key, so its id cannot be reused

@@ -125,6 +125,24 @@ def times(a, b):
 
 
 @njit(**INLINE)
+def exact_product(a, b, p):
+    """Whether ``a * b == p`` exactly: Dekker's TwoProduct error is 0 (with Veltkamp's split into
+    26-bit halves, exact for magnitudes kept away from overflow and underflow; outside them, and
+    for a product that underflowed, ``False``). A zero factor: whether ``p`` is 0."""
+    if a == 0.0 or b == 0.0:
+        return p == 0.0
+    if not (2.0**-900 < abs(a) < 2.0**500 and 2.0**-900 < abs(b) < 2.0**500 and abs(p) > 2.0**-900):
+        return False
+    c = 134217729.0 * a  # 2^27 + 1
+    a1 = c - (c - a)
+    a2 = a - a1
+    c = 134217729.0 * b
+    b1 = c - (c - b)
+    b2 = b - b1
+    return a2 * b2 - (((p - a1 * b1) - a2 * b1) - a1 * b2) == 0.0
+
+
+@njit(**INLINE)
 def _quotient(a, b):
     if a == 0.0:
         return 0.0

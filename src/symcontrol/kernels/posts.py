@@ -40,9 +40,10 @@ import math
 import numpy as np
 from numba import njit
 
+from symcontrol.kernels.intervals import exact_product
 from symcontrol.kernels.rules import GUARD, LATTICE_TOL, ROUNDING, RULE_EXACT_COVER, RULE_LATTICE, RULE_SCOTS  # noqa: F401 (re-exported)
 
-startup.invalidate_stale_cache(__file__, "rules.py")
+startup.invalidate_stale_cache(__file__, "rules.py", "intervals.py")
 
 
 @njit(cache=True)
@@ -193,22 +194,6 @@ def _sum_exact(a, b, s):
 
 
 @njit(cache=True)
-def _product_exact(a, b, p):
-    """Whether ``a * b == p`` exactly (Dekker's TwoProduct error is 0; magnitudes kept safe)."""
-    if a == 0.0 or b == 0.0:
-        return p == 0.0
-    if not (2.0**-900 < abs(a) < 2.0**500 and 2.0**-900 < abs(b) < 2.0**500 and abs(p) > 2.0**-900):
-        return False
-    c = 134217729.0 * a
-    a1 = c - (c - a)
-    a2 = a - a1
-    c = 134217729.0 * b
-    b1 = c - (c - b)
-    b2 = b - b1
-    return a2 * b2 - (((p - a1 * b1) - a2 * b1) - a1 * b2) == 0.0
-
-
-@njit(cache=True)
 def exact_faces(d, i_multi, xi, r, first, eta, shape, lo, hi):
     """Dimension ``d`` of the exact cover without its outward guard, into ``lo[d], hi[d]``: for a
     successor ``xi`` proven to be a point there, on a grid whose points are their lattice points.
@@ -227,9 +212,9 @@ def exact_faces(d, i_multi, xi, r, first, eta, shape, lo, hi):
     qb = b / eta[d]
     v = qa + 0.5
     w = qb - 0.5
-    if not (_product_exact(float(i_d), eta[d], step) and _sum_exact(first[d], step, x_c)
+    if not (exact_product(float(i_d), eta[d], step) and _sum_exact(first[d], step, x_c)
             and _sum_exact(xi[d], -x_c, disp) and _sum_exact(disp, -r[d], a) and _sum_exact(disp, r[d], b)
-            and _product_exact(qa, eta[d], a) and _product_exact(qb, eta[d], b)
+            and exact_product(qa, eta[d], a) and exact_product(qb, eta[d], b)
             and _sum_exact(qa, 0.5, v) and _sum_exact(qb, -0.5, w) and abs(v) < 2.0**52 and abs(w) < 2.0**52):
         return False
     low = i_d + np.int64(math.floor(v))

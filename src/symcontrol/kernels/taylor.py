@@ -48,7 +48,6 @@ from symcontrol.kernels.intervals import (
     DIV,
     EXP,
     INF,
-    INLINE,
     LOG,
     MUL,
     NAN,
@@ -63,6 +62,7 @@ from symcontrol.kernels.intervals import (
     TANH,
     X,
     atan2_discontinuous,
+    exact_product,
     i_atan2,
     i_div,
     round_down,
@@ -80,29 +80,11 @@ INLINE_NO_REFCOUNT = dict(NO_REFCOUNT, inline="always")
 U = 2.0**-53
 FACTOR = 1.0 + 2.0**-50
 TINY = 2.0**-1000
-#: Below and above these magnitudes the exactness tests are not tried (Veltkamp's split
-#: overflows, the product underflows).
-SAFE_LOW = 2.0**-900
-SAFE_HIGH = 2.0**500
 #: A pair's own step without an a-priori enclosure is halved this many times at most.
 MAX_HALVINGS = 6
 
 
 # -- balls -------------------------------------------------------------------------------------
-
-@njit(**INLINE)
-def _exact_product(a, b, p):
-    """Whether ``a * b == p`` exactly (Dekker's TwoProduct error is 0), for safe magnitudes."""
-    if not (SAFE_LOW < abs(a) < SAFE_HIGH and SAFE_LOW < abs(b) < SAFE_HIGH and abs(p) > SAFE_LOW):
-        return False
-    c = 134217729.0 * a  # Veltkamp's split into 26-bit halves (2^27 + 1)
-    a1 = c - (c - a)
-    a2 = a - a1
-    c = 134217729.0 * b
-    b1 = c - (c - b)
-    b2 = b - b1
-    return a2 * b2 - (((p - a1 * b1) - a2 * b1) - a1 * b2) == 0.0
-
 
 @njit(**NO_REFCOUNT)
 def b_add(am, ar, bm, br):
@@ -133,7 +115,7 @@ def b_mul(am, ar, bm, br):
         return 0.0, 0.0
     p = am * bm
     if ar == 0.0 and br == 0.0:
-        if _exact_product(am, bm, p):
+        if exact_product(am, bm, p):
             return p, 0.0
         return p, U * abs(p) * FACTOR + TINY
     return p, (((abs(am) * br + ar * abs(bm)) + ar * br) + U * abs(p)) * FACTOR + TINY
@@ -162,7 +144,7 @@ def b_div(am, ar, bm, br):
         q = am / bm
         if q == 0.0 and am == 0.0:
             return 0.0, 0.0
-        if _exact_product(q, bm, am):
+        if exact_product(q, bm, am):
             return q, 0.0
     a_lo, a_hi = to_interval(am, ar)
     b_lo, b_hi = to_interval(bm, br)
@@ -213,7 +195,7 @@ def _sum(am, ar, ia, bm, br, ib, j0, j1, k, weighted):
 def b_divk(am, ar, k):
     """``<am, ar> / k`` for a float ``k > 0``."""
     m = am / k
-    if ar == 0.0 and (am == 0.0 or _exact_product(m, k, am)):  # (a quotient that underflowed is not exact)
+    if ar == 0.0 and (am == 0.0 or exact_product(m, k, am)):  # (a quotient that underflowed is not exact)
         return m, 0.0
     return m, (ar / k + U * abs(m)) * FACTOR + TINY
 
@@ -423,9 +405,10 @@ def series(codes, first, second, integer, outputs, constants, row, order, s_m, s
 # -- the steps ----------------------------------------------------------------------------------
 
 @njit(**NO_REFCOUNT)
-def _remainder(codes, first, second, integer, outputs, columns, constants, row, x_lo, x_hi, h, order,
-               b_lo, b_hi, t_lo, t_hi, value_lo, value_hi, grad_lo, grad_hi, s_m, s_r, c_m, c_r, a_m, a_r):
-    """The ball ``<s_m[:, order], s_r[:, order]>`` holding the ``order``-th Taylor coefficient of the
+def _remainder(codes, first, second, integer, outputs, columns, constants, row, x_lo, x_hi, h, order, scale,
+               rem_m, rem_r, b_lo, b_hi, t_lo, t_hi, value_lo, value_hi, grad_lo, grad_hi, s_m, s_r, c_m, c_r,
+               a_m, a_r):
+    """The ball ``<rem_m, rem_r>`` holding the ``order``-th Taylor coefficient (times ``scale``) of the
     solutions through every point of an a-priori enclosure ``B`` (into ``b``) of the solutions from
     ``[x_lo, x_hi]`` over ``[0, h]``; ``False`` when there is none or it is not finite."""
     n = outputs.shape[0]
@@ -444,6 +427,8 @@ def _remainder(codes, first, second, integer, outputs, columns, constants, row, 
     for d in range(n):
         if not (-INF < s_m[d, order] < INF and s_r[d, order] < INF):
             return False
+        rem_m[d] = scale * s_m[d, order]
+        rem_r[d] = scale * s_r[d, order]
     return True
 
 
@@ -521,14 +506,12 @@ def _blocks_loop(begin, end, codes, first, second, integer, outputs, columns, co
             if not any_alive:
                 break
             shared = _remainder(codes, first, second, integer, outputs, columns, constants, row, box_lo, box_hi, h,
-                                order, b_lo, b_hi, t_lo, t_hi, value_lo, value_hi, grad_lo, grad_hi,
-                                s_m, s_r, c_m, c_r, a_m, a_r)
+                                order, scale, rem_m, rem_r, b_lo, b_hi, t_lo, t_hi, value_lo, value_hi, grad_lo,
+                                grad_hi, s_m, s_r, c_m, c_r, a_m, a_r)
             if shared:
                 # Step control: the remainder term may be at most tolerance * (1 + |B|).
                 power = h**order
                 for d in range(n):
-                    rem_m[d] = scale * s_m[d, order]
-                    rem_r[d] = scale * s_r[d, order]
                     if (abs(rem_m[d]) + rem_r[d]) * power > tolerance * (1.0 + max(abs(b_lo[d]), abs(b_hi[d]))):
                         shared = False
             if not shared and depth < MAX_HALVINGS:
@@ -551,15 +534,12 @@ def _blocks_loop(begin, end, codes, first, second, integer, outputs, columns, co
                     for d in range(n):
                         box_lo[d], box_hi[d] = to_interval(cur_m[p, d], cur_r[p, d])
                     if not _remainder(codes, first, second, integer, outputs, columns, constants, row, box_lo,
-                                      box_hi, step, order, b_lo, b_hi, t_lo, t_hi, value_lo, value_hi, grad_lo,
-                                      grad_hi, s_m, s_r, c_m, c_r, a_m, a_r):
+                                      box_hi, step, order, scale, rem_m, rem_r, b_lo, b_hi, t_lo, t_hi, value_lo,
+                                      value_hi, grad_lo, grad_hi, s_m, s_r, c_m, c_r, a_m, a_r):
                         halvings += 1
                         step = 0.5 * step
                         alive[p] = halvings <= MAX_HALVINGS
                         continue
-                    for d in range(n):
-                        rem_m[d] = scale * s_m[d, order]
-                        rem_r[d] = scale * s_r[d, order]
                     alive[p] = _advance(p, step, codes, first, second, integer, outputs, constants, row, order,
                                         rem_m, rem_r, cur_m, cur_r, tube_lo, tube_hi, s_m, s_r, c_m, c_r, a_m, a_r, want_tube)
                     sub += 1 << (MAX_HALVINGS - halvings)

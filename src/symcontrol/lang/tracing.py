@@ -43,7 +43,7 @@ import numpy as np
 
 from symcontrol.core.errors import SymcontrolError
 
-__all__ = ["TraceError", "TraceNode", "Trace", "trace", "UNARY", "BINARY"]
+__all__ = ["TraceError", "TraceNode", "Trace", "TracedInputs", "trace", "group_traces", "UNARY", "BINARY"]
 
 
 class TraceError(SymcontrolError, TypeError):
@@ -400,6 +400,43 @@ def trace(f: Callable, state_dim: int, u: Sequence[float]) -> Trace:
     # Keep only the nodes the outputs need (the state reads stay, in order, for readability).
     needed = _needed(tape.nodes, outputs)
     return _compact(tape, needed, outputs)
+
+
+@dataclass(frozen=True)
+class TracedInputs:
+    """Inputs whose traces share one structure: the first trace (a representative), the indices of
+    the inputs, and their constants (one row per input, padded with 0 to ``width`` slots)."""
+
+    representative: Trace
+    members: np.ndarray
+    constants: np.ndarray
+
+
+def group_traces(f: Callable, state_dim: int, inputs: np.ndarray, *, extra: Sequence[float] = ()
+                 ) -> list[TracedInputs]:
+    """Trace ``f`` at every input and group the inputs by tape structure (in order of first
+    appearance). ``extra``: constants appended to every row (slots a rewritten tape adds).
+
+    Raises :class:`TraceError` naming the input where ``f`` cannot be traced (``.u`` holds it, and
+    ``.reason`` why)."""
+    by_structure: dict[tuple, list] = {}
+    for j, u in enumerate(np.atleast_2d(np.asarray(inputs, dtype=float))):
+        try:
+            t = trace(f, state_dim, u)
+        except TraceError as exc:
+            error = TraceError(f"at the input u={u.tolist()}: {exc}")
+            error.u, error.reason = u, str(exc)
+            raise error from exc
+        entry = by_structure.setdefault(t.structure, [t, [], []])
+        entry[1].append(j)
+        entry[2].append(np.concatenate([np.asarray(t.constants, dtype=float), np.asarray(extra, dtype=float)]))
+    groups = []
+    for first, members, rows in by_structure.values():
+        table = np.zeros((len(members), max(1, max(len(r) for r in rows))))
+        for k, r in enumerate(rows):
+            table[k, : len(r)] = r
+        groups.append(TracedInputs(first, np.asarray(members, dtype=np.int64), table))
+    return groups
 
 
 def _needed(nodes: list[TraceNode], outputs: tuple[int, ...]) -> set[int]:

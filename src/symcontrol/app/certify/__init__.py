@@ -47,14 +47,9 @@ from symcontrol.app.certify.flow import ORDER
 from symcontrol.app.certify.intervals import DIGITS
 from symcontrol.core.errors import ArgumentTypeError, InvalidSetError, SymcontrolError
 from symcontrol.core.progress import Progress
+# the builder's validated integrator, whose enclosures check (b) re-checks (it is not used to certify)
+from symcontrol.dynamics import taylor as _builder_taylor
 from symcontrol.io.files import load
-
-try:   # the builder's validated integrator (check (b)); a checkout without it checks (a) alone
-    from symcontrol.dynamics import taylor as _builder_taylor
-except ModuleNotFoundError as missing:
-    if missing.name != "symcontrol.dynamics.taylor":
-        raise
-    _builder_taylor = None
 
 __all__ = ["EXHAUSTIVE_PAIRS", "CertifyReport", "certify", "check_pair", "load_model", "builder_integrator"]
 
@@ -127,8 +122,6 @@ def builder_integrator(model):
     text = str(model.provenance.get("integrator", ""))
     if not text.startswith("Taylor("):
         return None, f"not applicable: the model's integrator {text or '(not recorded)'} gives no enclosure"
-    if _builder_taylor is None or not hasattr(_builder_taylor, "Taylor"):
-        return None, f"not run: {text} is not available here (symcontrol.dynamics.taylor)"
     try:
         call = ast.parse(text, mode="eval").body
         if not (isinstance(call, ast.Call) and isinstance(call.func, ast.Name) and call.func.id == "Taylor"
