@@ -26,7 +26,7 @@ def test_demo_vehicle_command(tmp_path):
     # The table names units and tells the check between instants from the guarantee.
     assert "│ arrival time (s)" in result.output and f"{summary['arrival_time_s']:.4g}" in result.output
     assert "between instants (check, not a" in result.output and "no contact with an obstacle" in result.output
-    assert "(a rank, not steps)" in result.output
+    assert "(periods outside W, at most)" in result.output
 
 
 def test_demo_vehicle_epsilon_close_semantics(tmp_path):
@@ -213,7 +213,8 @@ def test_solve_simulate_plot_export_and_info_on_a_problem_file(tmp_path):
     assert summary["x0_winning"] and summary["closed_loop_status"] == "stayed-after-arrival"
     assert summary["audit"]["post_violations"] == 0 and summary["audit"]["run_violations"] == 0
     controller = tmp_path / "out" / "controller.scz"
-    ran = runner.invoke(app, ["simulate", str(problem), str(controller), "--x0", "5.9", "--out", str(tmp_path / "sim")])
+    ran = runner.invoke(app, ["simulate", str(controller), "--system", str(problem), "--x0", "5.9",
+                              "--out", str(tmp_path / "sim")])
     assert ran.exit_code == 0, ran.output
     rows = (tmp_path / "sim" / "trajectory.csv").read_text().splitlines()
     assert rows[1].split(",")[1] == "5.9" and abs(float(rows[2].split(",")[1]) - 4.4) < 1e-12   # left, into W

@@ -73,7 +73,10 @@ def test_demo_status_is_about_x0_and_counts_leave_the_target_out(default_run):
     assert s["n_winning"] == int((res.winning & ~target).sum())
     assert s["n_winning_in_target"] == int((res.winning & target).sum()) > 0
     assert s["value_at_x0"] == int(res.value[res.winning_cells_containing(vehicle.X0)].min())
-    assert "rank" in s["value_at_x0_meaning"] and "not a number of steps" in s["value_at_x0_meaning"]
+    assert "rank" in s["value_at_x0_meaning"] and "outside W" in s["value_at_x0_meaning"]
+    # what the value promises, read off the run: it spends at most that many periods outside W in all
+    outside = ~result.trajectory.inside(vehicle.TARGET)
+    assert 0 < int(outside.sum()) <= s["value_at_x0"]
 
 
 def test_summary_times_are_decimal_seconds_and_fields_say_their_units(default_run):

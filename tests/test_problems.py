@@ -21,8 +21,8 @@ from symcontrol.app.problems import load_problem, solve
 
 EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
 #: Examples that take more than a few seconds: the full aircraft, about a minute and 4.6 GB (its audit),
-#: and the cut-down aircraft (about 12 s).
-SLOW = {"aircraft.toml", "aircraft_coarse.toml"}
+#: the cut-down aircraft (about 12 s) and the Dubins car's mission (a million states, about 20 s).
+SLOW = {"aircraft.toml", "aircraft_coarse.toml", "dubins_sequence.toml"}
 
 
 def example_params():
@@ -102,8 +102,17 @@ def test_every_example_solves_from_x0_and_meets_its_specification(solved, name):
         assert "<svg" in (out / f"{stem}.svg").read_text()[:2000]
     assert set(written["files"]) >= {"summary.json", "controller.scz", "trajectory.csv", "figure1_states.png"}
     rows = list(csv.reader(open(out / "trajectory.csv")))
-    assert rows[0] == ["t", *problem.state_names, *problem.input_names]
+    mission = isinstance(solution.result, sc.MissionResult)
+    assert rows[0] == ["t", *problem.state_names, *problem.input_names, *(["automaton_state"] if mission else [])]
     assert len(rows) == trajectory.n_steps + 2
+    if mission:   # the column replays the automaton on the labels of the written states
+        automaton, n = solution.result.automaton, len(problem.state_names)
+        state = automaton.index(automaton.initial)
+        for row in rows[1:-1]:
+            x = np.array([float(v) for v in row[1:1 + n]])
+            state = automaton.step(state, [k for k, region in problem.spec.labels.items()
+                                           if _inside(region, x[None, :], period)[0]])
+            assert row[-1] == automaton.states[state], (row, automaton.states[state])
     np.testing.assert_allclose(np.diff([float(r[0]) for r in rows[1:]]), problem.tau)
     controller = sc.ConcreteController.load(out / "controller.scz")
     assert controller.decide(problem.x0).abstract_state == trajectory.abstract_states[0]

@@ -249,3 +249,42 @@ def test_a_run_that_never_starts_still_reports_x0_inside_an_obstacle():
     contacts = traj.contacts(vehicle.OBSTACLES)          # x0 lies in the wall [1, 1.2] x [0, 9]
     assert len(contacts) == 1 and contacts[0].depth == pytest.approx(0.1)
     assert traj.collides(vehicle.OBSTACLES, dense=True) and traj.collides(vehicle.OBSTACLES)
+
+
+def test_runs_in_lock_step_are_the_runs_one_by_one():
+    """simulate_many integrates all running loops in one solve_ivp call a period (tolerances divided by
+    sqrt(runs)): each run must be the run simulate makes alone -- the same decisions, the same status,
+    the same states to the solver's accuracy -- here on a periodic pendulum, and exactly for a closed form."""
+    from pathlib import Path
+
+    from symcontrol.app.problems import load_problem
+    from symcontrol.control.simulation import simulate_many
+    from symcontrol.dynamics.integrators import SolveIVP
+
+    problem = load_problem(Path(__file__).resolve().parents[1] / "examples" / "pendulum_swingup.toml")
+    result = problem.synthesize(problem.build())
+    rng = np.random.default_rng(3)
+    winning = np.flatnonzero(result.winning)
+    starts = result.model.grid.point(winning[rng.integers(0, winning.size, 6)])
+    integ = SolveIVP(method="DOP853", rtol=1e-10, atol=1e-12)
+    target = problem.spec.target_set
+    together = simulate_many(problem.system, [sc.ConcreteController(result) for _ in starts], starts,
+                             max_steps=[40, 40, 40, 40, 40, 3], target=target, integrator=integ)
+    for x0, steps, run in zip(starts, [40] * 5 + [3], together):
+        alone = sc.simulate(problem.system, sc.ConcreteController(result), x0, max_steps=steps, target=target,
+                            integrator=integ)
+        assert run.status == alone.status and run.n_steps == alone.n_steps
+        assert np.array_equal(run.abstract_states, alone.abstract_states)
+        np.testing.assert_allclose(run.states, alone.states, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(run.states_at([run.n_steps * run.tau / 2]), alone.states_at([alone.n_steps * alone.tau / 2]),
+                                   rtol=0, atol=1e-8)
+    # a closed form: one flow call for all rows, bit for bit what each run computes alone
+    line = sc.ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
+    same = sc.GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
+    model = sc.SymbolicModel.growth_bound(line, same, sc.Box([0], [6]), eta=1.0,
+                                          inputs=np.array([[-1.0], [0.0], [1.0]]), tau=1.5)
+    res = sc.synthesize(model, sc.Reach(sc.Box([2.5], [5.5])))
+    starts = np.array([[0.2], [5.9], [1.7], [0.0]])
+    for x0, run in zip(starts, simulate_many(line, [sc.ConcreteController(res) for _ in starts], starts)):
+        alone = sc.simulate(line, sc.ConcreteController(res), x0)
+        assert run.status == alone.status and np.array_equal(run.states, alone.states)

@@ -33,6 +33,7 @@ _EXPORTS = {
     "ModelSizeError": "core.errors",
     "QuantizationError": "core.errors",
     "SpecificationError": "core.errors",
+    "NotVerifiedError": "core.errors",
     # resources
     "memory_budget": "core.resources",
     "set_memory_budget": "core.resources",
@@ -190,7 +191,8 @@ def __getattr__(name: str) -> Any:
 
 
 def __dir__() -> list[str]:
-    return sorted(list(globals()) + list(_EXPORTS) + list(_SUBMODULES))
+    # the public API and the module's own dunders; not the helpers this file imports for itself
+    return sorted([name for name in globals() if name.startswith("__")] + list(_EXPORTS) + list(_SUBMODULES))
 
 
 __all__ = sorted(_EXPORTS) + sorted(_SUBMODULES)

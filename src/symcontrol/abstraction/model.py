@@ -53,12 +53,14 @@ from symcontrol.abstraction.tubes import Tubes
 from symcontrol.core.errors import ArgumentTypeError, InvalidSetError, NotVerifiedError
 from symcontrol.core.mapped import on_disk
 from symcontrol.core.progress import Progress
+from symcontrol.core.reprs import html_table, text_repr
 from symcontrol.dynamics.deltafc import DeltaFCBound
 from symcontrol.dynamics.integrators import RK4, Integrator
 from symcontrol.dynamics.margins import IntegrationMargin
 from symcontrol.dynamics.system import ControlSystem, SampledSystem
 from symcontrol.space.grid import Grid
 from symcontrol.space.quantization import Quantization
+from symcontrol.space.placement import check_inputs
 from symcontrol.space.sets import SetLike, as_region, lattice_points
 from symcontrol.specs.semantics import Role, Semantics, read
 from symcontrol.specs.spec import Specification
@@ -238,11 +240,19 @@ class SymbolicModel(Stored):
         return {"verified": bool(p["verified"]), "unverified": list(p.get("unverified", [])),
                 "assumed": list(p.get("assumed", []))}
 
+    def _repr_rows(self) -> list[tuple[str, object]]:
+        """The key numbers a repr shows (:mod:`symcontrol.core.reprs`)."""
+        return [("n_states", self.n_states), ("n_inputs", self.n_inputs),
+                ("n_enabled_pairs", self.n_enabled_pairs), ("n_transitions", self.n_transitions),
+                ("construction", self.construction), ("tau", self.tau),
+                ("eta", tuple(float(f"{e:.6g}") for e in self.grid.eta)),
+                ("stored_mb", round(self.nbytes / 2**20, 3)), ("verified", self.verification()["verified"])]
+
     def __repr__(self) -> str:
-        return (
-            f"SymbolicModel(n_states={self.n_states}, n_inputs={self.n_inputs}, "
-            f"n_enabled_pairs={self.n_enabled_pairs}, n_transitions={self.n_transitions})"
-        )
+        return text_repr("SymbolicModel", self._repr_rows())
+
+    def _repr_html_(self) -> str:
+        return html_table("SymbolicModel", self._repr_rows())
 
     # -- where the post boxes are ------------------------------------------------------------------
     @property
@@ -526,6 +536,7 @@ class SymbolicModel(Stored):
                                      tau=tau)
         _refuse_avoid_relation(avoid_relation, "guaranteed semantics, or SCOTS's rule with profile=sc.SCOTS")
         inputs = _as_inputs(inputs, system.input_dim)
+        check_inputs(inputs, system.input_set)   # a model must not use inputs the system does not have
         if profile is not None and not isinstance(profile, ScotsProfile):
             raise ArgumentTypeError(f"profile must be symcontrol.SCOTS (or SCOTS(substeps=k)) or None, got {profile!r}")
         scots = profile is not None

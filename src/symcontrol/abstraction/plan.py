@@ -274,9 +274,9 @@ class BuildPlan:
             f"the input u = {u.tolist()}: {self.sampled.integrator!r} over tau = {self.sampled.tau} gives "
             f"{np.asarray(xi).tolist()}{at_x} ({count} of the {n_pairs} pairs of this chunk are not finite). "
             "Successors must be finite on the domain (f undefined there, or a solution escaping to infinity "
-            "within tau, gives none); pass nonfinite='unsafe' to disable those pairs instead (no controller "
-            "then uses them)"
-        )
+            "within tau, gives none)",
+            fix=("pass nonfinite='unsafe' to disable those pairs instead (no controller then uses them)",
+                 "set [dynamics] nonfinite = \"unsafe\" to disable those pairs instead (no controller then uses them)"))
 
     def _numpy_flows(self, multi):
         if self.reduced is not None:

@@ -143,8 +143,8 @@ def demo_vehicle(
             audit_pairs=audit_pairs, audit_runs=audit_runs, choose=choose.value, between_instants=between_instants,
         )
         out_dir = _output_directory(out)
-        console.print(f"[bold]symcontrol demo vehicle[/]: {config.construction} construction, eta={config.eta}, "
-                      f"tau={config.tau}, {config.spec}, {config.semantics} semantics")
+        console.print(f"[bold]symcontrol demo vehicle[/]: {config.spec}, {config.construction} construction, "
+                      f"eta = {config.eta:g}, tau = {config.tau:g} s, {config.semantics} semantics", soft_wrap=True)
         with _progress_bars(quiet) as bars:
             result = run_vehicle_demo(config, out_dir, progress=bars)
     except (SymcontrolError, _OutputError) as exc:
@@ -204,12 +204,13 @@ def _print_summary(summary: dict, out: Path) -> None:
         if mission and key in ("n_winning_in_target", "steps_in_target_after_arrival"):
             continue  # a mission has no single target; its counts are per automaton state, below
         if mission and key == "n_winning":
-            label = "winning product states (not yet accepted)"
+            label = _product_label(summary)
         if isinstance(value, float):
             value = f"{value:.4g}"
         if key == "value_at_x0" and value is not None:
             # The full meaning is in summary.json (value_at_x0_meaning).
-            short = {"reach-and-stay": "a rank, not steps", "mission": "worst-case periods to acceptance"}.get(
+            short = {"reach-and-stay": "periods outside W, at most",
+                     "mission": "worst-case periods to acceptance"}.get(
                 summary["simulated_spec"], "worst-case periods to W")
             value = f"{value} ({short})"
         table.add_row(label, escape(str(value)))
@@ -235,6 +236,26 @@ def _print_summary(summary: dict, out: Path) -> None:
     if check["contact_free"] is False:
         console.print(f"[yellow]note:[/] {escape(check['note'])}")
     console.print(f"wrote {', '.join(summary.get('files', []))} to {escape(str(out))}/")
+
+
+def _runs_made(made: int, asked: int, budget: float | None, seconds: float | None) -> str:
+    """The closed-loop runs an audit made, and why fewer than asked when it made fewer."""
+    if made == asked:
+        return str(made)
+    if made == 0:
+        return f"0 of {asked} (no winning cell to start a run from)"
+    if seconds is None:
+        return (f"{made} of {asked} (the time budget of {budget:.3g} s, 5 x the solve, ran out: "
+                "--seconds 0 runs them all)")
+    return f"{made} of {asked} (the --seconds {seconds:g} budget ran out)"
+
+
+def _product_label(summary: dict) -> str:
+    """What a mission's winning count counts: a co-safe mission's leaves out the accepted states (its
+    targets), a Büchi mission's counts them all."""
+    if summary.get("acceptance") == "finite":
+        return "winning product states (not yet accepted)"
+    return "winning product states"
 
 
 def _describe_check(check: dict) -> str:
@@ -284,15 +305,20 @@ def info(
 
 @app.command("verify", cls=_Command)
 def verify(
-    file: Path = typer.Argument(..., help="A saved result, mission result or controller (.scz)."),
-    system: str = typer.Option(..., "--system", metavar="MODULE:NAME",
+    file: Path = typer.Argument(..., metavar="CONTROLLER.scz", help="A saved result, mission result or controller (.scz)."),
+    system: str = typer.Option(..., "--system", metavar="PROBLEM.toml|MODULE:NAME",
                                help="The true dynamics: a problem file (problem.toml), or a ControlSystem or "
                                     "a function returning one as module:name (e.g. symcontrol.systems.vehicle:system)."),
     pairs: int = typer.Option(10_000, help="(state in a cell, input) pairs whose real successors are checked."),
     runs: int = typer.Option(100, help="Closed-loop runs from random winning states checked against the spec."),
     max_steps: int = typer.Option(2000, help="Sampling periods per run, at most."),
     seed: int = typer.Option(0, help="Seed of the sampling."),
+    seconds: Optional[float] = typer.Option(None, help="Time budget of the whole check in seconds: every post is "
+                                                       "checked, then runs are made while it lasts (one at least). "
+                                                       "Default 5 times the solve time recorded in the file; 0 for "
+                                                       "no limit."),
     json_out: Optional[Path] = typer.Option(None, "--json", metavar="FILE", help="Also write the report as JSON."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
 ) -> None:
     """Audit a saved controller against the true dynamics (sc.audit): unsound posts, violating runs.
 
@@ -307,8 +333,11 @@ def verify(
         true_system = _import_system(system) if not system.endswith(".toml") else _problem_system(system)
         saved = load(file, expect=("result", "mission-result", "controller"))
         result = getattr(saved, "result", saved)
-        with console.status("auditing"):
-            report = audit(result, true_system, n_pairs=pairs, n_runs=runs, max_steps=max_steps, seed=seed)
+        solved_in = result.model.seconds + float(result.statistics.get("seconds", 0.0))
+        budget = (5.0 * solved_in if solved_in > 0 else None) if seconds is None else (seconds or None)
+        with _progress_bars(quiet) as bars:
+            report = audit(result, true_system, n_pairs=pairs, n_runs=runs, max_steps=max_steps, seed=seed,
+                           seconds=budget, progress=bars)
     except SymcontrolError as exc:
         _fail(str(exc))
     table = Table(title=f"symcontrol verify {escape(str(file))}", show_header=False)
@@ -316,7 +345,7 @@ def verify(
     table.add_row("posts checked", f"{report.n_pairs:,}")
     table.add_row("unsound posts", str(report.post_violations))
     table.add_row("worst post margin (state units outside)", f"{report.worst_post_margin:.3g}")
-    table.add_row("closed-loop runs", str(report.n_runs))
+    table.add_row("closed-loop runs", _runs_made(report.n_runs, runs, budget, seconds))
     table.add_row("runs violating the specification (sampling instants)", str(report.run_violations))
     table.add_row("runs touching an obstacle between instants (a check)", str(report.runs_with_contacts_between_instants))
     table.add_row("deepest contact between instants", f"{report.worst_contact_depth:.3g}")
@@ -423,9 +452,10 @@ def solve_command(
     quiet: bool = typer.Option(False, "--quiet", "-q", help="No progress bars."),
     scheduler: str = typer.Option(None, "--scheduler", metavar="ADDRESS",
                                   help="Compute and keep the model on a Dask cluster: tcp://host:port, or 'local' "
-                                       "for a LocalCluster of 2 workers (needs symcontrol[dask])."),
+                                       "for a LocalCluster of 2 workers (needs the dask extra: "
+                                       "pip install 'symcontrol\\[dask]')."),
     budget: str = typer.Option(None, "--budget", metavar="SIZE",
-                               help="Memory budget, e.g. 8GB (default: 60%% of the available memory)."),
+                               help="Memory budget, e.g. 8GB (default: 60% of the available memory)."),
     storage: str = typer.Option(None, "--storage", metavar="DIR|memory",
                                 help="Where the post boxes live: 'memory', or a directory (default: memory when "
                                      "they fit the budget, else a temporary file)."),
@@ -467,44 +497,70 @@ def solve_command(
             client.close()                   # and the local cluster it started, if any
     summary = solution.summary
     table = Table(title=f"{escape(problem.name)}", show_header=False)
-    for key in ("n_states", "n_inputs", "n_transitions", "abstraction_seconds", "synthesis_seconds",
-                "peak_memory_mb", "status", "n_winning", "x0_winning", "closed_loop_status", "arrival_step",
-                "collision_free"):
+    mission = "automaton_states" in summary
+    for key, label in _SOLVE_ROWS:
         if key in summary:
             value = summary[key]
-            table.add_row(key.replace("_", " "), escape(f"{value:.4g}" if isinstance(value, float) else str(value)))
+            if key == "n_winning":
+                label = (_product_label(summary) if mission else
+                         "winning abstract states" + (" outside the target" if summary.get("solved_as") in
+                                                      ("reach", "reach-avoid", "reach-and-stay") else ""))
+            table.add_row(label, escape(f"{value:.4g}" if isinstance(value, float) else str(value)))
     if "audit" in summary:
         a = summary["audit"]
         table.add_row("audit", f"{a['post_violations']} of {a['n_pairs']} sampled posts unsound; "
                                f"{a['run_violations']} of {a['n_runs']} runs violate the spec")
     console.print(table)
     console.print(escape(summary["message"]))
+    if "explanation" in summary:
+        console.print(f"[yellow]why, and what to try[/] (result.explain):\n{escape(summary['explanation']['text'])}")
     console.print(f"wrote {', '.join(summary.get('files', []))} to {escape(str(out_dir))}/")
+
+
+#: The rows of `symcontrol solve`'s table: summary key, and what its value counts.
+_SOLVE_ROWS = (
+    ("n_states", "abstract states (cells)"), ("n_inputs", "abstract inputs"),
+    ("n_transitions", "transitions"), ("abstraction_seconds", "abstraction (s)"),
+    ("synthesis_seconds", "synthesis (s)"), ("peak_memory_mb", "peak memory (MiB)"), ("status", "status"),
+    ("n_winning", "winning abstract states"), ("x0_winning", "x0 wins"), ("closed_loop", "closed loop from x0"),
+    ("collision_free", "collision-free at sampling instants"),
+)
 
 
 @app.command("simulate", cls=_Command)
 def simulate_command(
-    problem_file: Path = typer.Argument(..., metavar="PROBLEM.toml", help="The problem (its f is the true dynamics)."),
     controller_file: Path = typer.Argument(..., metavar="CONTROLLER.scz", help="A saved controller or result."),
-    x0: Optional[str] = typer.Option(None, help="Initial state, comma-separated (default: the problem's x0)."),
+    system: Optional[Path] = typer.Option(None, "--system", metavar="PROBLEM.toml",
+                                          help="The problem file (its f is the true dynamics, its x0 the default)."),
+    legacy: Optional[Path] = typer.Argument(None, hidden=True),
+    x0: Optional[str] = typer.Option(None, help="Initial state, comma-separated numbers or expressions "
+                                                "(-pi/2, 0.5; default: the problem's x0)."),
     max_steps: Optional[int] = typer.Option(None, help="Sampling periods at most (default: the problem's)."),
     out: str = typer.Option("symcontrol-sim", "--out", metavar="DIR", help="Directory for trajectory.csv, figures."),
 ) -> None:
     """Run a saved controller in closed loop with a problem's true dynamics; write the run and figures."""
     # lazy: `symcontrol --help` loads none of numpy, numba and the library
-    import numpy as np
-
     from symcontrol.app.problems import load_problem
-    from symcontrol.app.problems.runner import write_outputs
+    from symcontrol.app.problems.runner import closed_loop, write_outputs
     from symcontrol.control.controller import ConcreteController
     from symcontrol.control.simulation import simulate
     from symcontrol.io.files import load
 
+    problem_file = system
+    if legacy is not None:   # the order before 0.18: simulate PROBLEM.toml CONTROLLER.scz
+        if system is not None:
+            _fail(f"give the problem once: --system {system} or a second argument {legacy}, not both")
+        problem_file, controller_file = (controller_file, legacy) if controller_file.suffix == ".toml" else (
+            legacy, controller_file)
+        console.print("[yellow]note:[/] the order is now `symcontrol simulate CONTROLLER.scz --system "
+                      "PROBLEM.toml`, as for verify and certify; the old order is read for now")
+    if problem_file is None:
+        _fail("say which problem's dynamics to run: --system PROBLEM.toml")
     try:
         problem = load_problem(problem_file)
         saved = load(controller_file, expect=("result", "mission-result", "controller"))
         result = getattr(saved, "result", saved)
-        start = problem.x0 if x0 is None else np.array([float(v) for v in x0.split(",")])
+        start = problem.x0 if x0 is None else _state_option(x0, len(problem.state_names), problem.state_names)
         if start is None:
             raise SymcontrolError("no initial state: give --x0 or [simulation] x0 in the problem file")
         problem.x0 = start
@@ -513,13 +569,12 @@ def simulate_command(
         trajectory = simulate(problem.system, ConcreteController(result, choose=problem.choose), start,
                               max_steps=max_steps or problem.max_steps, target=target, steps_after_arrival=after)
         out_dir = _output_directory(out)
-        summary = {"problem": problem.name, "x0": start.tolist(), "closed_loop_status": trajectory.status,
-                   "steps_simulated": trajectory.n_steps, "arrival_step": trajectory.arrival_index}
+        summary = {"problem": problem.name, "x0": start.tolist(), **closed_loop(problem, result, trajectory)}
         write_outputs(out_dir, problem, result.model, result, trajectory, summary)
         (out_dir / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
     except (SymcontrolError, _OutputError, ValueError) as exc:
         _fail(str(exc))
-    console.print(f"{escape(trajectory.status)} after {trajectory.n_steps} sampling periods; wrote "
+    console.print(f"closed loop: {escape(summary['closed_loop'])}; wrote "
                   f"{', '.join(summary['files'])} to {escape(str(out_dir))}/")
 
 
@@ -573,6 +628,27 @@ def export(
     except SymcontrolError as exc:
         _fail(str(exc))
     console.print(json.dumps(report.summary(), indent=2))
+
+
+def _state_option(text: str, n: int, names):
+    """``--x0``: ``n`` comma-separated numbers or expressions of constants (``-pi/2``, ``2 * pi / 3``)."""
+    import numpy as np  # lazy: `symcontrol --help` loads none of numpy, numba and the library
+
+    from symcontrol.lang.expressions import parse_expression  # lazy: as above
+
+    parts, depth, current = [], 0, ""
+    for char in text:   # commas inside parentheses (atan2(1, 2)) belong to the expression
+        depth += (char == "(") - (char == ")")
+        if char == "," and depth == 0:
+            parts.append(current)
+            current = ""
+        else:
+            current += char
+    parts.append(current)
+    if len(parts) != n:
+        raise ArgumentTypeError(f"--x0 needs {n} values ({', '.join(names)}), comma-separated; got {text!r}")
+    return np.array([parse_expression(p.strip(), names={}, what=f"--x0 value {i + 1} ({names[i]})").evaluate({})
+                     for i, p in enumerate(parts)], dtype=float)
 
 
 def _problem_system(path: str):

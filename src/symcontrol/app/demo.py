@@ -282,6 +282,7 @@ def _mission_summary(result: MissionResult, trajectory: Trajectory, tau: float) 
         accepting[memory[memory >= 0]] & ~np.concatenate([[False], accepting[memory[memory >= 0]][:-1]])))
     return {
         "automaton_states": list(result.automaton.states),
+        "acceptance": result.automaton.acceptance.value,
         "n_winning_per_automaton_state": dict(result.statistics["n_winning_per_automaton_state"]),
         "automaton_state_at_end": (None if memory is None or not memory.size
                                    else result.automaton.states[int(memory[-1])]),
@@ -297,8 +298,9 @@ VALUE_MEANING = {
                "the automaton accepts (sequence: every label visited in order) or, for a patrol, until its "
                "next accepting automaton state",
     "reach-avoid": "worst-case number of sampling periods from x0 to W (an upper bound on the arrival step)",
-    "reach-and-stay": ("rank of the reach-and-stay fixed point: it never increases along the closed loop and "
-                       "is 0 in the sets kept in W; not a number of steps"),
+    "reach-and-stay": ("rank of the reach-and-stay fixed point: it decreases strictly outside the sets kept in W "
+                       "and never increases, so it bounds the sampling periods the closed loop spends outside W, "
+                       "in all (worst case)"),
 }
 
 #: Units of the summary's numbers.
@@ -426,6 +428,7 @@ def _write_outputs(out: Path, config, model, simulated, trajectory, contacts, su
                            labels=dict(simulated.spec.labels) if isinstance(simulated, MissionResult) else None,
                            automaton_states=(list(simulated.automaton.states) if config.spec == "patrol"
                                              else None),
+                           limits=((0.0, 10.0), (0.0, 10.0)), state_names=("x", "y", "theta"),
                            title=f"Evolution of the vehicle from x0 = ({x0})\n{label}",
                            note="\n".join(notes) or None),
             out / "figure1_workspace",
@@ -435,7 +438,7 @@ def _write_outputs(out: Path, config, model, simulated, trajectory, contacts, su
             out / "figure2_inputs")
         files += save_figure(
             plot_winning_set(simulated, obstacles=vehicle.OBSTACLES, target=vehicle.TARGET,
-                             title=f"Winning set projected on (x, y): share of winning headings\n{label}"),
+                             state_names=("x", "y", "theta"), title=f"Winning set projected on (x, y)\n{label}"),
             out / "winning_set",
         )
     summary["files"] = [str(p.name) for p in files]

@@ -6,7 +6,7 @@
 
 (a) **posts** -- for ``n_pairs`` sampled (state in a cell, enabled input) pairs, the
     real successor, integrated accurately (the system's closed form, else
-    ``solve_ivp`` at ``rtol=1e-10``), must lie in the closed cells of the pair's
+    ``solve_ivp``'s DOP853 at ``rtol=1e-10``), must lie in the closed cells of the pair's
     post box. The margin is the infinity-norm distance by which it lies outside
     (0 when inside); any positive margin is an unsound post.
 (b) **closed loop** -- from ``n_runs`` initial states sampled in winning cells, the
@@ -20,6 +20,13 @@
     at least every (largest value + 1) periods. Between instants, contacts with obstacles are counted
     separately (:meth:`~symcontrol.control.simulation.Trajectory.contacts`; not part of
     the guarantee).
+
+The runs go in lock step, in batches (:func:`~symcontrol.control.simulation.simulate_many`: one
+``solve_ivp`` call per period for the whole batch). With ``seconds``, no batch is started that
+would end past that much time, at the last batch's cost per run (the posts are all checked first,
+and at least one run is made); the report says how many runs were made of those asked
+(``n_runs``, ``n_runs_asked``). ``progress(stage, done, total)`` is called after the posts
+(``"audit posts"``) and after each run (``"audit runs"``).
 
 Each violation comes with a reproducer: the state, the input, what was expected, and a
 ``snippet`` of Python that reproduces it (given ``system``, ``result`` and ``numpy as np``).
@@ -40,14 +47,16 @@ Examples
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from symcontrol.control.controller import ConcreteController
-from symcontrol.control.simulation import simulate
+from symcontrol.control.simulation import simulate_many
 from symcontrol.core.checks import integer
-from symcontrol.core.errors import ArgumentTypeError, ControllerDomainError
+from symcontrol.core.errors import ArgumentTypeError
+from symcontrol.core.progress import Progress
 from symcontrol.dynamics.integrators import ClosedForm, SolveIVP
 from symcontrol.dynamics.system import ControlSystem
 from symcontrol.specs.automata import Acceptance
@@ -69,6 +78,8 @@ class AuditReport:
     worst_contact_depth: float
     integrator: str
     reproducers: tuple = field(default=())
+    #: the runs asked for; ``n_runs`` is those made (fewer when a time budget ran out)
+    n_runs_asked: int | None = None
 
     def summary(self) -> dict:
         return {"n_pairs": self.n_pairs, "post_violations": self.post_violations,
@@ -76,11 +87,12 @@ class AuditReport:
                 "run_violations": self.run_violations,
                 "runs_with_contacts_between_instants": self.runs_with_contacts_between_instants,
                 "worst_contact_depth": self.worst_contact_depth, "integrator": self.integrator,
+                "n_runs_asked": self.n_runs if self.n_runs_asked is None else self.n_runs_asked,
                 "reproducers": list(self.reproducers[:5])}
 
 
 def audit(result, system: ControlSystem, *, n_pairs: int = 10_000, n_runs: int = 100, max_steps: int = 2000,
-          seed: int = 0) -> AuditReport:
+          seed: int = 0, seconds: float | None = None, progress: Progress | None = None) -> AuditReport:
     """Check ``result``'s model and controller against ``system``'s true dynamics (module docstring)."""
     if not isinstance(result, (SynthesisResult, MissionResult)):
         raise ArgumentTypeError(f"audit needs a SynthesisResult or a MissionResult, got {type(result).__name__}")
@@ -92,14 +104,61 @@ def audit(result, system: ControlSystem, *, n_pairs: int = 10_000, n_runs: int =
     model = result.model
     if model.tau is None:
         raise ArgumentTypeError("audit needs a model built by a construction (it records tau)")
-    integ = ClosedForm() if system.closed_form is not None else SolveIVP(rtol=1e-10, atol=1e-12)
+    if seconds is not None and (isinstance(seconds, bool) or not isinstance(seconds, (int, float))
+                                or not seconds > 0):
+        raise ArgumentTypeError(f"seconds must be a number > 0 (a time budget) or None, got {seconds!r}")
+    start = time.perf_counter()
+    # DOP853 takes about a third of RK45's steps at these tolerances (same successors to ~1e-10)
+    integ = ClosedForm() if system.closed_form is not None else SolveIVP(method="DOP853", rtol=1e-10, atol=1e-12)
     rng = np.random.default_rng(seed)
     reproducers: list[dict] = []
     post_bad, worst = _audit_posts(model, system, integ, n_pairs, rng, reproducers)
+    if progress is not None:
+        progress("audit posts", n_pairs, n_pairs)
+    clock = _Clock(start, seconds, n_runs, progress)
     runs = _audit_mission_runs if isinstance(result, MissionResult) else _audit_runs
-    run_bad, with_contacts, deepest = runs(result, system, n_runs, max_steps, rng, reproducers)
-    return AuditReport(n_pairs, post_bad, worst, n_runs, run_bad, with_contacts, deepest, repr(integ),
-                       tuple(reproducers))
+    run_bad, with_contacts, deepest = runs(result, system, n_runs, max_steps, rng, reproducers, clock)
+    return AuditReport(n_pairs, post_bad, worst, clock.done, run_bad, with_contacts, deepest, repr(integ),
+                       tuple(reproducers), n_runs_asked=n_runs)
+
+
+class _Clock:
+    """Counts the runs, reports them, and starts no batch of runs that would end past the time budget
+    (one run is made at least)."""
+
+    def __init__(self, start: float, seconds: float | None, total: int, progress: Progress | None) -> None:
+        self.start, self.seconds, self.total, self.progress = start, seconds, total, progress
+        self.done = 0
+
+    def batches(self, starts: np.ndarray):
+        """``starts`` in batches run in lock step (:func:`~symcontrol.control.simulation.simulate_many`):
+        one run, then two, then as many as the time left allows, at a cost per batch fitted as
+        ``a + b runs`` to the first two (the integration is one call per period for the batch)."""
+        sizes: list[int] = []
+        costs: list[float] = []
+        while self.done < len(starts):
+            began = time.perf_counter()
+            size = len(starts) - self.done
+            if len(sizes) < 2:
+                size = min(size, len(sizes) + 1)
+            if self.seconds is not None and sizes:
+                # a tenth kept back: runs differ in length, and the clock is shared
+                left = 0.9 * self.seconds - (began - self.start)
+                if len(sizes) >= 2:
+                    per_run = max((costs[1] - costs[0]) / max(sizes[1] - sizes[0], 1), costs[0] / 10)
+                    fixed = max(costs[0] - per_run * sizes[0], 0.0)
+                else:
+                    per_run, fixed = costs[0], 0.0
+                size = min(size, int((left - fixed) / per_run))
+                if size < 1:
+                    return
+            batch = starts[self.done:self.done + size]
+            yield batch
+            sizes.append(len(batch))
+            costs.append(time.perf_counter() - began)
+            self.done += len(batch)
+            if self.progress is not None:
+                self.progress("audit runs", self.done, self.total)
 
 
 def _sample_in_cells(grid, cells: np.ndarray, rng) -> np.ndarray:
@@ -153,7 +212,7 @@ def _audit_posts(model, system, integ, n_pairs, rng, reproducers) -> tuple[int, 
     return int(bad.size), float(margin.max())
 
 
-def _audit_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[int, int, float]:
+def _audit_runs(result, system, n_runs, max_steps, rng, reproducers, clock) -> tuple[int, int, float]:
     winning = np.flatnonzero(result.winning & result.model.active)
     if n_runs == 0 or winning.size == 0:
         return 0, 0, 0.0
@@ -162,19 +221,16 @@ def _audit_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[in
     spec = result.spec
     obstacles, safe, target = spec.obstacles, spec.safe, spec.target_set
     tally = _RunTally(obstacles, max_steps, reproducers)
-    for x0 in starts:
-        controller = ConcreteController(result)
-        steps_after = 20 if spec.kind == "reach-and-stay" else None
-        try:
-            traj = simulate(system, controller, x0, max_steps=max_steps, target=target, steps_after_arrival=steps_after)
-        except ControllerDomainError:
-            traj = None
-        reason = _violation(result, traj, obstacles, safe, target)
-        tally.add(x0, traj, reason)
+    steps_after = 20 if spec.kind == "reach-and-stay" else None
+    for batch in clock.batches(starts):
+        runs = simulate_many(system, [ConcreteController(result) for _ in batch], batch, max_steps=max_steps,
+                             target=target, steps_after_arrival=steps_after)
+        for x0, traj in zip(batch, runs):
+            tally.add(x0, traj, _violation(result, traj, obstacles, safe, target))
     return tally.counts()
 
 
-def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers) -> tuple[int, int, float]:
+def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers, clock) -> tuple[int, int, float]:
     model, automaton = result.model, result.automaton
     cells = np.flatnonzero(result.winning.any(axis=0) & model.active)
     if n_runs == 0 or cells.size == 0:
@@ -192,27 +248,30 @@ def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers) -> 
     finite = automaton.acceptance == Acceptance.FINITE
     bound = int(result.value[result.winning].max()) + 1
     tally = _RunTally(obstacles, max_steps, reproducers)
-    for x0 in starts:
-        promised = result.value_at(x0)
-        try:
-            # a Büchi run: its first accepting visit within its value, then a whole round at most
-            horizon = max_steps if finite else min(max_steps, promised + bound + 1)
-            traj = simulate(system, ConcreteController(result), x0, max_steps=horizon)
-        except ControllerDomainError:
-            traj = None
-        reason = _violation(result, traj, obstacles, safe, None)
-        if reason is None:
-            accepting = np.flatnonzero(automaton.accepting_mask[traj.automaton_states[traj.automaton_states >= 0]])
-            if finite and (traj.status != "target-reached" or traj.n_steps > promised):
-                reason = (f"the mission was not accepted within its value {promised} (status {traj.status!r} after "
-                          f"{traj.n_steps} steps)")
-            elif not finite:
-                visits = np.concatenate([[-1], accepting, [traj.n_steps]])
-                gap = int(np.diff(visits).max())
-                if gap > bound:
-                    reason = f"{gap} periods without an accepting automaton state (at most {bound} promised)"
-        tally.add(x0, traj, reason)
+    starts = np.asarray(starts, dtype=float).reshape(-1, model.grid.ndim)
+    for batch in clock.batches(starts):
+        promised = [result.value_at(x0) for x0 in batch]
+        # a Büchi run: its first accepting visit within its value, then a whole round at most
+        horizons = [max_steps if finite else min(max_steps, p + bound + 1) for p in promised]
+        runs = simulate_many(system, [ConcreteController(result) for _ in batch], batch, max_steps=horizons)
+        for x0, traj, promised_x0 in zip(batch, runs, promised):
+            tally.add(x0, traj, _mission_violation(result, traj, obstacles, safe, finite, promised_x0, bound))
     return tally.counts()
+
+
+def _mission_violation(result, traj, obstacles, safe, finite: bool, promised: int, bound: int) -> str | None:
+    reason = _violation(result, traj, obstacles, safe, None)
+    if reason is None:
+        accepting = np.flatnonzero(result.automaton.accepting_mask[traj.automaton_states[traj.automaton_states >= 0]])
+        if finite and (traj.status != "target-reached" or traj.n_steps > promised):
+            reason = (f"the mission was not accepted within its value {promised} (status {traj.status!r} after "
+                      f"{traj.n_steps} steps)")
+        elif not finite:
+            visits = np.concatenate([[-1], accepting, [traj.n_steps]])
+            gap = int(np.diff(visits).max())
+            if gap > bound:
+                reason = f"{gap} periods without an accepting automaton state (at most {bound} promised)"
+    return reason
 
 
 class _RunTally:
@@ -229,7 +288,7 @@ class _RunTally:
                 snippet = (f"# {reason}\ntrajectory = sc.simulate(system, sc.ConcreteController(result), "
                            f"{x0.tolist()}, max_steps={self.max_steps})")
                 self.reproducers.append({"kind": "run", "x0": x0.tolist(), "violation": reason, "snippet": snippet})
-        if traj is not None and self.obstacles is not None and traj.n_steps:
+        if self.obstacles is not None and traj.n_steps:
             contacts = traj.contacts(self.obstacles)
             if contacts:
                 self.with_contacts += 1
@@ -240,8 +299,6 @@ class _RunTally:
 
 
 def _violation(result, traj, obstacles, safe, target) -> str | None:
-    if traj is None:
-        return "the controller had no winning cell for a sampled winning state"
     if traj.status in ("left-winning-set", "initial-state-losing"):
         return f"the run ended with status {traj.status!r} at step {traj.n_steps}"
     if obstacles is not None and traj.inside(obstacles).any():

@@ -129,6 +129,41 @@ class Segment:
         else:
             self.end = np.asarray(integ.flow(system, self.x[None, :], self.u[None, :], float(tau)), dtype=float)[0]
 
+    @classmethod
+    def many(cls, system: ControlSystem, integ: Integrator, x: np.ndarray, u: np.ndarray,
+             tau: float) -> list["Segment"]:
+        """The paths of many rows ``x[i]`` under ``u[i]`` at once: one ``solve_ivp`` call on the stacked
+        states, its tolerances divided by ``sqrt(rows)`` (its error norm is the root mean square over
+        the stack, so each row's components are held as tightly as in a call of their own), or one
+        evaluation of the integrator's flow for all rows."""
+        rows, n = x.shape
+        if not isinstance(integ, SolveIVP):
+            ends = np.asarray(integ.flow(system, x, u, float(tau)), dtype=float).reshape(rows, n)
+            return [cls._made(system, integ, x[i], u[i], ends[i].copy(), None) for i in range(rows)]
+        if rows == 1:
+            return [cls(system, integ, x[0], u[0], tau)]
+        from scipy.integrate import solve_ivp  # lazy: scipy loads only for dense paths
+
+        def rhs(_t, y):
+            return np.asarray(system.rhs(y.reshape(rows, n), u), dtype=float).reshape(-1)
+
+        shrink = 1.0 / np.sqrt(rows)
+        sol = solve_ivp(rhs, (0.0, tau), x.reshape(-1), method=integ.method, rtol=integ.rtol * shrink,
+                        atol=integ.atol * shrink, dense_output=True)
+        if not sol.success:
+            raise BoundError(f"solve_ivp failed on {system.name!r} from {rows} states: {sol.message}")
+        ends = sol.y[:, -1].reshape(rows, n)
+        stack = _Stack(sol.sol)
+        return [cls._made(system, integ, x[i], u[i], ends[i].copy(), _Rows(stack, slice(i * n, (i + 1) * n)))
+                for i in range(rows)]
+
+    @classmethod
+    def _made(cls, system, integ, x, u, end, dense) -> "Segment":
+        segment = cls.__new__(cls)
+        segment.system, segment.integ, segment.x, segment.u, segment.end, segment._dense = \
+            system, integ, x, u, end, dense
+        return segment
+
     def __call__(self, offsets: np.ndarray) -> np.ndarray:
         s = np.atleast_1d(np.asarray(offsets, dtype=float))
         if self._dense is not None:
@@ -145,6 +180,33 @@ def _signed_distance(states: np.ndarray, lower: np.ndarray, upper: np.ndarray) -
     below = lower[:, None, :] - states[None, :, :]
     above = states[None, :, :] - upper[:, None, :]
     return np.maximum(below, above).max(axis=2)
+
+
+class _Stack:
+    """The dense output of a stacked ``solve_ivp`` call, evaluated once for all its rows at the offsets
+    the last caller asked for (the runs of a batch ask for the same ones)."""
+
+    __slots__ = ("solution", "offsets", "values")
+
+    def __init__(self, solution) -> None:
+        self.solution, self.offsets, self.values = solution, None, None
+
+    def at(self, s: np.ndarray) -> np.ndarray:
+        if self.offsets is None or self.offsets.shape != s.shape or not np.array_equal(self.offsets, s):
+            self.offsets, self.values = s.copy(), np.asarray(self.solution(s), dtype=float)
+        return self.values
+
+
+class _Rows:
+    """The rows of one run in the dense output of a stacked ``solve_ivp`` call."""
+
+    __slots__ = ("stack", "rows")
+
+    def __init__(self, stack: _Stack, rows: slice) -> None:
+        self.stack, self.rows = stack, rows
+
+    def __call__(self, s: np.ndarray) -> np.ndarray:
+        return self.stack.at(np.atleast_1d(np.asarray(s, dtype=float)))[self.rows]
 
 
 def _sampled_paths(segments: list[Segment], tau: float, samples: int) -> np.ndarray | None:

@@ -63,6 +63,7 @@ from symcontrol.core.errors import (
     SpecificationError,
 )
 from symcontrol.core.registry import register
+from symcontrol.core.reprs import html_table, text_repr
 from symcontrol.synthesis.results import SynthesisResult, result_from_record
 
 __all__ = ["Choice", "Decision", "Controller", "ConcreteController", "TableController", "determinize", "permissive_table", "as_choice"]
@@ -274,6 +275,21 @@ class Controller(Stored):
         """
         return self.decide(x).input
 
+    # -- how a controller shows itself ------------------------------------------------------------------
+    def _repr_rows(self) -> list[tuple[str, object]]:
+        """The key numbers a repr shows (:mod:`symcontrol.core.reprs`)."""
+        result = self.result
+        return [("spec", result.spec.kind), ("status", result.status.value),
+                ("semantics", result.cells.semantics.value), ("n_states", self.model.n_states),
+                ("n_winning", result.n_winning), ("n_inputs", self.model.n_inputs), ("tau", self.model.tau),
+                ("choose", Choice(self.choose).value)]
+
+    def __repr__(self) -> str:
+        return text_repr(type(self).__name__, self._repr_rows())
+
+    def _repr_html_(self) -> str:
+        return html_table(type(self).__name__, self._repr_rows())
+
     # -- files ------------------------------------------------------------------------------------
     def record(self) -> Record:
         """The result's record and the input choice (a choice by a Python function cannot be saved)."""
@@ -433,6 +449,8 @@ class TableController:
         has no values), ``"least-norm"``, ``"smooth"`` or a function, as for
         :class:`ConcreteController`.
 
+    Notes
+    -----
     The cell of a state is decided exactly (:meth:`~symcontrol.space.grid.Grid.containing_cells`);
     on a face shared by two winning cells the one of least index is used.
     """
@@ -495,4 +513,15 @@ class TableController:
 
     def __call__(self, x) -> np.ndarray:
         return self.decide(x).input
+
+    def _repr_rows(self) -> list[tuple[str, object]]:
+        return [("n_states", self.grid.n_states), ("n_winning", int(self.winning.sum())),
+                ("n_inputs", self.inputs.shape[0]), ("n_entries", int(self.entries.size)), ("tau", self.tau),
+                ("choose", Choice(self.choose).value)]
+
+    def __repr__(self) -> str:
+        return text_repr("TableController", self._repr_rows())
+
+    def _repr_html_(self) -> str:
+        return html_table("TableController", self._repr_rows())
 

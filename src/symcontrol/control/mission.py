@@ -108,6 +108,13 @@ class MissionController(Controller, result_type=MissionResult):
             self.previous_input = u
         return MissionDecision(cell, value, j, u, done, automaton_state=state)
 
+    def _repr_rows(self) -> list[tuple[str, object]]:
+        states = self.result.automaton.states
+        rows = super()._repr_rows()
+        rows.insert(5, ("n_automaton_states", len(states)))
+        rows.append(("automaton_state", None if self.automaton_state is None else states[self.automaton_state]))
+        return rows
+
     def decide_many(self, states):
         """Refused: a mission's controller has memory (the automaton state)."""
         raise ArgumentTypeError("a mission's controller has memory (the automaton state): call decide in a loop")

@@ -39,7 +39,7 @@ from symcontrol.dynamics.system import ControlSystem
 from symcontrol.space.sets import SetLike, as_region
 from symcontrol.synthesis.results import MissionResult, SynthesisResult
 
-__all__ = ["Contact", "Trajectory", "simulate", "SYSTEM_PROBE_PAIRS", "CONTACT_SAMPLES"]
+__all__ = ["Contact", "Trajectory", "simulate", "simulate_many", "SYSTEM_PROBE_PAIRS", "CONTACT_SAMPLES"]
 
 #: Pairs (winning abstract state, its input) at which :func:`simulate` checks the system against the model.
 SYSTEM_PROBE_PAIRS = 32
@@ -135,10 +135,13 @@ class Trajectory:
                 "(it was not made by simulate)"
             )
 
-    def write_csv(self, path: str | Path, state_names: Sequence[str], input_names: Sequence[str]) -> None:
+    def write_csv(self, path: str | Path, state_names: Sequence[str], input_names: Sequence[str],
+                  automaton_state_names: Sequence[str] | None = None) -> None:
         """One row per sampling instant: ``t``, the state, the input applied from that instant
-        (empty on the last row). Times and inputs are written to 12 significant digits
-        (``0.9``, not ``0.8999999999999999``), states in full precision."""
+        (empty on the last row), and for a mission's run the automaton state at that instant
+        (``automaton_state``: its name from ``automaton_state_names``, else its index). Times and
+        inputs are written to 12 significant digits (``0.9``, not ``0.8999999999999999``), states
+        in full precision."""
         n, m = self.states.shape[1], self.inputs.shape[1]
         if len(state_names) != n or len(input_names) != m:
             raise InvalidSetError(
@@ -147,10 +150,15 @@ class Trajectory:
             )
         with open(path, "w", newline="") as fh:
             writer = csv.writer(fh)
-            writer.writerow(["t", *state_names, *input_names])
+            memory = self.automaton_states
+            writer.writerow(["t", *state_names, *input_names, *(["automaton_state"] if memory is not None else [])])
             for k, (t, x) in enumerate(zip(self.times, self.states)):
                 u = [f"{v:.12g}" for v in self.inputs[k]] if k < len(self.inputs) else [""] * len(input_names)
-                writer.writerow([f"{t:.12g}", *[repr(float(v)) for v in x], *u])
+                extra = []
+                if memory is not None:
+                    q = int(memory[k]) if k < len(memory) else -1
+                    extra = ["" if q < 0 else (automaton_state_names[q] if automaton_state_names else str(q))]
+                writer.writerow([f"{t:.12g}", *[repr(float(v)) for v in x], *u, *extra])
 
 
 def simulate(
@@ -230,10 +238,98 @@ def simulate(
     """
     controller = _as_controller(controller)
     tau = _sampling_time(controller)
+    _check_kind(system)
+    x = _initial_state(system, x0)
+    _check_options(system, max_steps, dense_points, steps_after_arrival)
+    target_union = _target_of(target, system)
+    integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
+    _check_system(system, controller, integ, tau)
+    run = _Run(controller, x, int(max_steps), target_union, steps_after_arrival, dense_points, tau)
+    while (u := run.decide()) is not None:
+        run.advance(Segment(system, integ, run.x, u, tau))
+    return run.trajectory(system)
+
+
+def simulate_many(
+    system: ControlSystem,
+    controllers: Sequence["Controller | TableController"],
+    starts: np.ndarray,
+    *,
+    max_steps: int | Sequence[int] = 10_000,
+    target: SetLike | None = None,
+    steps_after_arrival: int | None = None,
+    integrator: Integrator | None = None,
+    dense_points: int = 10,
+) -> list[Trajectory]:
+    """Many closed loops in lock step: ``simulate(system, controllers[i], starts[i], ...)`` for every
+    ``i``, with the real system integrated for all running loops at once.
+
+    Each run decides exactly as :func:`simulate` decides it (one controller per run: a controller
+    with memory keeps its own). The integration differs in how, not in how well: ``solve_ivp`` is
+    called once per period on the stacked states of the running loops, with the tolerances divided
+    by ``sqrt(runs)``, so that its root-mean-square error norm over the stack bounds each run's
+    components as tightly as one run's own call would; a closed form is evaluated for all rows in
+    one call. ``max_steps`` may be one number per run. The system is checked against the models
+    once per distinct model (as :func:`simulate` checks it).
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from symcontrol import Box, ConcreteController, ControlSystem, GrowthBound, SymbolicModel
+    >>> from symcontrol.specs.spec import Reach
+    >>> from symcontrol.synthesis.solve import synthesize
+    >>> sys = ControlSystem(lambda x, u: u, 1, 1, flow=lambda x, u, t: x + u * t)
+    >>> same = GrowthBound(lambda r0, u, t: np.tile(r0, (len(u), 1)))
+    >>> model = SymbolicModel.growth_bound(sys, same, Box([0], [6]), eta=1.0, inputs=np.array([[-1.0], [0.0], [1.0]]),
+    ...                                    tau=1.5)
+    >>> result = synthesize(model, Reach(Box([2.5], [5.5])))
+    >>> runs = simulate_many(sys, [ConcreteController(result) for _ in range(2)], np.array([[0.2], [5.9]]))
+    >>> [run.status for run in runs], [run.n_steps for run in runs]
+    (['target-reached', 'target-reached'], [2, 1])
+    """
+    controllers = [_as_controller(c) for c in controllers]
+    starts = np.atleast_2d(np.asarray(starts, dtype=float))
+    if len(controllers) != len(starts):
+        raise ArgumentTypeError(f"simulate_many needs one controller per start, got {len(controllers)} controllers "
+                                f"and {len(starts)} starts")
+    steps = np.broadcast_to(np.asarray(max_steps, dtype=object), (len(starts),))
+    _check_kind(system)
+    target_union = _target_of(target, system)
+    integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
+    checked: set[int] = set()
+    runs = []
+    for controller, x0, limit in zip(controllers, starts, steps):
+        tau = _sampling_time(controller)
+        x = _initial_state(system, x0)
+        _check_options(system, limit, dense_points, steps_after_arrival)
+        model = getattr(controller, "model", None)
+        if model is None or id(model) not in checked:
+            _check_system(system, controller, integ, tau)
+            checked.add(id(model))
+        runs.append(_Run(controller, x, int(limit), target_union, steps_after_arrival, dense_points, tau))
+    taus = {run.tau for run in runs}
+    if len(taus) > 1:
+        raise ArgumentTypeError(f"simulate_many needs controllers of one sampling time, got {sorted(taus)}")
+    active = runs
+    while active:
+        moving = [(run, u) for run in active if (u := run.decide()) is not None]
+        if not moving:
+            break
+        x = np.stack([run.x for run, _ in moving])
+        u = np.stack([u for _, u in moving])
+        for (run, _), segment in zip(moving, Segment.many(system, integ, x, u, runs[0].tau)):
+            run.advance(segment)
+        active = [run for run, _ in moving]
+    return [run.trajectory(system) for run in runs]
+
+
+def _check_kind(system) -> None:
     if not isinstance(system, ControlSystem):
         raise ArgumentTypeError(f"simulate needs the ControlSystem the model was built from, got "
                                 f"{type(system).__name__}")
-    x = _initial_state(system, x0)
+
+
+def _check_options(system: ControlSystem, max_steps, dense_points, steps_after_arrival) -> None:
     for name, value, least in (("max_steps", max_steps, 0), ("dense_points", dense_points, 1),
                                ("steps_after_arrival", steps_after_arrival, 0)):
         optional = name == "steps_after_arrival"
@@ -241,73 +337,92 @@ def simulate(
                                                     or value < least):
             raise InvalidSetError(f"{name} must be an integer >= {least}, got {value!r}")
     _check_run_size(int(max_steps), int(dense_points), system)
-    target_union = None if target is None else _target(target, system.state_dim)
-    integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())
-    _check_system(system, controller, integ, tau)
-    grid = controller.grid                        # every controller has its grid (a Controller's is its model's)
-    period = grid.period if grid.periodic else None
-    if grid.periodic:
-        x = grid.wrap(x)
-    if hasattr(controller, "reset"):  # a controller with memory (automaton state, previous input) starts afresh
-        controller.reset()
-    times, states, inputs, abstract, values, segments = [0.0], [x.copy()], [], [], [], []
-    memory = []
-    dense_t, dense_x = [np.zeros(1)], [x[None, :].copy()]        # one array per period
-    arrival = None
-    fractions = np.linspace(0.0, 1.0, dense_points + 1)[1:]
-    k = 0
-    while True:
-        if target_union is not None and arrival is None and bool(target_union.contains(x[None, :], period)[0]):
-            arrival = k
+
+
+def _target_of(target: SetLike | None, system: ControlSystem):
+    return None if target is None else _target(target, system.state_dim)
+
+
+class _Run:
+    """One closed loop, one sampling instant at a time (:func:`simulate` and :func:`simulate_many`):
+    :meth:`decide` reads the state and says which input to hold (``None``: the run is over, its
+    status set), :meth:`advance` takes the real path over the period."""
+
+    def __init__(self, controller, x: np.ndarray, max_steps: int, target, steps_after_arrival: int | None,
+                 dense_points: int, tau: float) -> None:
+        self.controller, self.max_steps, self.target = controller, max_steps, target
+        self.steps_after_arrival, self.tau = steps_after_arrival, tau
+        self.grid = controller.grid               # every controller has its grid (a Controller's is its model's)
+        self.period = self.grid.period if self.grid.periodic else None
+        self.x = self.grid.wrap(x) if self.grid.periodic else x
+        if hasattr(controller, "reset"):  # a controller with memory (automaton state, previous input) starts afresh
+            controller.reset()
+        self.times, self.states, self.inputs = [0.0], [self.x.copy()], []
+        self.abstract, self.values, self.segments, self.memory = [], [], [], []
+        self.dense_t, self.dense_x = [np.zeros(1)], [self.x[None, :].copy()]        # one array per period
+        self.arrival = None
+        self.fractions = np.linspace(0.0, 1.0, dense_points + 1)[1:]
+        self.k = 0
+        self.status: str | None = None
+
+    def decide(self) -> np.ndarray | None:
+        x, k, controller = self.x, self.k, self.controller
+        if self.target is not None and self.arrival is None and bool(self.target.contains(x[None, :], self.period)[0]):
+            self.arrival = k
         try:
             decision = controller.decide(x)
         except ControllerDomainError:
-            abstract.append(-1)
-            values.append(-1)
-            memory.append(-1)
+            self.abstract.append(-1)
+            self.values.append(-1)
+            self.memory.append(-1)
             # a table controller (SCOTS's) lists no input at target states: arriving there is the end
-            status = "target-reached" if arrival == k and isinstance(controller, TableController) else (
+            self.status = "target-reached" if self.arrival == k and isinstance(controller, TableController) else (
                 "initial-state-losing" if k == 0 else "left-winning-set")
-            break
-        abstract.append(decision.abstract_state)
-        values.append(decision.value)
-        memory.append(getattr(decision, "automaton_state", -1))
+            return None
+        self.abstract.append(decision.abstract_state)
+        self.values.append(decision.value)
+        self.memory.append(getattr(decision, "automaton_state", -1))
         if decision.target_reached:
-            status = "target-reached"
-            break
-        if arrival is not None and steps_after_arrival is not None and k >= arrival + steps_after_arrival:
-            status = "stayed-after-arrival"
-            break
-        if k == max_steps:
-            status = "max-steps"
-            break
-        u = np.array(decision.input, dtype=float)
-        segment = Segment(system, integ, x, u, tau)
-        segments.append(segment)
-        dense_t.append((k + fractions) * tau)
-        dense_x.append(np.vstack([segment(fractions[:-1] * tau), segment.end[None, :]]))
+            self.status = "target-reached"
+        elif (self.arrival is not None and self.steps_after_arrival is not None
+              and k >= self.arrival + self.steps_after_arrival):
+            self.status = "stayed-after-arrival"
+        elif k == self.max_steps:
+            self.status = "max-steps"
+        else:
+            return np.array(decision.input, dtype=float)
+        return None
+
+    def advance(self, segment: Segment) -> None:
+        tau = self.tau
+        self.segments.append(segment)
+        self.dense_t.append((self.k + self.fractions) * tau)
+        self.dense_x.append(np.vstack([segment(self.fractions[:-1] * tau), segment.end[None, :]]))
         # A periodic coordinate (an angle) is kept in its turn [a, a + P): the states, their sets
         # and pictures read it there. f is periodic in it, so this changes the run by an ulp.
-        x = grid.wrap(segment.end) if grid.periodic else segment.end
-        inputs.append(u)
-        k += 1
-        times.append(k * tau)
-        states.append(x)
-    return Trajectory(
-        times=np.asarray(times),
-        states=np.asarray(states),
-        inputs=np.asarray(inputs).reshape(-1, system.input_dim),
-        abstract_states=np.asarray(abstract, dtype=np.int64),
-        values=np.asarray(values, dtype=np.int64),
-        dense_times=np.concatenate(dense_t),
-        dense_states=np.concatenate(dense_x),
-        status=status,
-        arrival_index=arrival,
-        tau=tau,
-        segments=tuple(segments),
-        automaton_states=np.asarray(memory, dtype=np.int64) if hasattr(controller, "automaton_state") else None,
-        period=None if period is None else period.copy(),
-    )
+        self.x = self.grid.wrap(segment.end) if self.grid.periodic else segment.end
+        self.inputs.append(segment.u)
+        self.k += 1
+        self.times.append(self.k * tau)
+        self.states.append(self.x)
+
+    def trajectory(self, system: ControlSystem) -> Trajectory:
+        return Trajectory(
+            times=np.asarray(self.times),
+            states=np.asarray(self.states),
+            inputs=np.asarray(self.inputs).reshape(-1, system.input_dim),
+            abstract_states=np.asarray(self.abstract, dtype=np.int64),
+            values=np.asarray(self.values, dtype=np.int64),
+            dense_times=np.concatenate(self.dense_t),
+            dense_states=np.concatenate(self.dense_x),
+            status=self.status,
+            arrival_index=self.arrival,
+            tau=self.tau,
+            segments=tuple(self.segments),
+            automaton_states=np.asarray(self.memory, dtype=np.int64) if hasattr(self.controller, "automaton_state")
+            else None,
+            period=None if self.period is None else self.period.copy(),
+        )
 
 
 def _as_controller(controller) -> Controller | TableController:

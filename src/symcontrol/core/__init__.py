@@ -2,6 +2,7 @@
 
 Errors and argument checks (:mod:`.errors`, :mod:`.checks`), the memory budget and what a
 run costs (:mod:`.resources`), the progress callback (:mod:`.progress`), the version
-(:mod:`.version`), memory-mapped arrays read a piece at a time (:mod:`.mapped`) and the
-file format every saved object shares (:mod:`.archive`). It imports nothing of symcontrol.
+(:mod:`.version`), memory-mapped arrays read a piece at a time (:mod:`.mapped`), the
+file format every saved object shares (:mod:`.archive`) and the text and HTML reprs of the
+library's values (:mod:`.reprs`). It imports nothing of symcontrol.
 """

@@ -24,7 +24,31 @@ __all__ = [
 
 
 class SymcontrolError(Exception):
-    """Base class of every error raised by symcontrol."""
+    """Base class of every error raised by symcontrol.
+
+    ``fix``, where the raiser knows one, is the advice in two languages: ``(python, file)``, the
+    Python call to change and the problem-file key to set. ``str(error)`` ends with the Python
+    advice; :meth:`in_file_terms` gives the message a problem file's reader needs.
+
+    Examples
+    --------
+    >>> error = BoundError("no bound", fix=("pass local=True", "set [growth_bound] local = true"))
+    >>> str(error), error.in_file_terms()
+    ('no bound: pass local=True', 'no bound: set [growth_bound] local = true')
+    """
+
+    def __init__(self, *args, fix: tuple[str, str] | None = None) -> None:
+        super().__init__(*args)
+        self.fix = fix
+
+    def __str__(self) -> str:
+        text = super().__str__()
+        return text if self.fix is None else f"{text}: {self.fix[0]}"
+
+    def in_file_terms(self) -> str:
+        """The message with the advice in problem-file keys (the Python advice where there is no other)."""
+        text = super().__str__()
+        return text if self.fix is None else f"{text}: {self.fix[1]}"
 
     def __init_subclass__(cls, **kwargs) -> None:
         super().__init_subclass__(**kwargs)
@@ -51,6 +75,11 @@ class SpecificationError(SymcontrolError, ValueError):
 
 class ModelSizeError(SymcontrolError, MemoryError):
     """A symbolic model would not fit the memory limit it was given."""
+
+    def __new__(cls, *args, **kwargs):
+        # MemoryError's own __new__ refuses a subclass laid out as Exception's; picklers that rebuild
+        # an error by cls.__new__(cls) (tblib, which Dask and pytest-xdist install) need this one
+        return Exception.__new__(cls, *args)
 
 
 class ControllerDomainError(SymcontrolError, LookupError):

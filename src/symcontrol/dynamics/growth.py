@@ -29,7 +29,7 @@ from typing import TYPE_CHECKING, Callable
 import numpy as np
 
 from symcontrol.core.checks import float_array, integer, sampling_time, show
-from symcontrol.core.errors import ArgumentTypeError, BoundError
+from symcontrol.core.errors import ArgumentTypeError, BoundError, SymcontrolError
 from symcontrol.dynamics.deltafc import DeltaFCBound
 from symcontrol.dynamics.radii import Radii
 from symcontrol.space.sets import SetLike
@@ -82,6 +82,8 @@ class GrowthBound:
         inputs = np.atleast_2d(np.asarray(inputs, dtype=float))
         try:
             raw = self._func(r0, inputs, tau)
+        except SymcontrolError:
+            raise   # symcontrol's own bounds (automatic, metzler) say what failed, and how to fix it
         except Exception as error:  # noqa: BLE001 -- the user's function: say which one failed, and how
             raise BoundError(
                 f"growth bound {self.description!r} failed when called as r(r0, inputs, tau) with r0 of shape "
@@ -126,8 +128,9 @@ class GrowthBound:
         if f is None:
             raise BoundError(
                 f"GrowthBound.automatic needs f written for one state and one input (ControlSystem(f, ...)); "
-                f"{getattr(system, 'name', system)!r} is Vectorized: write a GrowthBound for it"
-            )
+                f"{getattr(system, 'name', system)!r} is Vectorized",
+                fix=("write a GrowthBound for it (for example GrowthBound.metzler)",
+                     "use [growth_bound] kind = \"metzler\" with L"))
         return automatic_growth_bound(f, system.state_dim, domain, local=local)
 
     @classmethod

@@ -76,7 +76,7 @@ from symcontrol.kernels.enclosures import (
 )
 from symcontrol.kernels.threads import run_split
 from symcontrol.space.sets import SetLike, as_union
-from symcontrol.lang.tracing import TraceError, group_traces
+from symcontrol.lang.tracing import TraceError, group_traces, trace_fix
 
 __all__ = ["JacobianBound", "LocalGrowthBound", "global_radius", "metzler_exponential"]
 
@@ -140,10 +140,8 @@ class JacobianBound:
         try:
             traced = group_traces(self.f, self.state_dim, inputs)
         except TraceError as exc:
-            raise BoundError(
-                f"no automatic growth bound: f cannot be traced at the input u={exc.u.tolist()} ({exc.reason}). "
-                "Write a GrowthBound for this system instead (for example GrowthBound.metzler)."
-            ) from exc
+            raise BoundError(f"no automatic growth bound: f cannot be traced at the input u={exc.u.tolist()} "
+                             f"({exc.reason})", fix=trace_fix(exc)) from exc
         groups = [_TapeGroup(IntervalTape.from_trace(g.representative), g.constants, g.members) for g in traced]
         if len(self._cache) >= 8:
             self._cache.pop(next(iter(self._cache)))
@@ -327,8 +325,11 @@ def global_radius(f: Callable, state_dim: int, domain: SetLike) -> Callable[[np.
             shown = ", ".join(str(inputs[j].tolist()) for j in failed[:3])
             raise BoundError(
                 f"no a-priori enclosure of the domain's bounding box over tau={tau} for {len(failed)} input(s), "
-                f"e.g. u={shown}: use automatic_growth_bound(..., local=True), a shorter tau or a smaller domain"
-            )
+                f"e.g. u={shown} (f is not Lipschitz over the whole domain, or tau times its Jacobian is too large)",
+                fix=("use GrowthBound.automatic(system, domain, local=True) (one bound per cell; cells without one "
+                     "get no transitions), a shorter tau or a smaller domain",
+                     "set [growth_bound] local = true (one bound per cell; cells without one get no transitions), "
+                     "a shorter [dynamics] tau or a smaller domain ([states] lower, upper)"))
         return radii
 
     return radius

@@ -40,7 +40,7 @@ import numpy as np
 from symcontrol.core.checks import integer, number
 from symcontrol.core.errors import BoundError, InvalidSetError
 from symcontrol.lang.interval import IntervalTape
-from symcontrol.lang.tracing import Trace, TraceError, TraceNode, group_traces
+from symcontrol.lang.tracing import Trace, TraceError, TraceNode, group_traces, trace_fix
 
 __all__ = ["Taylor", "NotVerifiable", "taylor_tape", "midpoint_radius"]
 
@@ -271,10 +271,11 @@ class Taylor:
             # the slot taylor_tape appends holds 1 in every row
             traced = group_traces(f, system.state_dim, inputs, extra=(1.0,))
         except TraceError as exc:
+            advice = (trace_fix(exc)[0] if exc.mistake else "write f as a straight-line program of math functions, "
+                      "or ask for RK4(10) by name (unverified)")
             raise NotVerifiable(
                 f"Taylor (validated integration) cannot trace f of {system.name!r} at the input u={exc.u.tolist()} "
-                f"({exc.reason}); write f as a straight-line program of math functions, or ask for RK4(10) by name "
-                "(unverified)") from exc
+                f"({exc.reason}); {advice}") from exc
         groups = []
         for g in traced:
             try:

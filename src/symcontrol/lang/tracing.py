@@ -43,12 +43,32 @@ import numpy as np
 
 from symcontrol.core.errors import SymcontrolError
 
-__all__ = ["TraceError", "TraceNode", "Trace", "TracedInputs", "trace", "group_traces", "UNARY", "BINARY"]
+__all__ = ["TraceError", "trace_fix", "TraceNode", "Trace", "TracedInputs", "trace", "group_traces", "UNARY", "BINARY"]
 
 
 class TraceError(SymcontrolError, TypeError):
     """``f`` cannot be recorded as a straight-line program (it branches on the state, or
-    uses an operation the tracer does not know)."""
+    uses an operation the tracer does not know).
+
+    ``mistake`` is true where the trace failed on what is most likely a slip in ``f`` (a vector
+    where a number belongs: ``u`` for ``u[0]``), which no other growth bound would cure."""
+
+    mistake = False
+
+
+def _slip(message: str) -> TraceError:
+    error = TraceError(message)
+    error.mistake = True
+    return error
+
+
+def trace_fix(error: TraceError) -> tuple[str, str]:
+    """The advice for a bound that needs a trace of ``f``, in Python and problem-file terms."""
+    if error.mistake:
+        return ("fix f: it gets the state x and the input u as vectors, so write x[0], u[0], ... for their "
+                "components, and return one number per state", "fix [dynamics] f")
+    return ("write a GrowthBound for this system instead (for example GrowthBound.metzler with a matrix L(u) "
+            "bounding the Jacobian of f)", "use [growth_bound] kind = \"metzler\" with L(u) bounding the Jacobian")
 
 
 #: Unary operations: name -> (math function, numba source).
@@ -160,6 +180,8 @@ class _Tape:
     def lift(self, value) -> "Symbol":
         if isinstance(value, Symbol):
             return value
+        if isinstance(value, np.ndarray) and value.ndim == 0 and value.dtype != object:
+            value = value[()]   # a 0-d array is a number (np.array(2.0))
         if isinstance(value, (bool, np.bool_)):
             raise TraceError(f"f mixes a boolean ({value!r}) into arithmetic on the state")
         if isinstance(value, (int, float, np.integer, np.floating)):
@@ -168,6 +190,9 @@ class _Tape:
                 seen = (value, self.constant(float(value)))
                 self.lifted[id(value)] = seen
             return seen[1]
+        if isinstance(value, np.ndarray):
+            raise _slip(f"f combines the state with an array of shape {value.shape} ({value!r}) where a number "
+                        "belongs: is u or x written where u[0] or x[0] was meant?")
         raise TraceError(f"f combines the state with a {type(value).__name__} ({value!r}); only numbers are supported")
 
 
@@ -389,13 +414,16 @@ def trace(f: Callable, state_dim: int, u: Sequence[float]) -> Trace:
     except TraceError:
         raise
     except Exception as exc:  # the tracer cannot tell a user bug from an unsupported construct
+        if isinstance(exc, IndexError):
+            raise _slip(f"f reads past the state or the input ({exc}): the state has {state_dim} components "
+                        f"and the input {len(u_arr)}") from exc
         raise TraceError(f"tracing f failed: {type(exc).__name__}: {exc}") from exc
     try:
         components = list(np.asarray(result, dtype=object).reshape(-1))
     except Exception as exc:
-        raise TraceError(f"f must return {state_dim} numbers, got {result!r}") from exc
+        raise _slip(f"f must return {state_dim} numbers, got {result!r}") from exc
     if len(components) != state_dim:
-        raise TraceError(f"f must return {state_dim} components (the state dimension), got {len(components)}")
+        raise _slip(f"f must return {state_dim} components (the state dimension), got {len(components)}")
     outputs = tuple(tape.lift(c).index for c in components)
     # Keep only the nodes the outputs need (the state reads stay, in order, for readability).
     needed = _needed(tape.nodes, outputs)
@@ -425,7 +453,7 @@ def group_traces(f: Callable, state_dim: int, inputs: np.ndarray, *, extra: Sequ
             t = trace(f, state_dim, u)
         except TraceError as exc:
             error = TraceError(f"at the input u={u.tolist()}: {exc}")
-            error.u, error.reason = u, str(exc)
+            error.u, error.reason, error.mistake = u, str(exc), exc.mistake
             raise error from exc
         entry = by_structure.setdefault(t.structure, [t, [], []])
         entry[1].append(j)

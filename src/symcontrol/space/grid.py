@@ -335,6 +335,10 @@ class Grid:
             axes.append(self._containing_axis(d, float(xv[d])))
             if axes[-1].size == 0:
                 return np.empty(0, dtype=np.int64)
+        if all(axis.size == 1 for axis in axes):   # the usual case, one cell: no mesh (a closed loop asks each period)
+            flat = int(sum(int(axis[0]) * int(stride) for axis, stride in zip(axes, self._strides)))
+            inside = self._domain_mask is None or bool(self._domain_mask.ravel()[flat])
+            return np.asarray([flat] if inside else [], dtype=np.int64)
         mesh = np.meshgrid(*axes, indexing="ij")
         multi = np.stack([m.ravel() for m in mesh], axis=1)
         flat = self.flat_index(multi)

@@ -497,6 +497,16 @@ def lattice_points(value: SetLike, eta: float | Sequence[float], ndim: int | Non
     if np.any(~np.isfinite(spacing)):
         raise InvalidSetError(f"lattice spacing must be finite, got {spacing.tolist()}")
     bounds = [b.bounds_in(n) for b in union]
+    low, high = np.min([b[0] for b in bounds], axis=0), np.max([b[1] for b in bounds], axis=0)
+    # a spacing wider than a range of positive width (beyond rounding) leaves one value of it at most
+    wide = np.flatnonzero((high > low) & (spacing > (high - low) * (1 + 1e-9)))
+    if len(wide):
+        d = int(wide[0])
+        width = float(high[d] - low[d])
+        raise InvalidSetError(
+            f"the lattice spacing {float(spacing[d]):g} of dimension {d} is wider than its range "
+            f"[{float(low[d]):g}, {float(high[d]):g}] (width {width:g}): the lattice would hold at most one value "
+            f"there; use a spacing <= {width:g}, or a range of one point (lower = upper) for a fixed value")
 
     def count_at(sp) -> int:
         return sum(math.prod(max(0, k_hi - k_lo + 1) for k_lo, k_hi in

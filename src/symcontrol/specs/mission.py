@@ -68,6 +68,9 @@ class Mission(Specification):
         object.__setattr__(self, "labels", MappingProxyType(regions))
         super().__post_init__()
 
+    def regions(self) -> dict[str, Region]:
+        return {**super().regions(), **{f"label {name!r}": region for name, region in self.labels.items()}}
+
     def label_truth(self, grid, semantics: Semantics | str = Semantics.GUARANTEED,
                     measurement_error: Sequence[float] | None = None) -> dict[str, np.ndarray]:
         """Per label, an int8 array over the cells of :class:`~symcontrol.space.region.Truth` values

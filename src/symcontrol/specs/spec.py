@@ -106,6 +106,11 @@ class Specification:
         """The safe set when ``safe`` is not given: none (only the obstacles and D restrict)."""
         return None
 
+    def regions(self) -> dict[str, Region]:
+        """The regions it reads, by the name of the argument that gave each (``target``, ``safe``, ...)."""
+        named = {"target": self.target_set, "safe": self.safe, "obstacles": self.obstacles}
+        return {name: region for name, region in named.items() if region is not None}
+
     def cells(self, grid, semantics: Semantics | str = Semantics.GUARANTEED, *,
               measurement_error: Sequence[float] | None = None) -> CellSpec:
         """The specification on ``grid``: safe and target cells under ``semantics``.

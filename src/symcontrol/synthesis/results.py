@@ -19,11 +19,15 @@ import numpy as np
 
 from symcontrol.abstraction.model import SymbolicModel
 from symcontrol.core.archive import Record, Stored, plain
+from symcontrol.core.reprs import html_table, text_repr
 from symcontrol.space.region import Truth
 from symcontrol.specs.automata import Automaton
 from symcontrol.specs.mission import Mission
 from symcontrol.specs.semantics import Semantics
 from symcontrol.specs.spec import CellSpec, Specification, spec_from_record
+from symcontrol.synthesis.explain import explain_mission, explain_result
+from symcontrol.synthesis.explanation import Explanation, Keys
+from symcontrol.synthesis.measures import PAIR_LIMIT
 
 __all__ = ["Status", "SynthesisResult", "MissionResult", "freeze", "result_from_record"]
 
@@ -87,8 +91,54 @@ class _Result(Stored):
     def from_record(cls, kind: str, info: dict, arrays: dict):
         return result_from_record(info, arrays)
 
+    def explain(self, x0=None, *, system=None, names=None, input_names=None, keys: Keys | str = Keys.PYTHON,
+                pair_limit: int = PAIR_LIMIT) -> Explanation:
+        """Why ``x0`` wins or loses, measured on the model and the fixed point, with what to try
+        (:mod:`symcontrol.synthesis.explain`); ``str()`` of the answer is readable text. A mission's
+        loss also names the automaton state that stops the run: winning product states per automaton
+        state, and the labels on the way out of the deepest state that has none.
 
-@dataclass(frozen=True, eq=False)
+        Parameters
+        ----------
+        x0
+            The initial state (default: the result's own ``x0``).
+        system
+            The :class:`~symcontrol.dynamics.system.ControlSystem` the model was built from: with it the
+            move per period is measured from nominal successors, and a loss to posts that hold their
+            own cell, or gain one cell a period, gets the eta and the tau that move far enough (the
+            posts alone do not say how far a period moves).
+        names, input_names
+            Names of the state dimensions and of the input components, for the sentences.
+        keys
+            ``"python"`` (default): suggestions as Python arguments (``tau=``, ``eta=``,
+            ``GrowthBound.automatic(..., local=True)``); ``"file"``: as problem-file keys
+            (``[dynamics] tau``, ``[states] eta``, ``[growth_bound] local = true``).
+        pair_limit
+            Pairs scanned in full for the model-wide figures; above it, a seeded uniform sample of cells.
+        """
+        return self._explainer(self, x0, system=system, names=names, input_names=input_names, keys=keys,
+                               pair_limit=pair_limit)
+
+    # -- how a result shows itself (the dataclasses below keep these: repr=False) ---------------------
+    def _repr_rows(self) -> list[tuple[str, object]]:
+        """The key numbers a repr shows (:mod:`symcontrol.core.reprs`)."""
+        rows: list[tuple[str, object]] = [("status", self.status.value), ("spec", self.spec.kind),
+                                          ("semantics", self.cells.semantics.value),
+                                          ("n_states", self.model.n_states), ("n_winning", self.n_winning)]
+        rows += [(key, self.statistics[key]) for key in ("n_winning_in_target", "n_target_cells", "iterations")
+                 if self.statistics.get(key) is not None]   # a safety result has no target
+        if self.x0 is not None:
+            rows.append(("x0", tuple(float(f"{v:.6g}") for v in self.x0)))
+        return rows
+
+    def __repr__(self) -> str:
+        return text_repr(type(self).__name__, self._repr_rows())
+
+    def _repr_html_(self) -> str:
+        return html_table(type(self).__name__, self._repr_rows())
+
+
+@dataclass(frozen=True, eq=False, repr=False)
 class SynthesisResult(_Result):
     """Outcome of :func:`synthesize`: an immutable value (its arrays are read-only).
 
@@ -151,6 +201,9 @@ class SynthesisResult(_Result):
         cells = self.winning_cells_containing(x)
         return None if cells.size == 0 else int(self.value[cells].min())
 
+    #: what :meth:`explain` runs for this kind of result
+    _explainer = staticmethod(explain_result)
+
     def summary(self) -> dict:
         """Status, specification, semantics, statistics and message, as plain values."""
         return {"status": self.status.value, "spec": self.spec.kind, "semantics": self.cells.semantics.value,
@@ -190,7 +243,7 @@ def freeze(result, arrays: tuple[str, ...]) -> None:
     object.__setattr__(result, "statistics", MappingProxyType(dict(result.statistics)))
 
 
-@dataclass(frozen=True, eq=False)
+@dataclass(frozen=True, eq=False, repr=False)
 class MissionResult(_Result):
     """Outcome of synthesis for a :class:`Mission`: per automaton state, arrays over the cells.
 
@@ -245,6 +298,16 @@ class MissionResult(_Result):
 
     def is_winning(self, x) -> bool:
         return self.value_at(x) is not None
+
+    #: what :meth:`explain` runs for this kind of result
+    _explainer = staticmethod(explain_mission)
+
+    def _repr_rows(self) -> list[tuple[str, object]]:
+        per_state = self.statistics.get("n_winning_per_automaton_state", {})
+        rows = super()._repr_rows()
+        rows.insert(4, ("n_automaton_states", self.automaton.n_states))
+        rows.insert(6, ("n_winning_per_automaton_state", tuple(int(count) for count in per_state.values())))
+        return rows
 
     def summary(self) -> dict:
         return {"status": self.status.value, "spec": self.spec.kind, "semantics": self.cells.semantics.value,

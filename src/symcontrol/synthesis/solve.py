@@ -61,13 +61,15 @@ import numpy as np
 from symcontrol.abstraction.model import SymbolicModel
 from symcontrol.abstraction.tubes import restrict_to_safe_tubes
 from symcontrol.core.checks import float_array
-from symcontrol.core.errors import ArgumentTypeError, SpecificationError
+from symcontrol.core.errors import ArgumentTypeError, InvalidSetError, SpecificationError
 from symcontrol.core.progress import Progress
+from symcontrol.space.placement import check_region_in_domain, check_state
 from symcontrol.specs.mission import Mission
 from symcontrol.specs.semantics import Semantics, as_semantics
 from symcontrol.specs.spec import CellSpec, Specification
 from symcontrol.synthesis.kernel import SynthesisKernel
 from symcontrol.synthesis.product import solve_mission
+from symcontrol.synthesis.explanation import value_meaning
 from symcontrol.synthesis.results import MissionResult, Status, SynthesisResult
 from symcontrol.synthesis.solvers import as_kernel, make_solver
 
@@ -153,6 +155,9 @@ def synthesize(
         raise ArgumentTypeError("solver='counters' is not available for missions: the product solver runs the "
                                 "frontier kernel; pass solver='auto' (the default) or 'frontier'")
     x0 = _initial_state(model, x0)
+    for name, region in spec.regions().items():   # one that misses D is an error, one sticking out a warning
+        check_region_in_domain(region, model.grid.domain, model.grid.ndim, f"the specification's {name}",
+                               periodic=model.grid.periodic, stacklevel=3)
     start = time.perf_counter()
     if semantics is None:
         # The SCOTS profile is one setting: a model built with it is read as SCOTS reads specifications.
@@ -220,21 +225,18 @@ def synthesize(
         if won.size:
             status = Status.REALIZABLE
             message = (f"x0 = {x0.tolist()} wins with value {int(value[won].min())} "
-                       f"({_value_unit(cells.kind)}); " + message)
+                       f"({value_meaning(cells.kind)}); " + message)
         else:
             status = Status.UNREALIZABLE
-            where = "outside the grid" if cells_x0.size == 0 else "in a losing cell"
-            message = f"x0 = {x0.tolist()} is {where}: no controller from x0; " + message
+            where = f"x0 = {x0.tolist()} is in a losing cell"
+            if cells_x0.size == 0:
+                try:
+                    check_state(x0, model.grid)
+                except InvalidSetError as outside:   # which coordinate, and the hint for an angle
+                    where = str(outside)
+            message = f"{where}: no controller from x0; " + message
     log.info("synthesis %s: %s in %.3f s", spec.kind, message, seconds)
     return SynthesisResult(status, spec, cells, model, winning, value, control, stay, stats, message, x0)
-
-
-def _value_unit(kind: str) -> str:
-    if kind in ("reach", "reach-avoid"):
-        return "worst-case sampling periods to the target"
-    if kind == "reach-and-stay":
-        return "a rank that never increases along the closed loop, 0 in the stay sets"
-    return "0 on every winning state of a safety specification"
 
 
 def _outside_is_unsafe(spec, grid, cells) -> bool:

@@ -3,7 +3,9 @@
 A problem file names the states and inputs, gives ``f`` as expressions
 (:mod:`symcontrol.lang.expressions`: a whitelist over Python's ``ast``, never ``eval``),
 the domain and its grid, the input grid, tau, the growth bound, labelled regions,
-the specification, x0 and output options::
+the specification, x0 and output options. Every key, its type, default and an example
+is in :mod:`symcontrol.app.problems.schema` (the reader's one source of its keys), written
+out as ``docs/problem-files.md`` (``python -m symcontrol.app.problems``); a sketch::
 
     [problem]
     name = "vehicle"
@@ -81,9 +83,9 @@ specification. A reach or reach-avoid target that is not a box or a union of box
 ``ltl`` formula is read on finite words when it is syntactically co-safe
 (``F (A & F B)``: met once a prefix is), else as a recurrence formula on infinite
 words (``G F A & G F B``, a Büchi automaton). The matrix exponential is a rigorous
-upper bound, an ulp above ``r0`` even where ``L(u) = 0``: a stationary input then
-no longer keeps a cell to itself. For a nilpotent ``L`` (the vehicle's, the double
-integrator's) one RK4 step, ``radius_substeps = 1``, is exact in exact arithmetic.
+upper bound that keeps ``r0`` bit for bit in every zero row of ``L(u)`` (a
+stationary coordinate, or every coordinate under a stationary input), so such an
+input keeps a cell to itself, with ``kind = "metzler"`` and ``kind = "automatic"`` alike.
 
 The package has three modules: :mod:`.reader` (the file, checked, to a problem's
 fields), :mod:`.problem` (:class:`Problem`, the value: build and synthesize) and

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -10,8 +11,9 @@ import numpy as np
 
 from symcontrol.abstraction.model import SymbolicModel
 from symcontrol.app.problems.reader import read_problem
-from symcontrol.core.errors import NotVerifiedError, SpecificationError
+from symcontrol.core.errors import NotVerifiedError, SpecificationError, SymcontrolError
 from symcontrol.core.progress import Progress
+from symcontrol.space.placement import RegionOutsideDomainWarning
 from symcontrol.synthesis.solve import synthesize
 
 __all__ = ["Problem", "load_problem"]
@@ -56,6 +58,11 @@ class Problem:
     verified: bool = False
     #: ``[growth_bound] cell_enclosure = true``: posts cut by a validated enclosure of each cell.
     cell_enclosure: bool = False
+    #: ``[states] units``, ``[inputs] units``: one string per name, for figures and tables.
+    state_units: list[str] | None = None
+    input_units: list[str] | None = None
+    #: ``[dynamics] nonfinite``: "error" stops at a successor that is not finite, "unsafe" disables the pair.
+    nonfinite: str = "error"
 
     # -- reading -----------------------------------------------------------------------------
     @classmethod
@@ -95,17 +102,40 @@ class Problem:
                 self.system, self.growth_bound, self.domain, eta=self.eta, inputs=self.inputs, tau=self.tau,
                 profile=self.profile, measurement_error=self.measurement_error, periodic=self.periodic, avoid=skip,
                 progress=progress, storage=storage, executor=executor, verified=self.verified, tubes=tubes,
-                cell_enclosure=self.cell_enclosure)
+                cell_enclosure=self.cell_enclosure, nonfinite=self.nonfinite)
         except NotVerifiedError as exc:
             reasons = "; ".join(exc.estimated)
             raise SpecificationError(
                 f"{self.source}: [problem] verified = true, and these ingredients are estimates: {reasons}. "
                 "Remove [growth_bound] profile = \"scots\" and [growth_bound] radius_substeps (the matrix exponential "
                 "is proven), or use [growth_bound] kind = \"automatic\"; or set verified = false") from exc
+        except SymcontrolError as exc:
+            if exc.fix is None:
+                raise
+            # the advice in the file's keys, not in Python calls the file never makes
+            raise _in_file_terms(exc, self.source) from exc
 
     def synthesize(self, model, progress: Progress | None = None):
         """The controller for the specification on ``model`` (with x0, the status says whether x0 wins)."""
-        return synthesize(model, self.spec, x0=self.x0, progress=progress)
+        try:
+            with warnings.catch_warnings():   # said once, when the file was read, in its keys
+                warnings.simplefilter("ignore", RegionOutsideDomainWarning)
+                return synthesize(model, self.spec, x0=self.x0, progress=progress)
+        except SymcontrolError as exc:
+            if exc.fix is None:
+                raise
+            raise _in_file_terms(exc, self.source) from exc
+
+
+def _in_file_terms(error: SymcontrolError, source: str) -> SymcontrolError:
+    """``error`` again, of its type, with the advice in the file's keys, not in Python calls the file never makes."""
+    try:
+        again = type(error)(f"{source}: {error.in_file_terms()}")
+    except TypeError:   # a subclass with another signature
+        return SpecificationError(f"{source}: {error.in_file_terms()}")
+    again.__dict__.update({k: v for k, v in error.__dict__.items() if k != "fix"})   # .u, .estimated, ...
+    again.fix = None
+    return again
 
 
 def load_problem(path: str | Path) -> Problem:

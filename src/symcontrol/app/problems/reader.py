@@ -1,8 +1,8 @@
 """Reading a problem file: TOML, checked key by key, to the fields of a :class:`~symcontrol.app.problems.problem.Problem`.
 
 Errors name the file, the field and, for expressions, the position; errors of the library
-calls made for a field are reported at that field; unknown keys are errors (see the schema in
-:mod:`symcontrol.app.problems`).
+calls made for a field are reported at that field; unknown keys are errors. The keys, their types and defaults are
+:mod:`symcontrol.app.problems.schema`'s (``docs/problem-files.md`` is written from it).
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ from typing import Any, Callable
 import numpy as np
 
 from symcontrol.abstraction.constructions import ScotsProfile
+from symcontrol.app.problems import schema
+from symcontrol.core.checks import NONFINITE_CHOICES
 from symcontrol.core.errors import SpecificationError, SymcontrolError
 from symcontrol.dynamics.compiled import CompiledBatch
 from symcontrol.dynamics.growth import GrowthBound
@@ -23,6 +25,7 @@ from symcontrol.lang.expressions import CONSTANTS, dynamics_function, matrix_fun
 from symcontrol.lang.expressions.functions import distinct_name
 from symcontrol.space.grid import Grid
 from symcontrol.space.regions import Inequality, Intersection
+from symcontrol.space.placement import check_region_in_domain, check_state
 from symcontrol.space.sets import Box, BoxUnion, lattice_points
 from symcontrol.specs.automata import patrol, sequence
 from symcontrol.specs.ltl import _is_cosafe, _nnf, ltl_buchi_automaton, ltlf_automaton, parse_ltl
@@ -31,25 +34,14 @@ from symcontrol.specs.spec import Reach, ReachAndStay, ReachAvoid, Safety
 
 __all__ = ["read_problem", "TIME"]
 
-_SECTIONS = {
-    "problem": {"name", "description", "source", "verified"},
-    "parameters": None,
-    "states": {"names", "lower", "upper", "eta", "periodic", "measurement_error"},
-    "inputs": {"names", "lower", "upper", "mu"},
-    "dynamics": {"f", "tau", "translation_invariant", "flow"},
-    "growth_bound": {"kind", "L", "w", "radius_substeps", "profile", "substeps", "local", "cell_enclosure"},
-    "regions": None,
-    "specification": {"kind", "target", "obstacles", "safe", "labels", "formula", "between_instants"},
-    "simulation": {"x0", "max_steps", "steps_after_arrival"},
-    "output": {"choose", "audit_pairs", "audit_runs", "plot", "figures"},
-}
-_REQUIRED = ("states", "inputs", "dynamics", "growth_bound", "specification")
-_GROWTH_KEYS = {"automatic": {"local"}, "metzler": {"L", "w", "radius_substeps"}}
-_SPEC_KEYS = {"safety": {"safe", "obstacles", "between_instants"}, "reach": {"target", "safe", "between_instants"},
-              "reach-avoid": {"target", "safe", "obstacles", "between_instants"},
-              "reach-and-stay": {"target", "safe", "obstacles", "between_instants"},
-              "sequence": {"labels", "safe", "obstacles"}, "patrol": {"labels", "safe", "obstacles"},
-              "ltl": {"formula", "safe", "obstacles"}}
+# The known sections and keys come from the schema, which also writes docs/problem-files.md: one table.
+_SECTIONS = schema.known_keys()   # None: a section whose keys the file names
+_REQUIRED = schema.required_sections()
+# The keys of one kind of growth bound only (a key of every kind is not listed), and every key a kind of
+# specification may give
+_GROWTH_KEYS = {kind: schema.keys_of_kind("growth_bound", kind, shared=False)
+                for kind in schema.kinds("growth_bound")}
+_SPEC_KEYS = {kind: schema.keys_of_kind("specification", kind) for kind in schema.kinds("specification")}
 #: The name of time in closed-form flows.
 TIME = "t"
 
@@ -71,7 +63,7 @@ class _Reader:
         except SymcontrolError as error:
             if isinstance(error, SpecificationError) and str(error).startswith(f"{self.source}: "):
                 raise
-            raise SpecificationError(f"{self.source}: {where}: {error}") from None
+            raise SpecificationError(f"{self.source}: {where}: {error.in_file_terms()}") from None
 
     def section(self, name: str, required: bool = False) -> dict:
         value = self.data.get(name)
@@ -160,6 +152,12 @@ def _parse(r: _Reader, default_name: str) -> dict[str, Any]:
 
     state_names, input_names = names("states"), names("inputs")
     n, m = len(state_names), len(input_names)
+
+    def units(section: str, count: int) -> list[str] | None:
+        value = r.get(section, "units", None, kind=list)
+        if value is not None and (len(value) != count or not all(isinstance(v, str) for v in value)):
+            r.fail(f"[{section}] units", f"must be {count} strings, one per name (\"\" for none), got {value!r}")
+        return value
     for name in state_names + input_names:
         where = "[states] names" if name in state_names else "[inputs] names"
         if name in state_names and name in input_names:
@@ -212,10 +210,23 @@ def _parse(r: _Reader, default_name: str) -> dict[str, Any]:
     growth, profile = _growth(r, system, domain, state_names, input_names, parameters, number, inputs, tau)
     cell_enclosure = r.get("growth_bound", "cell_enclosure", False, kind=bool)
     with r.about("[states]"):   # the grid the model will use: eta, the domain and the periodic extents
-        Grid(domain, eta, scots_rounding=profile is not None, periodic=periodic)
+        grid = Grid(domain, eta, scots_rounding=profile is not None, periodic=periodic)
     regions = _regions(r, state_names, input_names, parameters, number)
+    for region_name, region in regions.items():
+        try:
+            check_region_in_domain(region, domain, n, f"[regions] {region_name}", state_names, periodic=periodic,
+                                   stacklevel=3)
+        except SymcontrolError as error:
+            raise SpecificationError(f"{r.source}: {error.in_file_terms()}") from None
     kind, spec = _specification(r, regions)
     x0 = numbers("simulation", "x0", n, None)
+    if x0 is not None:
+        with r.about("[simulation] x0"):
+            check_state(x0, grid, names=state_names, periodic_fix=lambda name: f"[states] periodic = [\"{name}\"]")
+    nonfinite = r.get("dynamics", "nonfinite", "error", kind=str)
+    if nonfinite not in NONFINITE_CHOICES:
+        r.fail("[dynamics] nonfinite", f"must be \"error\" (stop at a successor that is not finite) or \"unsafe\" "
+                                       f"(disable those pairs), got {nonfinite!r}")
     dims = r.get("output", "plot", None)
     plot_dims = None
     if dims is not None:
@@ -245,6 +256,7 @@ def _parse(r: _Reader, default_name: str) -> dict[str, Any]:
         plot_dims=plot_dims, figures=r.get("output", "figures", True, kind=bool),
         description=r.get("problem", "description", "", kind=str), citation=r.get("problem", "source", "", kind=str),
         verified=r.get("problem", "verified", False, kind=bool), cell_enclosure=cell_enclosure,
+        state_units=units("states", n), input_units=units("inputs", m), nonfinite=nonfinite,
     )
 
 

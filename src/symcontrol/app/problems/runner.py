@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,10 +16,18 @@ from symcontrol.control.controller import ConcreteController
 from symcontrol.control.simulation import simulate
 from symcontrol.core.progress import Progress
 from symcontrol.core.resources import Stopwatch, peak_memory_mb
-from symcontrol.io.plotting import plot_inputs, plot_winning_set, plot_workspace, save_figure
+from symcontrol.io.plotting import (
+    plot_controller,
+    plot_inputs,
+    plot_states,
+    plot_winning_by_automaton_state,
+    plot_winning_set,
+    plot_workspace,
+    save_figure,
+)
 from symcontrol.synthesis.results import MissionResult, verification
 
-__all__ = ["Solution", "solve", "write_outputs"]
+__all__ = ["Solution", "closed_loop", "solve", "write_outputs"]
 
 
 @dataclass
@@ -75,12 +82,19 @@ def solve(problem: Problem, out_dir: str | Path | None = None, *, progress: Prog
         "x0_winning": bool(problem.x0 is not None and result.realizable), "input_choice": problem.choose,
         **verification(result.model, result.cells.semantics),
     }
+    if problem.x0 is not None and not result.realizable:
+        # why x0 loses, measured on the model, with the keys of this file to change
+        with watch("explain"):
+            explanation = result.explain(problem.x0, system=problem.system, names=problem.state_names,
+                                         input_names=problem.input_names, keys="file")
+        summary["explanation"] = {**explanation.to_dict(), "text": str(explanation)}
     if mission:
         summary["automaton_states"] = list(result.automaton.states)
+        summary["acceptance"] = result.automaton.acceptance.value
         summary["n_winning_per_automaton_state"] = dict(result.statistics["n_winning_per_automaton_state"])
     if trajectory is not None:
         summary["simulation_seconds"] = watch.seconds["simulation"]
-        summary.update(_closed_loop(problem, result, trajectory))
+        summary.update(closed_loop(problem, result, trajectory))
     if problem.audit_pairs or problem.audit_runs:
         with watch("audit"):
             report = audit(result, problem.system, n_pairs=problem.audit_pairs, n_runs=problem.audit_runs,
@@ -95,11 +109,13 @@ def solve(problem: Problem, out_dir: str | Path | None = None, *, progress: Prog
     return Solution(problem, model, result, trajectory, summary, files)
 
 
-def _closed_loop(problem: Problem, result, trajectory) -> dict[str, Any]:
-    """What the simulated run shows at its sampling instants, per kind of specification."""
+def closed_loop(problem: Problem, result, trajectory) -> dict[str, Any]:
+    """What the simulated run shows at its sampling instants, per kind of specification (``closed_loop``:
+    the same in one sentence)."""
     spec = problem.spec
-    out: dict[str, Any] = {"closed_loop_status": trajectory.status, "steps_simulated": trajectory.n_steps,
-                           "arrival_step": trajectory.arrival_index}
+    out: dict[str, Any] = {"closed_loop_status": trajectory.status, "steps_simulated": trajectory.n_steps}
+    if spec.kind != "safety":   # a safety run arrives nowhere
+        out["arrival_step"] = trajectory.arrival_index
     safe = np.ones(len(trajectory.states), dtype=bool)
     if spec.obstacles is not None:
         safe &= ~trajectory.inside(spec.obstacles)
@@ -123,7 +139,44 @@ def _closed_loop(problem: Problem, result, trajectory) -> dict[str, Any]:
     else:
         met = trajectory.status == "target-reached"
     out["closed_loop_meets_spec"] = bool(met and safe.all())
+    out["closed_loop"] = _closed_loop_words(problem, result, trajectory, out, safe)
     return out
+
+
+def _closed_loop_words(problem: Problem, result, trajectory, facts: dict[str, Any], safe: np.ndarray) -> str:
+    """What the run did, in one sentence a reader understands once (the summary's ``closed_loop``)."""
+    n, tau = trajectory.n_steps, problem.tau
+    period = f"{n} sampling periods ({n * tau:g} s)"
+    if not safe.all():
+        k = int(np.flatnonzero(~safe)[0])
+        return f"left the safe set (or met an obstacle) at step {k} (t = {k * tau:g} s) of {period}"
+    if trajectory.status == "initial-state-losing":
+        return "x0 is in no winning cell: no controller from there, nothing simulated"
+    if trajectory.status == "left-winning-set":
+        return f"left the winning set at step {n} (t = {n * tau:g} s): no guarantee from there"
+    kind = problem.spec.kind
+    if isinstance(result, MissionResult):
+        visits = ", ".join(f"{name} at step {steps[0]}" for name, steps in facts["visit_steps"].items() if steps)
+        if result.automaton.acceptance.value == "finite":
+            return (f"completed the mission at step {n} (t = {n * tau:g} s); first visits: {visits or 'none'}"
+                    if facts["closed_loop_meets_spec"] else
+                    f"did not complete the mission within {period}; first visits: {visits or 'none'}")
+        return f"entered an accepting automaton state {facts['accepting_visits']} times in {period}"
+    if kind == "safety":
+        return f"stayed safe for all {period}"
+    arrival = trajectory.arrival_index
+    if arrival is None:
+        return f"did not reach the target within {period}"
+    reached = f"reached the target at step {arrival} (t = {arrival * tau:g} s)"
+    if kind == "reach-and-stay":
+        inside = trajectory.inside(problem.spec.target_set)[arrival:]
+        if not inside.all():
+            k = arrival + int(np.flatnonzero(~inside)[0])
+            return f"{reached}, and was outside it again at step {k}"
+        if trajectory.status != "stayed-after-arrival":
+            return f"{reached} and was in it for the {n - arrival} steps simulated after (max_steps ended the run)"
+        return f"{reached} and stayed in it for the {n - arrival} steps simulated after"
+    return reached
 
 
 def _json_default(value):
@@ -145,40 +198,55 @@ def write_outputs(out: Path, problem: Problem, model, result, trajectory, summar
         files.append(controller.save(out / "controller.scz"))
     if trajectory is not None:
         files.append(out / "trajectory.csv")
-        trajectory.write_csv(files[-1], problem.state_names, problem.input_names)
+        trajectory.write_csv(files[-1], problem.state_names, problem.input_names,
+                             automaton_state_names=list(result.automaton.states)
+                             if isinstance(result, MissionResult) else None)
     if problem.figures and problem.plot_dims is not None:
-        dims = problem.plot_dims
-        names = [problem.state_names[d] for d in dims]
-        lo, hi = problem.domain.bounds_in(len(problem.state_names))
-        limits = ((lo[dims[0]], hi[dims[0]]), (lo[dims[1]], hi[dims[1]]))
-        mission = isinstance(result, MissionResult)
-        obstacles = problem.spec.obstacles
-        target = getattr(problem.spec, "target_set", None)
-        labels = automaton_states = None
-        if mission and problem.kind in ("reach", "reach-avoid"):   # the mission "visit the target": draw a target
-            target = next(iter(problem.spec.labels.values()))
-        elif mission:
-            labels = dict(problem.spec.labels)
-            automaton_states = list(result.automaton.states)
-        square = math.isclose(limits[0][1] - limits[0][0], limits[1][1] - limits[1][0], rel_tol=0.5)
-        if trajectory is not None:
-            fig = plot_workspace(trajectory, obstacles=obstacles, target=target, labels=labels,
-                                 automaton_states=automaton_states, limits=limits, dims=dims,
-                                 title=f"{problem.name}: closed loop from x0 ({problem.kind})")
-            _label_axes(fig, names, square)
-            files += save_figure(fig, out / "figure1_states")
-            files += save_figure(plot_inputs(trajectory, problem.input_names, title=f"{problem.name}: inputs"),
-                                 out / "figure2_inputs")
-        fig = plot_winning_set(result, dims=dims, obstacles=obstacles, target=target)
-        _label_axes(fig, names, square)
-        files += save_figure(fig, out / "winning_set")
+        files += _write_figures(out, problem, result, trajectory, controller)
     summary["files"] = [p.name for p in files]
     return files
 
 
-def _label_axes(fig, names: list[str], square: bool) -> None:
-    ax = fig.axes[0]
-    ax.set_xlabel(names[0])
-    ax.set_ylabel(names[1])
-    if not square:
-        ax.set_aspect("auto")
+def _write_figures(out: Path, problem: Problem, result, trajectory, controller) -> list[Path]:
+    """The figures, named and in units as the problem file says: the path in the two plotted states
+    (``figure1_states``), the inputs (``figure2_inputs``) and the states (``states_against_time``)
+    against time, the winning set (``winning_set``; a mission's also per automaton state,
+    ``winning_set_per_automaton_state``) and the controller's input per cell on the slice through x0
+    (``controller_map``, one per input coordinate that takes more than one value)."""
+    dims = problem.plot_dims
+    names = dict(state_names=problem.state_names, state_units=getattr(problem, "state_units", None))
+    inputs = dict(input_names=problem.input_names, input_units=getattr(problem, "input_units", None))
+    lo, hi = problem.domain.bounds_in(len(problem.state_names))
+    limits = ((lo[dims[0]], hi[dims[0]]), (lo[dims[1]], hi[dims[1]]))
+    mission = isinstance(result, MissionResult)
+    spec = problem.spec
+    regions = dict(obstacles=spec.obstacles, target=getattr(spec, "target_set", None), safe=spec.safe)
+    labels = automaton_states = None
+    if mission and problem.kind in ("reach", "reach-avoid"):   # the mission "visit the target": draw a target
+        regions["target"] = next(iter(spec.labels.values()))
+    elif mission:
+        labels = dict(spec.labels)
+        automaton_states = list(result.automaton.states)
+    files: list[Path] = []
+    if trajectory is not None:
+        fig = plot_workspace(trajectory, **regions, labels=labels, automaton_states=automaton_states, limits=limits,
+                             dims=dims, **names, title=f"{problem.name}: closed loop from x0 ({problem.kind})")
+        files += save_figure(fig, out / "figure1_states")
+        files += save_figure(plot_inputs(trajectory, **inputs, title=f"{problem.name}: inputs"),
+                             out / "figure2_inputs")
+        turns = [(lo[d], hi[d]) if d in problem.periodic else None for d in range(len(problem.state_names))]
+        files += save_figure(plot_states(trajectory, **names, limits=turns, safe=spec.safe, target=regions["target"],
+                                         title=f"{problem.name}: states"), out / "states_against_time")
+    files += save_figure(plot_winning_set(result, dims=dims, **regions, labels=labels, **names),
+                         out / "winning_set")
+    if mission and automaton_states is not None:
+        files += save_figure(plot_winning_by_automaton_state(
+            result, dims=dims, obstacles=spec.obstacles, safe=spec.safe, labels=labels, **names,
+            title=f"{problem.name}: winning set per automaton state"), out / "winning_set_per_automaton_state")
+    if controller is not None:
+        varying = [j for j in range(len(problem.input_names)) if np.unique(result.model.inputs[:, j]).size > 1]
+        for j in varying:
+            stem = "controller_map" if len(varying) == 1 else f"controller_map_{problem.input_names[j]}"
+            files += save_figure(plot_controller(controller, dims=dims, at=problem.x0, input_dim=j, **regions, labels=labels,
+                                                 **names, **inputs), out / stem)
+    return files

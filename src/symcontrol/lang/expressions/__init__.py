@@ -46,7 +46,7 @@ Examples
 >>> parse_expression("x.__class__", names=["x"], what="problem.toml: [dynamics] f[0]")
 Traceback (most recent call last):
 ...
-symcontrol.SpecificationError: problem.toml: [dynamics] f[0]: attribute access (.__class__) is not allowed, at column 3 of 'x.__class__'
+symcontrol.SpecificationError: problem.toml: [dynamics] f[0]: attribute access (.__class__) is not allowed (functions are called by their bare names, e.g. sqrt(x)), at column 3 of 'x.__class__'
 """
 
 

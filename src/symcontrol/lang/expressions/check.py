@@ -41,7 +41,15 @@ class Checker:
     def refuse(self, node: ast.AST) -> SpecificationError:
         if isinstance(node, ast.Attribute):
             end = self.source.position(node.end_lineno, node.end_col_offset - len(node.attr.encode("utf-8")))
-            return self.source.error(f"attribute access (.{node.attr}) is not allowed", end)
+            spelling = {"arctan": "atan", "arcsin": "asin", "arccos": "acos", "arctan2": "atan2", "power": "a ** b",
+                        "absolute": "abs", "fabs": "abs"}.get(node.attr, node.attr)
+            base = node.value.id if isinstance(node.value, ast.Name) else "a module"
+            if spelling in _CALLS or spelling in CONSTANTS or spelling == "a ** b":
+                shown = spelling if spelling in CONSTANTS or spelling == "a ** b" else f"{spelling}(...)"
+                return self.source.error(f"attribute access ({base}.{node.attr}) is not allowed: write {shown}, "
+                                         "without a module (the functions and constants are built in)", end)
+            return self.source.error(f"attribute access (.{node.attr}) is not allowed (functions are called by "
+                                     "their bare names, e.g. sqrt(x))", end)
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or node.value is None or node.value is Ellipsis:
                 return self.error(f"{node.value!r} is not a number (conditions are comparisons such as x > 0)", node)
