@@ -163,6 +163,19 @@ def test_a_region_written_past_the_seam_of_a_periodic_angle_is_neither_refused_n
         Problem.from_text(_problem(goal_lo=2.8, goal_hi=3.5), "p.toml")
 
 
+def test_a_region_on_the_rim_of_cells_past_the_domain_counts_and_is_not_refused():
+    """Cells reach half a cell past D: an obstacle at [6.2, 6.4] on D = [0, 6] (eta 1) makes cell 6
+    ([5.5, 6.5]) unsafe, as it did before these checks; it is no error."""
+    stay = np.arange(7)[:, None, None]          # each cell's one successor is itself
+    model = sc.SymbolicModel.from_boxes(sc.Grid(sc.Box([0], [6]), 1.0), np.zeros((1, 1)), stay, stay)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", RegionOutsideDomainWarning)
+        cells = sc.Box([-0.5], [6.5])               # the cells' extent, past D = [0, 6] by half a cell
+        result = sc.synthesize(model, sc.Safety(cells, obstacles=sc.Box([6.2], [6.4])))
+        free = sc.synthesize(model, sc.Safety(cells))
+    assert free.winning.all() and result.winning.tolist() == [True] * 6 + [False]
+
+
 def test_input_lattices_whose_last_point_rounds_past_the_bound_are_accepted():
     """k_first mu + i mu may land an ulp past a bound that is a lattice point (0.30000000000000004 for
     0.3): such an input is U's, and must not be refused."""
@@ -184,9 +197,11 @@ def test_x0_outside_the_domain_is_an_error_when_the_file_is_read_with_the_period
                                                     r"\(\[states\] periodic = \[\"theta\"\]\)"):
         Problem.from_text(_problem(x0='"pi"'), "edge.toml")
     Problem.from_text(_problem(periodic='periodic = ["theta"]', x0='"pi"'), "angle.toml")   # the fix reads
-    # within the edge cell but outside D (omega's domain ends at 2, its last cell at 2.1): still outside
-    with pytest.raises(sc.SpecificationError, match=r"omega = 2\.05 is outside \[-2\.0, 2\.0\]"):
-        Problem.from_text(_problem().replace("x0 = [0.0, 0]", "x0 = [0.0, 2.05]"), "edge.toml")
+    # the cells reach half a cell past D (omega's last cell is [1.9, 2.1]) and are the model's states:
+    # 2.05 is in one, 2.15 in none
+    Problem.from_text(_problem().replace("x0 = [0.0, 0]", "x0 = [0.0, 2.05]"), "rim.toml")
+    with pytest.raises(sc.SpecificationError, match=r"omega = 2\.15 is outside its cells, which cover \[-2\.1, 2\.1\]"):
+        Problem.from_text(_problem().replace("x0 = [0.0, 0]", "x0 = [0.0, 2.15]"), "edge.toml")
 
 
 # -- 5. advice in the user's language ----------------------------------------------------------------------------

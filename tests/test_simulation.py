@@ -266,10 +266,11 @@ def test_runs_in_lock_step_are_the_runs_one_by_one():
     rng = np.random.default_rng(3)
     winning = np.flatnonzero(result.winning)
     starts = result.model.grid.point(winning[rng.integers(0, winning.size, 6)])
-    integ = SolveIVP(method="DOP853", rtol=1e-10, atol=1e-12)
+    integ = SolveIVP(rtol=1e-10, atol=1e-12)      # DOP853, its steps accepted row by row: the runs share one call
     target = problem.spec.target_set
     together = simulate_many(problem.system, [sc.ConcreteController(result) for _ in starts], starts,
                              max_steps=[40, 40, 40, 40, 40, 3], target=target, integrator=integ)
+    assert together[0].segments[0]._dense.stack is together[1].segments[0]._dense.stack   # one call per period
     for x0, steps, run in zip(starts, [40] * 5 + [3], together):
         alone = sc.simulate(problem.system, sc.ConcreteController(result), x0, max_steps=steps, target=target,
                             integrator=integ)
@@ -288,3 +289,9 @@ def test_runs_in_lock_step_are_the_runs_one_by_one():
     for x0, run in zip(starts, simulate_many(line, [sc.ConcreteController(res) for _ in starts], starts)):
         alone = sc.simulate(line, sc.ConcreteController(res), x0)
         assert run.status == alone.status and np.array_equal(run.states, alone.states)
+    # one controller object for several runs would carry one run's memory into the next
+    shared = sc.ConcreteController(res, choose="smooth")
+    with pytest.raises(sc.ArgumentTypeError, match="a controller object of its own for each run"):
+        simulate_many(line, [shared, shared], starts[:2])
+    with pytest.raises(sc.ArgumentTypeError, match=r"max_steps must be one number, or one per start \(2\)"):
+        simulate_many(line, [sc.ConcreteController(res) for _ in range(2)], starts[:2], max_steps=[3, 4, 5])

@@ -238,13 +238,16 @@ def _print_summary(summary: dict, out: Path) -> None:
     console.print(f"wrote {', '.join(summary.get('files', []))} to {escape(str(out))}/")
 
 
-def _runs_made(made: int, asked: int, budget: float | None, seconds: float | None) -> str:
+def _runs_made(report, budget: float | None, seconds: float | None) -> str:
     """The closed-loop runs an audit made, and why fewer than asked when it made fewer."""
-    if made == asked:
+    made, asked = report.n_runs, report.n_runs_asked
+    if report.stop_reason is None:
         return str(made)
-    if made == 0:
+    if report.stop_reason == "no winning cell":
         return f"0 of {asked} (no winning cell to start a run from)"
-    if seconds is None:
+    if report.stop_reason == "winning starts":
+        return f"{made} of {asked} (only {made} winning initial states were found by sampling)"
+    if seconds is None and budget is not None:
         return (f"{made} of {asked} (the time budget of {budget:.3g} s, 5 x the solve, ran out: "
                 "--seconds 0 runs them all)")
     return f"{made} of {asked} (the --seconds {seconds:g} budget ran out)"
@@ -345,7 +348,7 @@ def verify(
     table.add_row("posts checked", f"{report.n_pairs:,}")
     table.add_row("unsound posts", str(report.post_violations))
     table.add_row("worst post margin (state units outside)", f"{report.worst_post_margin:.3g}")
-    table.add_row("closed-loop runs", _runs_made(report.n_runs, runs, budget, seconds))
+    table.add_row("closed-loop runs", _runs_made(report, budget, seconds))
     table.add_row("runs violating the specification (sampling instants)", str(report.run_violations))
     table.add_row("runs touching an obstacle between instants (a check)", str(report.runs_with_contacts_between_instants))
     table.add_row("deepest contact between instants", f"{report.worst_contact_depth:.3g}")
@@ -550,8 +553,8 @@ def simulate_command(
     if legacy is not None:   # the order before 0.18: simulate PROBLEM.toml CONTROLLER.scz
         if system is not None:
             _fail(f"give the problem once: --system {system} or a second argument {legacy}, not both")
-        problem_file, controller_file = (controller_file, legacy) if controller_file.suffix == ".toml" else (
-            legacy, controller_file)
+        problem_file, controller_file = (legacy, controller_file) if controller_file.suffix == ".scz" else (
+            controller_file, legacy)
         console.print("[yellow]note:[/] the order is now `symcontrol simulate CONTROLLER.scz --system "
                       "PROBLEM.toml`, as for verify and certify; the old order is read for now")
     if problem_file is None:

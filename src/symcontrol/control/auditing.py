@@ -62,7 +62,10 @@ from symcontrol.dynamics.system import ControlSystem
 from symcontrol.specs.automata import Acceptance
 from symcontrol.synthesis.results import MissionResult, SynthesisResult
 
-__all__ = ["AuditReport", "audit"]
+__all__ = ["AuditReport", "audit", "MAX_BATCH"]
+
+#: Closed-loop runs made in lock step at most (their trajectories are held together).
+MAX_BATCH = 64
 
 
 @dataclass(frozen=True)
@@ -78,8 +81,10 @@ class AuditReport:
     worst_contact_depth: float
     integrator: str
     reproducers: tuple = field(default=())
-    #: the runs asked for; ``n_runs`` is those made (fewer when a time budget ran out)
+    #: the runs asked for; ``n_runs`` is those made, and ``stop_reason`` why fewer when they are
+    #: (``"time budget"``, ``"no winning cell"``, ``"winning starts"``: a mission found fewer)
     n_runs_asked: int | None = None
+    stop_reason: str | None = None
 
     def summary(self) -> dict:
         return {"n_pairs": self.n_pairs, "post_violations": self.post_violations,
@@ -88,6 +93,7 @@ class AuditReport:
                 "runs_with_contacts_between_instants": self.runs_with_contacts_between_instants,
                 "worst_contact_depth": self.worst_contact_depth, "integrator": self.integrator,
                 "n_runs_asked": self.n_runs if self.n_runs_asked is None else self.n_runs_asked,
+                "stop_reason": self.stop_reason,
                 "reproducers": list(self.reproducers[:5])}
 
 
@@ -108,8 +114,7 @@ def audit(result, system: ControlSystem, *, n_pairs: int = 10_000, n_runs: int =
                                 or not seconds > 0):
         raise ArgumentTypeError(f"seconds must be a number > 0 (a time budget) or None, got {seconds!r}")
     start = time.perf_counter()
-    # DOP853 takes about a third of RK45's steps at these tolerances (same successors to ~1e-10)
-    integ = ClosedForm() if system.closed_form is not None else SolveIVP(method="DOP853", rtol=1e-10, atol=1e-12)
+    integ = ClosedForm() if system.closed_form is not None else SolveIVP(rtol=1e-10, atol=1e-12)
     rng = np.random.default_rng(seed)
     reproducers: list[dict] = []
     post_bad, worst = _audit_posts(model, system, integ, n_pairs, rng, reproducers)
@@ -119,44 +124,39 @@ def audit(result, system: ControlSystem, *, n_pairs: int = 10_000, n_runs: int =
     runs = _audit_mission_runs if isinstance(result, MissionResult) else _audit_runs
     run_bad, with_contacts, deepest = runs(result, system, n_runs, max_steps, rng, reproducers, clock)
     return AuditReport(n_pairs, post_bad, worst, clock.done, run_bad, with_contacts, deepest, repr(integ),
-                       tuple(reproducers), n_runs_asked=n_runs)
+                       tuple(reproducers), n_runs_asked=n_runs, stop_reason=clock.reason if clock.done < n_runs else None)
 
 
 class _Clock:
     """Counts the runs, reports them, and starts no batch of runs that would end past the time budget
-    (one run is made at least)."""
+    (one run is made at least). ``reason`` says why fewer runs were made than asked, if they were."""
 
     def __init__(self, start: float, seconds: float | None, total: int, progress: Progress | None) -> None:
         self.start, self.seconds, self.total, self.progress = start, seconds, total, progress
         self.done = 0
+        self.reason: str | None = None
 
     def batches(self, starts: np.ndarray):
         """``starts`` in batches run in lock step (:func:`~symcontrol.control.simulation.simulate_many`):
-        one run, then two, then as many as the time left allows, at a cost per batch fitted as
-        ``a + b runs`` to the first two (the integration is one call per period for the batch)."""
-        sizes: list[int] = []
-        costs: list[float] = []
+        one run first, then at most twice the last batch and at most :data:`MAX_BATCH` (the runs of a
+        batch are held in memory together), and no more than the time left allows at the last
+        batch's cost per run (lock step makes a bigger batch cheaper per run): a budget is overrun
+        by one batch at most."""
+        size, per_run = 1, None
         while self.done < len(starts):
             began = time.perf_counter()
-            size = len(starts) - self.done
-            if len(sizes) < 2:
-                size = min(size, len(sizes) + 1)
-            if self.seconds is not None and sizes:
+            size = min(size, len(starts) - self.done, MAX_BATCH)
+            if self.seconds is not None and per_run is not None:
                 # a tenth kept back: runs differ in length, and the clock is shared
-                left = 0.9 * self.seconds - (began - self.start)
-                if len(sizes) >= 2:
-                    per_run = max((costs[1] - costs[0]) / max(sizes[1] - sizes[0], 1), costs[0] / 10)
-                    fixed = max(costs[0] - per_run * sizes[0], 0.0)
-                else:
-                    per_run, fixed = costs[0], 0.0
-                size = min(size, int((left - fixed) / per_run))
+                size = min(size, int((0.9 * self.seconds - (began - self.start)) / per_run))
                 if size < 1:
+                    self.reason = "time budget"
                     return
             batch = starts[self.done:self.done + size]
             yield batch
-            sizes.append(len(batch))
-            costs.append(time.perf_counter() - began)
+            per_run = (time.perf_counter() - began) / len(batch)
             self.done += len(batch)
+            size = 2 * len(batch)
             if self.progress is not None:
                 self.progress("audit runs", self.done, self.total)
 
@@ -215,6 +215,7 @@ def _audit_posts(model, system, integ, n_pairs, rng, reproducers) -> tuple[int, 
 def _audit_runs(result, system, n_runs, max_steps, rng, reproducers, clock) -> tuple[int, int, float]:
     winning = np.flatnonzero(result.winning & result.model.active)
     if n_runs == 0 or winning.size == 0:
+        clock.reason = "no winning cell"
         return 0, 0, 0.0
     grid = result.model.grid
     starts = _sample_in_cells(grid, winning[rng.integers(0, winning.size, size=n_runs)], rng)
@@ -234,6 +235,7 @@ def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers, clo
     model, automaton = result.model, result.automaton
     cells = np.flatnonzero(result.winning.any(axis=0) & model.active)
     if n_runs == 0 or cells.size == 0:
+        clock.reason = "no winning cell"
         return 0, 0, 0.0
     # initial states whose product state (read at x) wins: sampled in cells where some does
     starts = []
@@ -249,6 +251,8 @@ def _audit_mission_runs(result, system, n_runs, max_steps, rng, reproducers, clo
     bound = int(result.value[result.winning].max()) + 1
     tally = _RunTally(obstacles, max_steps, reproducers)
     starts = np.asarray(starts, dtype=float).reshape(-1, model.grid.ndim)
+    if len(starts) < n_runs:
+        clock.reason = "winning starts"
     for batch in clock.batches(starts):
         promised = [result.value_at(x0) for x0 in batch]
         # a Büchi run: its first accepting visit within its value, then a whole round at most

@@ -9,6 +9,7 @@ it is not a guarantee.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -132,24 +133,25 @@ class Segment:
     @classmethod
     def many(cls, system: ControlSystem, integ: Integrator, x: np.ndarray, u: np.ndarray,
              tau: float) -> list["Segment"]:
-        """The paths of many rows ``x[i]`` under ``u[i]`` at once: one ``solve_ivp`` call on the stacked
-        states, its tolerances divided by ``sqrt(rows)`` (its error norm is the root mean square over
-        the stack, so each row's components are held as tightly as in a call of their own), or one
-        evaluation of the integrator's flow for all rows."""
+        """The paths of many rows ``x[i]`` under ``u[i]`` at once: one evaluation of the integrator's flow
+        for all rows, or one ``solve_ivp`` call on the stacked states whose steps are accepted only
+        where every row's own error norm accepts them (:func:`_stacked_method`): each step passes
+        the test each row would pass alone, at the step sizes its stack-mates allow, so a row's
+        error is of the tolerances' order as alone (not the same number: the steps differ). Methods
+        other than RK45, RK23 and DOP853 solve each row alone."""
         rows, n = x.shape
         if not isinstance(integ, SolveIVP):
             ends = np.asarray(integ.flow(system, x, u, float(tau)), dtype=float).reshape(rows, n)
             return [cls._made(system, integ, x[i], u[i], ends[i].copy(), None) for i in range(rows)]
-        if rows == 1:
-            return [cls(system, integ, x[0], u[0], tau)]
+        if rows == 1 or integ.method not in _STACKABLE:
+            return [cls(system, integ, x[i], u[i], tau) for i in range(rows)]
         from scipy.integrate import solve_ivp  # lazy: scipy loads only for dense paths
 
         def rhs(_t, y):
             return np.asarray(system.rhs(y.reshape(rows, n), u), dtype=float).reshape(-1)
 
-        shrink = 1.0 / np.sqrt(rows)
-        sol = solve_ivp(rhs, (0.0, tau), x.reshape(-1), method=integ.method, rtol=integ.rtol * shrink,
-                        atol=integ.atol * shrink, dense_output=True)
+        sol = solve_ivp(rhs, (0.0, tau), x.reshape(-1), method=_stacked_method(integ.method, rows, n),
+                        rtol=integ.rtol, atol=integ.atol, dense_output=True)
         if not sol.success:
             raise BoundError(f"solve_ivp failed on {system.name!r} from {rows} states: {sol.message}")
         ends = sol.y[:, -1].reshape(rows, n)
@@ -182,6 +184,35 @@ def _signed_distance(states: np.ndarray, lower: np.ndarray, upper: np.ndarray) -
     return np.maximum(below, above).max(axis=2)
 
 
+#: solve_ivp's explicit Runge-Kutta methods, whose error norms :func:`_stacked_method` takes row by row.
+_STACKABLE = ("RK45", "RK23", "DOP853")
+
+
+@functools.lru_cache(maxsize=64)
+def _stacked_method(method: str, rows: int, n: int) -> type:
+    """``method`` for ``rows`` systems of ``n`` states stacked into one: its error norm is the largest of
+    the rows' own norms (scipy's, row by row), so a step is accepted only where it would be accepted
+    for every row alone. The plain norm over the stack would let the rows share their error: a root
+    mean square over ``rows n`` components, and for DOP853 a ratio of two estimates that another
+    row's third-order error shrinks."""
+    from scipy.integrate import DOP853, RK23, RK45  # lazy: scipy loads only for dense paths
+
+    base = {"RK45": RK45, "RK23": RK23, "DOP853": DOP853}[method]
+    if base is DOP853:
+        def error_norm(self, K, h, scale):
+            err5 = (np.dot(K.T, self.E5) / scale).reshape(rows, n)
+            err3 = (np.dot(K.T, self.E3) / scale).reshape(rows, n)
+            square5, square3 = np.sum(err5 * err5, axis=1), np.sum(err3 * err3, axis=1)
+            denominator = square5 + 0.01 * square3
+            safe = np.where(denominator > 0, denominator, 1.0)
+            return float(np.max(np.where(denominator > 0, np.abs(h) * square5 / np.sqrt(safe * n), 0.0)))
+    else:
+        def error_norm(self, K, h, scale):
+            err = (self._estimate_error(K, h) / scale).reshape(rows, n)
+            return float(np.max(np.sqrt(np.mean(err * err, axis=1))))
+    return type(f"Stacked{method}", (base,), {"_estimate_error_norm": error_norm})
+
+
 class _Stack:
     """The dense output of a stacked ``solve_ivp`` call, evaluated once for all its rows at the offsets
     the last caller asked for (the runs of a batch ask for the same ones)."""
@@ -206,7 +237,7 @@ class _Rows:
         self.stack, self.rows = stack, rows
 
     def __call__(self, s: np.ndarray) -> np.ndarray:
-        return self.stack.at(np.atleast_1d(np.asarray(s, dtype=float)))[self.rows]
+        return self.stack.at(np.atleast_1d(np.asarray(s, dtype=float)))[self.rows].copy()
 
 
 def _sampled_paths(segments: list[Segment], tau: float, samples: int) -> np.ndarray | None:

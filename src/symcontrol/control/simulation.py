@@ -266,10 +266,10 @@ def simulate_many(
 
     Each run decides exactly as :func:`simulate` decides it (one controller per run: a controller
     with memory keeps its own). The integration differs in how, not in how well: ``solve_ivp`` is
-    called once per period on the stacked states of the running loops, with the tolerances divided
-    by ``sqrt(runs)``, so that its root-mean-square error norm over the stack bounds each run's
-    components as tightly as one run's own call would; a closed form is evaluated for all rows in
-    one call. ``max_steps`` may be one number per run. The system is checked against the models
+    called once per period on the stacked states of the running loops, and accepts a step only
+    where each run's own error norm accepts it (:meth:`~symcontrol.control.contacts.Segment.many`),
+    so each run's error is of the tolerances' order, as alone (not bit for bit the same run: the
+    steps differ); a closed form is evaluated for all rows in one call. ``max_steps`` may be one number per run. The system is checked against the models
     once per distinct model (as :func:`simulate` checks it).
 
     Examples
@@ -292,7 +292,14 @@ def simulate_many(
     if len(controllers) != len(starts):
         raise ArgumentTypeError(f"simulate_many needs one controller per start, got {len(controllers)} controllers "
                                 f"and {len(starts)} starts")
-    steps = np.broadcast_to(np.asarray(max_steps, dtype=object), (len(starts),))
+    if len({id(c) for c in controllers}) != len(controllers):
+        # the runs take turns: one object would carry one run's memory (automaton state, last input) into another
+        raise ArgumentTypeError("simulate_many needs a controller object of its own for each run, got one object "
+                                "several times: pass [ConcreteController(result) for _ in starts]")
+    steps = np.asarray(max_steps, dtype=object)
+    if steps.ndim == 1 and len(steps) != len(starts):
+        raise ArgumentTypeError(f"max_steps must be one number, or one per start ({len(starts)}), got {len(steps)}")
+    steps = np.broadcast_to(steps, (len(starts),))
     _check_kind(system)
     target_union = _target_of(target, system)
     integ = integrator or (ClosedForm() if system.closed_form is not None else SolveIVP())

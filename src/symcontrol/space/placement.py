@@ -56,8 +56,7 @@ def check_state(x, grid, *, what: str = "x0", names: Sequence[str] | None = None
         raise InvalidSetError(f"{what} must have {grid.ndim} coordinates, got {xv.tolist()}")
     if not np.all(np.isfinite(xv)):
         raise InvalidSetError(f"{what} must be finite, got {xv.tolist()}")
-    inside = bool(grid.domain.contains(xv[None, :], grid.period if grid.periodic else None)[0])
-    if inside and grid.containing_cells(xv).size:
+    if grid.containing_cells(xv).size:   # a cell of the model holds it (cells reach half a cell past D)
         return
     half = grid.eta / 2
     lower, upper = grid.domain.bounding_box(grid.ndim)
@@ -74,11 +73,10 @@ def check_state(x, grid, *, what: str = "x0", names: Sequence[str] | None = None
             if periodic_fix is not None:
                 message += f" ({periodic_fix(name)})"
         raise InvalidSetError(message)
-    lower_d, upper_d = grid.domain.bounding_box(grid.ndim)
-    for d in range(grid.ndim):
-        if d not in grid.periodic and not lower_d[d] <= xv[d] <= upper_d[d]:
-            raise InvalidSetError(f"{what} = {xv.tolist()} is outside the domain: {_name(names, d)} = "
-                                  f"{float(xv[d])!r} is outside [{float(lower_d[d])!r}, {float(upper_d[d])!r}]")
+    if bool(grid.domain.contains(xv[None, :], grid.period if grid.periodic else None)[0]):
+        raise InvalidSetError(f"{what} = {xv.tolist()} lies in D, but the centre of its cell does not, so that "
+                              "cell is not a state of the model (D is a union of boxes): move x0, or change eta so "
+                              "that its cell's centre lies in D")
     raise InvalidSetError(f"{what} = {xv.tolist()} is outside the domain D (in a hole of it)")
 
 
@@ -109,20 +107,21 @@ def check_inputs(inputs: np.ndarray, input_set: SetLike | None, *, what: str = "
              "keep the inputs within [inputs] lower, upper"))
 
 
-def check_region_in_domain(region, domain: SetLike, ndim: int, what: str, names: Sequence[str] | None = None,
-                           *, periodic: Sequence[int] = (), stacklevel: int = 2) -> None:
+def check_region_in_domain(region, grid, what: str, names: Sequence[str] | None = None, *,
+                           stacklevel: int = 2) -> None:
     """An :class:`~symcontrol.core.errors.InvalidSetError` when a region made of boxes misses the
-    domain's bounding box entirely (no cell can ever be in it), a
-    :class:`RegionOutsideDomainWarning` when it sticks out (only its part in the domain counts).
-    Only the dimensions a box constrains are compared; regions not made of boxes (inequalities) are
-    decided cell by cell and not checked here. A ``periodic`` coordinate is not compared: the grid
-    reads it modulo its turn, so a box written past the seam (``[2.8, 3.5]`` on ``[-pi, pi]``) holds
-    the cells its wrapped copy holds."""
+    extent of the grid's cells entirely (no cell can ever be in it), a
+    :class:`RegionOutsideDomainWarning` when it sticks out of it (that part is never reached). The
+    cells reach half a cell past the domain D, and count there. Only the dimensions a box
+    constrains are compared; regions not made of boxes (inequalities) are decided cell by cell and
+    not checked here. A periodic coordinate is not compared: the grid reads it modulo its turn, so
+    a box written past the seam (``[2.8, 3.5]`` on ``[-pi, pi]``) holds the cells its wrapped copy
+    holds."""
     boxes = region.as_boxes() if hasattr(region, "as_boxes") else None
     if boxes is None:
         return
-    n = ndim
-    lower, upper = as_union(domain).bounding_box(n)
+    n, periodic = grid.ndim, grid.periodic
+    lower, upper = grid.first - grid.eta / 2, grid.last + grid.eta / 2
     meets, out = False, []
     compared = np.array([d not in periodic for d in range(n)], dtype=bool)
     for box in boxes:
@@ -135,9 +134,12 @@ def check_region_in_domain(region, domain: SetLike, ndim: int, what: str, names:
     if not meets:
         raise InvalidSetError(
             f"{what} misses the domain: its boxes {[b.record()['box'] for b in boxes]} have no point in the "
-            f"domain's box {lower.tolist()} .. {upper.tolist()} (check the coordinates, their order and dims)")
+            f"grid's cells, which cover {_extent(lower, upper)} (check the coordinates, their order and dims)")
     if out:
         dims = ", ".join(_name(names, d) for d in sorted(set(out)))
-        warnings.warn(f"{what} sticks out of the domain in {dims} (the domain's box is {lower.tolist()} .. "
-                      f"{upper.tolist()}): only its part inside the domain counts", RegionOutsideDomainWarning,
-                      stacklevel=stacklevel)
+        warnings.warn(f"{what} sticks out of the domain in {dims} (the grid's cells cover {_extent(lower, upper)}): "
+                      "only its part on the cells counts", RegionOutsideDomainWarning, stacklevel=stacklevel)
+
+
+def _extent(lower: np.ndarray, upper: np.ndarray) -> str:
+    return " x ".join(f"[{float(a):.6g}, {float(b):.6g}]" for a, b in zip(lower, upper))

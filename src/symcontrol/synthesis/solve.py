@@ -156,8 +156,7 @@ def synthesize(
                                 "frontier kernel; pass solver='auto' (the default) or 'frontier'")
     x0 = _initial_state(model, x0)
     for name, region in spec.regions().items():   # one that misses D is an error, one sticking out a warning
-        check_region_in_domain(region, model.grid.domain, model.grid.ndim, f"the specification's {name}",
-                               periodic=model.grid.periodic, stacklevel=3)
+        check_region_in_domain(region, model.grid, f"the specification's {name}", stacklevel=3)
     start = time.perf_counter()
     if semantics is None:
         # The SCOTS profile is one setting: a model built with it is read as SCOTS reads specifications.

@@ -214,8 +214,7 @@ def _parse(r: _Reader, default_name: str) -> dict[str, Any]:
     regions = _regions(r, state_names, input_names, parameters, number)
     for region_name, region in regions.items():
         try:
-            check_region_in_domain(region, domain, n, f"[regions] {region_name}", state_names, periodic=periodic,
-                                   stacklevel=3)
+            check_region_in_domain(region, grid, f"[regions] {region_name}", state_names, stacklevel=3)
         except SymcontrolError as error:
             raise SpecificationError(f"{r.source}: {error.in_file_terms()}") from None
     kind, spec = _specification(r, regions)

@@ -145,7 +145,7 @@ def closed_loop(problem: Problem, result, trajectory) -> dict[str, Any]:
 
 def _closed_loop_words(problem: Problem, result, trajectory, facts: dict[str, Any], safe: np.ndarray) -> str:
     """What the run did, in one sentence a reader understands once (the summary's ``closed_loop``)."""
-    n, tau = trajectory.n_steps, problem.tau
+    n, tau = trajectory.n_steps, trajectory.tau   # the controller's tau, which a simulated file may not repeat
     period = f"{n} sampling periods ({n * tau:g} s)"
     if not safe.all():
         k = int(np.flatnonzero(~safe)[0])
