@@ -215,6 +215,7 @@ def test_certify_catches_a_halved_remainder(monkeypatch):
     assert report.failures and report.pairs == sound.n_enabled_pairs
 
 
+@pytest.mark.slow   # about 35 s of certification on one core: the largest quick test before
 def test_a_cell_enclosure_cuts_posts_and_certify_finds_them_sound():
     from symcontrol.app.certify import certify
 
