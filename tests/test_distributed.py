@@ -151,12 +151,14 @@ def test_rounds_on_the_workers_give_the_local_result_bit_for_bit(dask_model, exa
     assert same(remote, sc.synthesize(exact_model, spec), ("winning", "value", "stay"))
 
 
+@pytest.mark.slow   # about 8 s on a local cluster
 def test_a_mission_solves_on_the_workers(dask_model, exact_model):
     remote, local = sc.synthesize(dask_model, MISSION), sc.synthesize(exact_model, MISSION)
     assert remote.n_winning > 0
     assert all(np.array_equal(getattr(remote, k), getattr(local, k)) for k in ("winning", "value", "control"))
 
 
+@pytest.mark.slow   # about 8 s on a local cluster
 def test_the_compiled_path_on_the_workers_and_a_closed_loop(client, scots_args, scots_model):
     """The pointwise f (traced and compiled on each worker) with SCOTS's profile; the controller
     of the distributed result drives the real vehicle into the target."""

@@ -23,6 +23,8 @@ import sys
 import tomllib
 from pathlib import Path
 
+import pytest
+
 DOC = Path(__file__).resolve().parents[1] / "docs" / "first-problem.md"
 BLOCK = re.compile(r"(?:<!-- (?P<marker>[^\n]*?) -->\n)?```(?P<language>\w+)\n(?P<body>.*?)^```$", re.S | re.M)
 
@@ -58,6 +60,7 @@ def run_shell(body: str, marker: str) -> str:
     return output
 
 
+@pytest.mark.slow   # about 10 s: each `symcontrol` block is a process of its own (CI runs it)
 def test_every_block_of_the_first_problem_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("MPLBACKEND", "Agg")
